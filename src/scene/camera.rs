@@ -1,0 +1,108 @@
+//! The pinhole camera.
+//!
+//! Conventions (DESIGN.md): right-handed world, y up; pixel `(i, j)` has `j = 0` at the top
+//! of the image; pixel centres are at `+0.5`. Normalised device coordinates follow glam's
+//! [`transform`]: `x` right and `y` up in [-1, 1], depth `z` in [0, 1].
+
+use glam::{Mat4, Vec3};
+
+use crate::error::{Error, Result};
+use crate::scene::transform;
+
+/// The largest image side accepted, in pixels.
+pub const MAX_IMAGE_SIDE: u32 = 16384;
+
+/// A pinhole camera.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Camera {
+    /// Position of the pinhole, metres.
+    pub eye: Vec3,
+    /// A point the camera looks at, metres.
+    pub target: Vec3,
+    /// The world direction that appears up in the image (need not be orthogonal to the view).
+    pub up: Vec3,
+    /// Vertical field of view, degrees, in (0, 180).
+    pub fov_y_degrees: f32,
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+}
+
+impl Camera {
+    /// Checks the camera; the error names the field (`camera.<field>`).
+    pub fn validate(&self) -> Result<()> {
+        for (name, v) in [("eye", self.eye), ("target", self.target), ("up", self.up)] {
+            if !v.is_finite() {
+                return Err(Error::parameter(
+                    format!("camera.{name}"),
+                    format!("{v} is not finite"),
+                ));
+            }
+        }
+        let forward = self.target - self.eye;
+        if forward.length_squared() < 1e-12 {
+            return Err(Error::parameter(
+                "camera.target",
+                "the target coincides with the eye",
+            ));
+        }
+        if self.up.length_squared() < 1e-12
+            || forward.normalize().cross(self.up.normalize()).length() < 1e-4
+        {
+            return Err(Error::parameter(
+                "camera.up",
+                format!("{} is zero or parallel to the view direction", self.up),
+            ));
+        }
+        if !(self.fov_y_degrees.is_finite() && self.fov_y_degrees > 0.0 && self.fov_y_degrees < 180.0)
+        {
+            return Err(Error::parameter(
+                "camera.fov",
+                format!("{} is out of range (0, 180) degrees", self.fov_y_degrees),
+            ));
+        }
+        for (name, v) in [("width", self.width), ("height", self.height)] {
+            if v == 0 || v > MAX_IMAGE_SIDE {
+                return Err(Error::parameter(
+                    format!("camera.{name}"),
+                    format!("{v} is out of range 1..={MAX_IMAGE_SIDE} pixels"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Width over height.
+    pub fn aspect(&self) -> f32 {
+        self.width as f32 / self.height as f32
+    }
+
+    /// The unit view direction.
+    pub fn forward(&self) -> Vec3 {
+        (self.target - self.eye).normalize()
+    }
+
+    /// The world-to-camera matrix (camera looks down its `-z`), see [`transform::look_to`].
+    pub fn view(&self) -> Mat4 {
+        transform::look_to(self.eye, self.forward(), self.up)
+    }
+
+    /// The projection with view-space depth range `[near, far]` in metres mapped to NDC
+    /// depth [0, 1], see [`transform::perspective`].
+    pub fn projection(&self, near: f32, far: f32) -> Mat4 {
+        let tan_half = (0.5 * self.fov_y_degrees.to_radians()).tan();
+        transform::perspective(tan_half, self.aspect(), near, far)
+    }
+
+    /// The unit direction of the ray through the centre of pixel `(i, j)`.
+    pub fn ray_direction(&self, i: u32, j: u32) -> Vec3 {
+        let tan_half = (0.5 * self.fov_y_degrees.to_radians()).tan();
+        let x = (2.0 * (i as f32 + 0.5) / self.width as f32 - 1.0) * tan_half * self.aspect();
+        let y = (1.0 - 2.0 * (j as f32 + 0.5) / self.height as f32) * tan_half;
+        let w = self.forward();
+        let u = w.cross(self.up).normalize();
+        let v = u.cross(w);
+        (w + x * u + y * v).normalize()
+    }
+}

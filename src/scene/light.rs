@@ -1,0 +1,153 @@
+//! Light sources: a closed set of types.
+//!
+//! * [`SpotLight`]: a point emitter of radiant intensity `I` [W/sr] inside a cone, with a
+//!   falloff from the beam angle to the cutoff angle.
+//! * [`DirectionalLight`]: a distant emitter of irradiance `E` [W/m^2] (measured on a plane
+//!   perpendicular to its direction).
+
+use glam::Vec3;
+
+use crate::error::{Error, Result};
+
+/// A spot light.
+///
+/// Its radiant intensity toward a direction at angle `theta` from its axis is
+/// `intensity * falloff(theta)`, with the falloff linear in angle:
+///
+/// ```text
+/// falloff(theta) = 1                                       theta <= beam
+///                = (cutoff - theta) / (cutoff - beam)      beam < theta < cutoff
+///                = 0                                       theta >= cutoff
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpotLight {
+    /// Position, metres.
+    pub position: Vec3,
+    /// Unit direction of the cone's axis.
+    pub direction: Vec3,
+    /// Radiant intensity on the axis, W/sr, linear RGB.
+    pub intensity: Vec3,
+    /// Half-angle of the fully lit beam, radians, in [0, cutoff].
+    pub beam_angle: f32,
+    /// Half-angle where the intensity reaches zero, radians, in (0, 89 degrees]. The RSM's
+    /// square map has this half-angle, so that it covers the whole cone.
+    pub cutoff_angle: f32,
+}
+
+impl SpotLight {
+    /// The falloff factor in [0, 1] for a direction at angle `theta` (radians) from the axis.
+    pub fn falloff(&self, theta: f32) -> f32 {
+        if theta <= self.beam_angle {
+            1.0
+        } else if theta >= self.cutoff_angle {
+            0.0
+        } else {
+            (self.cutoff_angle - theta) / (self.cutoff_angle - self.beam_angle)
+        }
+    }
+
+    /// The radiant intensity [W/sr] toward the unit direction `w` (from the light).
+    pub fn intensity_towards(&self, w: Vec3) -> Vec3 {
+        let theta = w.dot(self.direction).clamp(-1.0, 1.0).acos();
+        self.intensity * self.falloff(theta)
+    }
+}
+
+/// The square region of a directional light's map, on a plane perpendicular to the light.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MapRegion {
+    /// The region's centre, metres (any point on the line through the centre).
+    pub center: Vec3,
+    /// The side of the square, metres.
+    pub size: f32,
+}
+
+/// A directional light.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DirectionalLight {
+    /// Unit direction in which the light travels.
+    pub direction: Vec3,
+    /// Irradiance on a plane perpendicular to `direction`, W/m^2, linear RGB.
+    pub irradiance: Vec3,
+    /// The region its map covers; `None` fits the map to the scene's bounds (the smallest
+    /// square, perpendicular to the light, that holds the bounding box's projection).
+    pub region: Option<MapRegion>,
+}
+
+/// A light source.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Light {
+    /// A spot light.
+    Spot(SpotLight),
+    /// A directional light.
+    Directional(DirectionalLight),
+}
+
+impl Light {
+    /// The light's kind as written in scene files.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Light::Spot(_) => "spot",
+            Light::Directional(_) => "directional",
+        }
+    }
+
+    /// Checks the light's values; `field` is the scene-file prefix used in messages
+    /// (for example `light[0]`).
+    pub fn validate(&self, field: &str) -> Result<()> {
+        let bad = |name: &str, msg: String| Err(Error::parameter(format!("{field}.{name}"), msg));
+        let check_rgb = |name: &str, v: Vec3| -> Result<()> {
+            if !v.is_finite() || v.min_element() < 0.0 {
+                return bad(name, format!("{v} must be finite and non-negative"));
+            }
+            Ok(())
+        };
+        match self {
+            Light::Spot(s) => {
+                if !s.position.is_finite() {
+                    return bad("position", format!("{} is not finite", s.position));
+                }
+                if !s.direction.is_finite() || (s.direction.length() - 1.0).abs() > 1e-3 {
+                    return bad("direction", format!("{} is not a unit vector", s.direction));
+                }
+                check_rgb("intensity", s.intensity)?;
+                let max = 89f32.to_radians();
+                if !(s.cutoff_angle.is_finite() && s.cutoff_angle > 0.0 && s.cutoff_angle <= max)
+                {
+                    return bad(
+                        "cutoff_angle",
+                        format!("{} degrees is out of range (0, 89]", s.cutoff_angle.to_degrees()),
+                    );
+                }
+                if !(s.beam_angle.is_finite()
+                    && s.beam_angle >= 0.0
+                    && s.beam_angle <= s.cutoff_angle)
+                {
+                    return bad(
+                        "beam_angle",
+                        format!(
+                            "{} degrees must lie in [0, cutoff_angle = {}]",
+                            s.beam_angle.to_degrees(),
+                            s.cutoff_angle.to_degrees()
+                        ),
+                    );
+                }
+            }
+            Light::Directional(d) => {
+                if !d.direction.is_finite() || (d.direction.length() - 1.0).abs() > 1e-3 {
+                    return bad("direction", format!("{} is not a unit vector", d.direction));
+                }
+                check_rgb("irradiance", d.irradiance)?;
+                if let Some(r) = &d.region {
+                    if !r.center.is_finite() {
+                        return bad("region.center", format!("{} is not finite", r.center));
+                    }
+                    if !(r.size.is_finite() && r.size > 0.0) {
+                        return bad("region.size", format!("{} must be positive", r.size));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,238 @@
+//! The parameters of each stage of the pipeline, with their units and defaults.
+//!
+//! A scene file sets them (see `scene::file`), and command-line options override the file.
+//! [`Settings::validate`] refuses values that cannot work before any work starts.
+
+use crate::error::{Error, Result};
+
+/// The largest RSM side accepted, in texels. Larger maps would need more than about 4 GiB.
+pub const MAX_RSM_SIZE: u32 = 8192;
+/// The largest number of gather samples per pixel accepted.
+pub const MAX_SAMPLES: u32 = 1 << 20;
+
+/// How the gather turns RSM texels into indirect irradiance at a receiver.
+///
+/// All estimators are normalised so that a constant field of texels inside the sampling
+/// disc is reproduced exactly: their weights sum to the disc's area in texels,
+/// `pi (r_max N)^2`, where `N` is the RSM side.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Estimator {
+    /// The paper's estimator: weights proportional to `xi1^2`. Biased (the polar pattern's
+    /// density falls as `1/r`, not `1/r^2`), kept because GPU implementations ship it.
+    Paper,
+    /// Weights proportional to `xi1`: each sample stands for its share of the disc's area.
+    /// Its expectation over seeds is [`Estimator::ExhaustiveDisc`].
+    Unbiased,
+    /// Every texel overlapping the disc, weighted by the exact area of its overlap with the
+    /// disc: the sampled estimators' expectation (`Dr` in DESIGN.md).
+    ExhaustiveDisc,
+    /// Every texel of the map, weight one: the converged RSM (`D` in DESIGN.md).
+    ExhaustiveMap,
+}
+
+impl Estimator {
+    /// Every estimator, in documentation order.
+    pub const ALL: [Estimator; 4] = [
+        Estimator::Paper,
+        Estimator::Unbiased,
+        Estimator::ExhaustiveDisc,
+        Estimator::ExhaustiveMap,
+    ];
+
+    /// The name used in scene files, on the command line and in outputs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Estimator::Paper => "paper",
+            Estimator::Unbiased => "unbiased",
+            Estimator::ExhaustiveDisc => "exhaustive-disc",
+            Estimator::ExhaustiveMap => "exhaustive-map",
+        }
+    }
+
+    /// Parses a name as written by [`Estimator::name`]; `exhaustive` is accepted for
+    /// `exhaustive-map`.
+    pub fn from_name(name: &str) -> Option<Estimator> {
+        match name {
+            "exhaustive" => Some(Estimator::ExhaustiveMap),
+            _ => Estimator::ALL.into_iter().find(|e| e.name() == name),
+        }
+    }
+
+    /// Whether this estimator uses the random sample pattern.
+    pub fn is_sampled(self) -> bool {
+        matches!(self, Estimator::Paper | Estimator::Unbiased)
+    }
+}
+
+impl std::fmt::Display for Estimator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The guard against the `1/|x - x_p|^2` singularity where a receiver meets a texel.
+///
+/// Whatever the guard, a texel at exactly the receiver's position contributes nothing
+/// (both cosine factors of the formula are zero there; the guard only decides what
+/// happens near it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SingularityGuard {
+    /// No guard: the formula of DESIGN.md as written. Default.
+    None,
+    /// The squared distance in the denominator is clamped from below:
+    /// `|x - x_p|^4` becomes `max(|x - x_p|^2, d_min^2)^2`, with `d_min` in metres.
+    MinDistance(f32),
+}
+
+impl SingularityGuard {
+    /// The name used in outputs (`none` or `min-distance`).
+    pub fn name(self) -> &'static str {
+        match self {
+            SingularityGuard::None => "none",
+            SingularityGuard::MinDistance(_) => "min-distance",
+        }
+    }
+
+    /// The minimum distance in metres (0 for [`SingularityGuard::None`]).
+    pub fn min_distance(self) -> f32 {
+        match self {
+            SingularityGuard::None => 0.0,
+            SingularityGuard::MinDistance(d) => d,
+        }
+    }
+}
+
+/// Parameters of the RSM pass (pass 1).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RsmSettings {
+    /// Side of the square RSM in texels. Default 256. Range 1..=[`MAX_RSM_SIZE`].
+    pub size: u32,
+}
+
+impl Default for RsmSettings {
+    fn default() -> Self {
+        RsmSettings { size: 256 }
+    }
+}
+
+/// Parameters of the gather pass (pass 2).
+#[derive(Clone, Debug, PartialEq)]
+pub struct GatherSettings {
+    /// Samples per receiver for the sampled estimators. Default 400 (the paper's).
+    /// Range 1..=[`MAX_SAMPLES`].
+    pub samples: u32,
+    /// Radius of the sampling disc as a fraction of the map's side (texture coordinates).
+    /// Default 0.1. Range (0, 2].
+    pub r_max: f32,
+    /// The estimator. Default [`Estimator::Unbiased`].
+    pub estimator: Estimator,
+    /// Seed of the sample pattern. Default 0. The pattern is a pure function of it.
+    pub seed: u64,
+    /// The singularity guard. Default [`SingularityGuard::None`].
+    pub guard: SingularityGuard,
+}
+
+impl Default for GatherSettings {
+    fn default() -> Self {
+        GatherSettings {
+            samples: 400,
+            r_max: 0.1,
+            estimator: Estimator::Unbiased,
+            seed: 0,
+            guard: SingularityGuard::None,
+        }
+    }
+}
+
+/// Parameters of the shadow-mapped direct light.
+///
+/// A receiver at light-space depth `z` is lit by a shadow-map texel of depth `z_p` when
+/// `z <= z_p + bias`, with `bias = (constant_bias + slope_bias * tan(theta)) * w`, where
+/// `theta` is the angle between the receiver's normal and the direction to the light and
+/// `w` the world-space width of one texel at the receiver (`tan(theta)` is capped at 10).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShadowSettings {
+    /// Constant part of the depth bias, in texel widths. Default 1.0.
+    pub constant_bias: f32,
+    /// Slope-scaled part of the depth bias, in texel widths per unit of `tan(theta)`.
+    /// Default 1.0.
+    pub slope_bias: f32,
+    /// Percentage-closer filtering radius in texels: the visibility is the mean over the
+    /// `(2 r + 1)^2` texels around the receiver's. Default 0 (a single lookup).
+    pub pcf_radius: u32,
+}
+
+impl Default for ShadowSettings {
+    fn default() -> Self {
+        ShadowSettings {
+            constant_bias: 1.0,
+            slope_bias: 1.0,
+            pcf_radius: 0,
+        }
+    }
+}
+
+/// All pipeline parameters that are not part of the scene's geometry, camera or lights.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Settings {
+    /// The RSM pass.
+    pub rsm: RsmSettings,
+    /// The gather pass.
+    pub gather: GatherSettings,
+    /// The shadow-mapped direct light.
+    pub shadow: ShadowSettings,
+}
+
+impl Settings {
+    /// Checks every parameter's range; the error names the field.
+    pub fn validate(&self) -> Result<()> {
+        let size = self.rsm.size;
+        if size == 0 || size > MAX_RSM_SIZE {
+            let bytes = u64::from(size) * u64::from(size) * crate::rsm::BYTES_PER_TEXEL;
+            return Err(Error::parameter(
+                "rsm.size",
+                format!(
+                    "{size} is out of range 1..={MAX_RSM_SIZE} (a {size}x{size} RSM would need {:.1} GiB)",
+                    bytes as f64 / (1u64 << 30) as f64
+                ),
+            ));
+        }
+        let g = &self.gather;
+        if g.samples == 0 || g.samples > MAX_SAMPLES {
+            return Err(Error::parameter(
+                "gather.samples",
+                format!("{} is out of range 1..={MAX_SAMPLES}", g.samples),
+            ));
+        }
+        if !(g.r_max.is_finite() && g.r_max > 0.0 && g.r_max <= 2.0) {
+            return Err(Error::parameter(
+                "gather.r_max",
+                format!("{} is out of range (0, 2] (a fraction of the map's side)", g.r_max),
+            ));
+        }
+        if let SingularityGuard::MinDistance(d) = g.guard
+            && !(d.is_finite() && d > 0.0)
+        {
+            return Err(Error::parameter(
+                "gather.min_distance",
+                format!("{d} must be a positive, finite distance in metres"),
+            ));
+        }
+        let s = &self.shadow;
+        for (name, v) in [
+            ("shadow.constant_bias", s.constant_bias),
+            ("shadow.slope_bias", s.slope_bias),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::parameter(name, format!("{v} must be finite and >= 0")));
+            }
+        }
+        if s.pcf_radius > 16 {
+            return Err(Error::parameter(
+                "shadow.pcf_radius",
+                format!("{} is out of range 0..=16", s.pcf_radius),
+            ));
+        }
+        Ok(())
+    }
+}
