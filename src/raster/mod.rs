@@ -1,10 +1,63 @@
 //! The software rasterizer: the camera's G-buffer and the light's RSM are both made here.
 //!
-//! INTERFACE (implementation pending): see the helper's task.
+//! [`rasterize`] turns triangles and a view-projection matrix into a [`SurfaceBuffer`]: per
+//! pixel, the nearest surface seen through the pixel centre. The algorithm, in the order it
+//! runs:
+//!
+//! 1. **Setup** (parallel over fixed chunks of triangles). Each vertex goes to clip space,
+//!    `clip = view_projection * (p, 1)` (`f32`, then exact conversion to `f64`); triangles with
+//!    a non-finite coordinate are skipped. The visible volume is `-w <= x, y <= w`,
+//!    `0 <= z <= w` (see [`crate::scene::transform`]).
+//! 2. **Clipping** ([`clip`]): Sutherland–Hodgman in homogeneous coordinates against the
+//!    near plane `z >= 0` (so triangles crossing it are cut, not dropped), the far plane
+//!    `z <= w`, and a guard band `|x|, |y| <= g w` (`g >= 2`) in place of the screen's side
+//!    planes: the screen edge is handled by clamping bounding boxes, and clipping is needed
+//!    only to keep the fixed-point coordinates in range. This works alike for perspective
+//!    (`w` = view depth) and orthographic (`w = 1`) matrices. A clipped polygon is drawn as
+//!    a fan of triangles.
+//! 3. **Snapping**: screen coordinates (pixels, `y` down, pixel `(i, j)` centred at
+//!    `(i + 0.5, j + 0.5)`, i.e. NDC `x = 2 (i + 0.5) / W - 1`, `y = 1 - 2 (j + 0.5) / H`)
+//!    are rounded to 1/256 pixel ([`SUBPIXEL_BITS`] = 8) and held as integers. Triangles of
+//!    zero snapped area are dropped; both windings are drawn (surfaces are two-sided).
+//! 4. **Binning and scan** (parallel over bands of [`BAND_ROWS`] rows). Coverage is decided
+//!    by three edge functions evaluated *exactly* in `i64` at pixel centres, stepped
+//!    incrementally along each row, with the **top-left fill rule** of the `y`-down grid: a
+//!    centre exactly on an edge belongs to the triangle when the edge is a top edge
+//!    (horizontal, interior below) or a left edge; two triangles sharing an edge therefore
+//!    cover each centre on it exactly once, and a closed mesh has no cracks or double hits.
+//!    The guard band bounds snapped coordinates by `2^29`, so edge functions stay below
+//!    `2^61` and cannot overflow.
+//! 5. **Depth test**: NDC depth `z/w` is affine in screen space; it is interpolated from the
+//!    snapped vertices (plane set up in `f64`, evaluated per pixel in `f32` relative to the
+//!    triangle's own reference pixel, never accumulated across bands). The nearest wins; on
+//!    an exact tie, the smaller triangle index. Depth and index are packed into one `u64`
+//!    key (depth bits high, index low) and the minimum key is kept, so the result does not
+//!    depend on the order in which triangles arrive, nor on the number of threads.
+//! 6. **Attributes** (per covered pixel, once, after the depth test): the
+//!    perspective-correct barycentric coordinates `b` of the pixel centre on the *original*
+//!    (unclipped) triangle are computed in `f64` in closed form: with `M` the 3x3 matrix of
+//!    the vertices' clip `(x, y, w)` as columns and `q = (ndc_x, ndc_y, 1)` the pixel
+//!    centre, `b = adj(M) q / (1 . adj(M) q)`. This is exactly the classic interpolation of
+//!    `b/w` and `1/w` in screen space (Olano and Greer 1997), and also holds where vertices
+//!    lie behind the viewer, so the clipper's new vertices need no attributes. World
+//!    position and shading normal are `sum b_k p_k` and `normalize(sum b_k n_k)`; the stored
+//!    position is thus the intersection of the pixel-centre ray with the triangle's plane,
+//!    to `f64` precision before the final rounding to `f32`. The normal is then turned to
+//!    face the viewpoint ([`Triangle::facing_normal`]).
+//!
+//! Nothing here panics on any input: non-finite or huge coordinates are skipped or clipped,
+//! bounding boxes are clamped to the image, an out-of-range material index gives zero
+//! albedo, and images with a side above [`MAX_SIDE`] are returned empty.
 
-use glam::{Mat4, Vec3};
+mod clip;
+mod setup;
+
+use glam::{DMat4, DVec3, DVec4, Mat4, Vec3};
+use rayon::prelude::*;
 
 use crate::scene::{Material, Triangle};
+pub use setup::{BAND_ROWS, MAX_SIDE, SUBPIXEL_BITS};
+use setup::{Bins, Viewport, bin_triangles, scan};
 
 /// Marks a pixel that no triangle covers in [`SurfaceBuffer::triangle`].
 pub const NO_TRIANGLE: u32 = u32::MAX;
@@ -37,7 +90,34 @@ pub struct SurfaceBuffer {
     pub albedo: Vec<Vec3>,
 }
 
+impl SurfaceBuffer {
+    /// A `width` x `height` buffer with every pixel empty.
+    pub fn empty(width: u32, height: u32) -> Self {
+        let n = width as usize * height as usize;
+        SurfaceBuffer {
+            width,
+            height,
+            triangle: vec![NO_TRIANGLE; n],
+            ndc_depth: vec![1.0; n],
+            position: vec![Vec3::ZERO; n],
+            normal: vec![Vec3::ZERO; n],
+            albedo: vec![Vec3::ZERO; n],
+        }
+    }
+
+    /// The row-major index of pixel `(i, j)` (`j = 0` at the top).
+    pub fn index(&self, i: u32, j: u32) -> usize {
+        j as usize * self.width as usize + i as usize
+    }
+}
+
 /// Rasterizes `triangles` seen through `view_projection` into a `width` x `height` buffer.
+///
+/// `view_projection` maps world points to clip space as in [`crate::scene::transform`];
+/// `viewpoint` orients the normals (it should be the eye of a perspective matrix, or the
+/// view direction of an orthographic one). `materials` is indexed by
+/// [`Triangle::material`]. See the module documentation for the exact rules (clipping,
+/// fill rule, depth ties). The output is bit-identical for any number of threads.
 pub fn rasterize(
     triangles: &[Triangle],
     materials: &[Material],
@@ -46,15 +126,185 @@ pub fn rasterize(
     width: u32,
     height: u32,
 ) -> SurfaceBuffer {
-    let _ = (triangles, materials, view_projection, viewpoint);
-    let n = width as usize * height as usize;
-    SurfaceBuffer {
+    let mut out = SurfaceBuffer::empty(width, height);
+    let Some(viewport) = Viewport::new(width, height) else {
+        return out;
+    };
+    let bins = bin_triangles(triangles, view_projection, viewport);
+    let resolver = Resolver {
+        triangles,
+        materials,
+        view_projection: view_projection.as_dmat4(),
+        viewpoint,
         width,
         height,
-        triangle: vec![NO_TRIANGLE; n],
-        ndc_depth: vec![1.0; n],
-        position: vec![Vec3::ZERO; n],
-        normal: vec![Vec3::ZERO; n],
-        albedo: vec![Vec3::ZERO; n],
+    };
+    let band = BAND_ROWS as usize * width as usize;
+    let SurfaceBuffer {
+        triangle,
+        ndc_depth,
+        position,
+        normal,
+        albedo,
+        ..
+    } = &mut out;
+    triangle
+        .par_chunks_mut(band)
+        .zip(ndc_depth.par_chunks_mut(band))
+        .zip(position.par_chunks_mut(band))
+        .zip(normal.par_chunks_mut(band))
+        .zip(albedo.par_chunks_mut(band))
+        .enumerate()
+        .for_each(|(b, ((((triangle, depth), position), normal), albedo))| {
+            let keys = depth_test(&bins, b, viewport);
+            let first_row = b as u32 * BAND_ROWS;
+            let mut cache = None;
+            for (o, &key) in keys.iter().enumerate() {
+                if key == u64::MAX {
+                    continue;
+                }
+                let index = key as u32;
+                let i = (o % width as usize) as u32;
+                let j = first_row + (o / width as usize) as u32;
+                let surface = resolver.resolve(index, i, j, &mut cache);
+                triangle[o] = index;
+                depth[o] = f32::from_bits((key >> 32) as u32);
+                position[o] = surface.position;
+                normal[o] = surface.normal;
+                albedo[o] = surface.albedo;
+            }
+        });
+    out
+}
+
+/// Counts, per pixel (row-major, `j = 0` at the top), the fragments every triangle produces,
+/// with no depth test: the raw coverage of the fill rule, after clipping. A closed or
+/// screen-covering mesh gives exactly 1 everywhere. For tests and diagnostics.
+pub fn coverage_count(
+    triangles: &[Triangle],
+    view_projection: Mat4,
+    width: u32,
+    height: u32,
+) -> Vec<u32> {
+    let mut count = vec![0u32; width as usize * height as usize];
+    let Some(viewport) = Viewport::new(width, height) else {
+        return count;
+    };
+    let bins = bin_triangles(triangles, view_projection, viewport);
+    count
+        .par_chunks_mut(BAND_ROWS as usize * width as usize)
+        .enumerate()
+        .for_each(|(b, count)| {
+            let rows = band_rows(b, viewport);
+            for t in bins.band(b) {
+                scan(t, rows.clone(), width, |o, _| count[o] += 1);
+            }
+        });
+    count
+}
+
+/// The rows of band `b`.
+fn band_rows(b: usize, viewport: Viewport) -> std::ops::Range<u32> {
+    let start = b as u32 * BAND_ROWS;
+    start..(start + BAND_ROWS).min(viewport.height())
+}
+
+/// The depth-test result of band `b`: per pixel, the minimum `(depth bits << 32) | index`
+/// key over all fragments, or `u64::MAX` where none.
+fn depth_test(bins: &Bins, b: usize, viewport: Viewport) -> Vec<u64> {
+    let rows = band_rows(b, viewport);
+    let width = viewport.width();
+    let mut keys = vec![u64::MAX; (rows.end - rows.start) as usize * width as usize];
+    for t in bins.band(b) {
+        let index = t.index as u64;
+        scan(t, rows.clone(), width, |o, z| {
+            // z is in [0, 1] and not -0, so its bits order like its value.
+            let key = (z.to_bits() as u64) << 32 | index;
+            if let Some(k) = keys.get_mut(o)
+                && key < *k
+            {
+                *k = key;
+            }
+        });
+    }
+    keys
+}
+
+/// The attributes of the visible surface at one pixel.
+struct Surface {
+    position: Vec3,
+    normal: Vec3,
+    albedo: Vec3,
+}
+
+/// Per-triangle data reused while consecutive pixels see the same triangle.
+struct Cached {
+    index: u32,
+    /// Rows of `adj(M)`: `b_k` is proportional to `rows[k] . q`.
+    rows: [DVec3; 3],
+}
+
+/// Computes the perspective-correct attributes of the visible triangle at a pixel centre.
+struct Resolver<'a> {
+    triangles: &'a [Triangle],
+    materials: &'a [Material],
+    view_projection: DMat4,
+    viewpoint: Viewpoint,
+    width: u32,
+    height: u32,
+}
+
+impl Resolver<'_> {
+    /// The surface of triangle `index` seen through the centre of pixel `(i, j)`.
+    fn resolve(&self, index: u32, i: u32, j: u32, cache: &mut Option<Cached>) -> Surface {
+        let tri = &self.triangles[index as usize];
+        let rows = match cache {
+            Some(c) if c.index == index => c.rows,
+            _ => {
+                let c = tri.positions.map(|p| {
+                    let v = self.view_projection * DVec4::from((p.as_dvec3(), 1.0));
+                    DVec3::new(v.x, v.y, v.w)
+                });
+                let rows = [c[1].cross(c[2]), c[2].cross(c[0]), c[0].cross(c[1])];
+                *cache = Some(Cached { index, rows });
+                rows
+            }
+        };
+        let q = DVec3::new(
+            2.0 * (i as f64 + 0.5) / self.width as f64 - 1.0,
+            1.0 - 2.0 * (j as f64 + 0.5) / self.height as f64,
+            1.0,
+        );
+        let b = DVec3::new(rows[0].dot(q), rows[1].dot(q), rows[2].dot(q));
+        let sum = b.x + b.y + b.z;
+        let b = if sum != 0.0 && (b / sum).is_finite() {
+            b / sum
+        } else {
+            // The triangle's plane contains the eye: it is seen edge-on.
+            DVec3::splat(1.0 / 3.0)
+        };
+        let [p0, p1, p2] = tri.positions.map(|p| p.as_dvec3());
+        let [n0, n1, n2] = tri.normals.map(|n| n.as_dvec3());
+        let position = (p0 * b.x + p1 * b.y + p2 * b.z).as_vec3();
+        let shading = (n0 * b.x + n1 * b.y + n2 * b.z).normalize_or_zero().as_vec3();
+        let shading = if shading == Vec3::ZERO {
+            tri.geometric_normal()
+        } else {
+            shading
+        };
+        let towards = match self.viewpoint {
+            Viewpoint::Point(eye) => eye - position,
+            Viewpoint::Direction(d) => -d,
+        };
+        let (_, normal) = tri.facing_normal(shading, towards);
+        let albedo = self
+            .materials
+            .get(tri.material as usize)
+            .map_or(Vec3::ZERO, |m| m.albedo);
+        Surface {
+            position,
+            normal,
+            albedo,
+        }
     }
 }

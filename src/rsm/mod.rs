@@ -1,4 +1,120 @@
-//! The reflective shadow map (pending).
+//! Pass 1: the reflective shadow map.
+//!
+//! The scene is rasterized from the light ([`crate::raster::rasterize`]) into a square map
+//! of `N x N` texels. Every texel `p` that sees a surface stores its world position `x_p`,
+//! its unit normal `n_p` (facing the light), its linear depth along the light's axis, and
+//! its *reflected flux* (DESIGN.md):
+//!
+//! * spot light: `Phi_p = rho(x_p) * I(w_p) * dOmega_p`, where `w_p` is the direction
+//!   through the texel's centre and `dOmega_p` the texel's exact solid angle
+//!   ([`frame::rectangle_solid_angle`]; it falls off roughly as `cos^3` of the angle to the
+//!   axis, so it is not constant over the map);
+//! * directional light: `Phi_p = rho(x_p) * E * A_p`, `A_p` the texel's area perpendicular
+//!   to the light.
+//!
+//! The texel's own area and orientation never enter: storing flux is the paper's key
+//! choice. Empty texels have zero flux, zero normal and infinite depth.
 
-/// Bytes one RSM texel occupies while rendering (all planes together), for memory checks.
-pub const BYTES_PER_TEXEL: u64 = 64;
+pub mod frame;
+pub mod shadow;
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use crate::raster::{self, NO_TRIANGLE, Viewpoint};
+use crate::scene::{Light, Scene};
+
+pub use frame::{LightFrame, MapKind};
+
+/// Bytes one RSM texel occupies while rendering (all planes together, including the
+/// rasterizer's buffer), used to refuse absurd sizes before allocating.
+pub const BYTES_PER_TEXEL: u64 = 96;
+
+/// A reflective shadow map: plain per-texel planes, row-major, row 0 at the top.
+#[derive(Clone, Debug)]
+pub struct Rsm {
+    /// The map's geometry (projection, texel solid angles).
+    pub frame: LightFrame,
+    /// World position `x_p` of the surface each texel sees, metres (zero where empty).
+    pub position: Vec<Vec3>,
+    /// Unit normal `n_p`, facing the light (zero where empty).
+    pub normal: Vec<Vec3>,
+    /// Reflected flux `Phi_p`, watts, linear RGB (zero where empty).
+    pub flux: Vec<Vec3>,
+    /// Linear depth along the light's axis, metres (`+inf` where empty).
+    pub depth: Vec<f32>,
+    /// Diffuse albedo `rho(x_p)` (zero where empty).
+    pub albedo: Vec<Vec3>,
+    /// Index of the triangle each texel sees, or [`NO_TRIANGLE`].
+    pub triangle: Vec<u32>,
+}
+
+impl Rsm {
+    /// Renders the RSM of `light` over `scene` at `size x size` texels.
+    pub fn render(scene: &Scene, light: &Light, size: u32) -> Rsm {
+        let frame = LightFrame::new(light, scene.bounds(), size);
+        let viewpoint = match light {
+            Light::Spot(s) => Viewpoint::Point(s.position),
+            Light::Directional(d) => Viewpoint::Direction(d.direction),
+        };
+        let buffer = raster::rasterize(
+            &scene.triangles,
+            &scene.materials,
+            frame.view_projection,
+            viewpoint,
+            size,
+            size,
+        );
+        let n = size as usize;
+        let flux: Vec<Vec3> = (0..n * n)
+            .into_par_iter()
+            .map(|k| {
+                if buffer.triangle[k] == NO_TRIANGLE {
+                    return Vec3::ZERO;
+                }
+                let (i, j) = ((k % n) as u32, (k / n) as u32);
+                buffer.albedo[k] * incident_flux(&frame, light, i, j)
+            })
+            .collect();
+        let depth = (0..n * n)
+            .map(|k| {
+                if buffer.triangle[k] == NO_TRIANGLE {
+                    f32::INFINITY
+                } else {
+                    frame.depth(buffer.position[k])
+                }
+            })
+            .collect();
+        Rsm {
+            frame,
+            position: buffer.position,
+            normal: buffer.normal,
+            flux,
+            depth,
+            albedo: buffer.albedo,
+            triangle: buffer.triangle,
+        }
+    }
+
+    /// The map's side `N` in texels.
+    pub fn size(&self) -> u32 {
+        self.frame.size
+    }
+
+    /// The number of texels that see a surface.
+    pub fn covered_texels(&self) -> usize {
+        self.triangle.iter().filter(|&&t| t != NO_TRIANGLE).count()
+    }
+}
+
+/// The radiant flux [W] the light sends through texel `(i, j)` of its map, before
+/// reflection: `I(w_p) dOmega_p` for a spot, `E A_p` for a directional light.
+pub fn incident_flux(frame: &LightFrame, light: &Light, i: u32, j: u32) -> Vec3 {
+    match light {
+        Light::Spot(spot) => {
+            let w = frame.texel_direction(i, j);
+            spot.intensity_towards(w) * frame.texel_solid_angle(i, j) as f32
+        }
+        Light::Directional(dir) => dir.irradiance * frame.texel_area() as f32,
+    }
+}

@@ -30,6 +30,15 @@ pub struct Camera {
 }
 
 impl Camera {
+    /// Default of [`Camera::up`] (scene-file key `camera.up`): world `+y`.
+    pub const DEFAULT_UP: Vec3 = Vec3::Y;
+    /// Default of [`Camera::fov_y_degrees`] (scene-file key `camera.fov`), degrees.
+    pub const DEFAULT_FOV_Y_DEGREES: f32 = 45.0;
+    /// Default of [`Camera::width`] (scene-file key `camera.width`), pixels.
+    pub const DEFAULT_WIDTH: u32 = 640;
+    /// Default of [`Camera::height`] (scene-file key `camera.height`), pixels.
+    pub const DEFAULT_HEIGHT: u32 = 480;
+
     /// Checks the camera; the error names the field (`camera.<field>`).
     pub fn validate(&self) -> Result<()> {
         for (name, v) in [("eye", self.eye), ("target", self.target), ("up", self.up)] {
@@ -55,7 +64,9 @@ impl Camera {
                 format!("{} is zero or parallel to the view direction", self.up),
             ));
         }
-        if !(self.fov_y_degrees.is_finite() && self.fov_y_degrees > 0.0 && self.fov_y_degrees < 180.0)
+        if !(self.fov_y_degrees.is_finite()
+            && self.fov_y_degrees > 0.0
+            && self.fov_y_degrees < 180.0)
         {
             return Err(Error::parameter(
                 "camera.fov",

@@ -1,1 +1,445 @@
-//! The scene file (pending).
+//! The scene file: a TOML document naming the meshes, the camera, the lights and the
+//! pipeline's parameters.
+//!
+//! [`load_scene`] reads one from disk; [`builtin_cornell`] returns the Cornell box that is
+//! embedded in the program (`scenes/cornell/`), so that `rsm` works from any directory.
+//!
+//! # Format
+//!
+//! Every table and key is listed below; any other key is an error naming it, as is a
+//! duplicate key, a value of the wrong type, a negative or too large integer, or a value
+//! out of range. Lengths are metres, angles degrees, colours linear RGB. Defaults are those
+//! of [`Camera`]'s `DEFAULT_*` constants, [`SpotLight`]'s `DEFAULT_*` constants and
+//! [`Settings::default`].
+//!
+//! ```toml
+//! [camera]                 # required
+//! eye = [0.278, 0.273, -0.8]   # position of the pinhole, metres; required
+//! target = [0.278, 0.273, 0.0] # a point looked at, metres; required, not at `eye`
+//! up = [0, 1, 0]           # the world direction that appears up; default [0, 1, 0];
+//!                          # not parallel to the view direction
+//! fov = 39.3               # vertical field of view, degrees, in (0, 180); default 45
+//! width = 640              # image width, pixels, 1..=16384; default 640
+//! height = 480             # image height, pixels, 1..=16384; default 480
+//!
+//! [[mesh]]                 # one or more
+//! file = "cornell.obj"     # an OBJ file (see `scene::mesh`), relative to the scene file
+//!
+//! [[light]]                # one or more; `type` is "spot" or "directional"
+//! type = "spot"
+//! position = [0.278, 0.538, 0.28]  # metres
+//! direction = [0, -1, 0]   # the cone's axis (normalised on load; non-zero) ...
+//! # target = [x, y, z]     # ... or a point on the axis, metres: exactly one of the two
+//! intensity = [1.2, 1.2, 1.2]      # radiant intensity on the axis, W/sr, >= 0
+//! beam_angle = 30.0        # half-angle of the fully lit beam, degrees,
+//!                          # in [0, cutoff_angle]; default 30
+//! cutoff_angle = 45.0      # half-angle where the intensity reaches 0, degrees,
+//!                          # in (0, 89]; default 45
+//!
+//! [[light]]
+//! type = "directional"
+//! direction = [0, -1, 0]   # the direction the light travels (normalised on load)
+//! irradiance = [1, 1, 1]   # on a plane perpendicular to `direction`, W/m^2, >= 0
+//! region = { center = [0.28, 0.27, 0.28], size = 1.0 }
+//!                          # optional: the square its map covers, centre and side in
+//!                          # metres (side > 0); default: fitted to the scene's bounds
+//!
+//! [rsm]                    # optional
+//! size = 256               # side of the RSM, texels, 1..=8192; default 256
+//!
+//! [gather]                 # optional
+//! samples = 400            # samples per receiver, 1..=1048576; default 400
+//! r_max = 0.1              # radius of the sampling disc, fraction of the map's side,
+//!                          # in (0, 2]; default 0.1
+//! estimator = "unbiased"   # paper | unbiased | exhaustive-disc | exhaustive-map
+//!                          # (exhaustive = exhaustive-map); default unbiased
+//! seed = 0                 # seed of the sample pattern, 0..=2^63-1; default 0
+//! min_distance = 0.01      # optional: the singularity guard's minimum distance, metres,
+//!                          # > 0; absent = no guard (the default)
+//!
+//! [shadow]                 # optional
+//! constant_bias = 1.0      # depth bias, texel widths, >= 0; default 1
+//! slope_bias = 1.0         # slope-scaled depth bias, texel widths, >= 0; default 1
+//! pcf_radius = 0           # percentage-closer filter radius, texels, 0..=16; default 0
+//! ```
+//!
+//! The scene must hold at least one non-degenerate triangle. Errors are
+//! [`Error::Scene`] naming the scene file (with the line and column for syntax and type
+//! errors, the field for range errors), or the errors of `scene::mesh` naming the mesh
+//! file and line.
+
+use std::path::Path;
+
+use glam::Vec3;
+use serde::Deserialize;
+
+use crate::error::{Error, Result};
+use crate::scene::mesh::{self, LoadedMesh};
+use crate::scene::{Camera, DirectionalLight, Light, MapRegion, Scene, SpotLight};
+use crate::settings::{Estimator, Settings, SingularityGuard};
+
+/// [`Scene::source`] of the scene returned by [`builtin_cornell`].
+pub const BUILTIN_CORNELL_SOURCE: &str = "<built-in cornell>";
+
+const CORNELL_TOML: &str = include_str!("../../scenes/cornell/scene.toml");
+const CORNELL_OBJ: &str = include_str!("../../scenes/cornell/cornell.obj");
+const CORNELL_MTL: &str = include_str!("../../scenes/cornell/cornell.mtl");
+
+/// Loads a scene file; mesh paths are relative to the scene file's directory.
+///
+/// Errors: [`Error::Read`] when the file cannot be read, [`Error::Scene`] when it is
+/// malformed or a value is out of range, the errors of [`mesh::load_obj`] for its meshes.
+pub fn load_scene(path: &Path) -> Result<Scene> {
+    let text = mesh::read_text(path)?;
+    let dir = path.parent().unwrap_or(Path::new(""));
+    parse_scene(&text, &path.display().to_string(), &|file: &str| {
+        mesh::load_obj(&dir.join(file))
+    })
+}
+
+/// The Cornell box embedded in the program (`scenes/cornell/`): the geometry Cornell
+/// University published, in metres, lit by a spot light under the ceiling.
+/// Its [`Scene::source`] is [`BUILTIN_CORNELL_SOURCE`].
+pub fn builtin_cornell() -> Result<Scene> {
+    parse_scene(CORNELL_TOML, BUILTIN_CORNELL_SOURCE, &|file: &str| {
+        if file != "cornell.obj" {
+            return Err(Error::Scene {
+                file: BUILTIN_CORNELL_SOURCE.to_owned(),
+                message: format!("mesh `{file}` is not part of the built-in scene"),
+            });
+        }
+        mesh::load_obj_text(
+            &format!("{BUILTIN_CORNELL_SOURCE}/cornell.obj"),
+            CORNELL_OBJ,
+            &|lib: &str| {
+                if lib == "cornell.mtl" {
+                    Ok((
+                        format!("{BUILTIN_CORNELL_SOURCE}/cornell.mtl"),
+                        CORNELL_MTL.to_owned(),
+                    ))
+                } else {
+                    Err(Error::Scene {
+                        file: BUILTIN_CORNELL_SOURCE.to_owned(),
+                        message: format!(
+                            "material library `{lib}` is not part of the built-in scene"
+                        ),
+                    })
+                }
+            },
+        )
+    })
+}
+
+// ---------------------------------------------------------------------------------------
+// The document, as serde sees it.
+
+type Vec3Array = [f32; 3];
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SceneDoc {
+    camera: CameraDoc,
+    #[serde(default)]
+    mesh: Vec<MeshDoc>,
+    #[serde(default)]
+    light: Vec<LightDoc>,
+    #[serde(default)]
+    rsm: RsmDoc,
+    #[serde(default)]
+    gather: GatherDoc,
+    #[serde(default)]
+    shadow: ShadowDoc,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraDoc {
+    eye: Vec3Array,
+    target: Vec3Array,
+    up: Option<Vec3Array>,
+    fov: Option<f32>,
+    width: Option<u32>,
+    height: Option<u32>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MeshDoc {
+    file: String,
+}
+
+#[derive(Deserialize)]
+#[serde(tag = "type", deny_unknown_fields)]
+enum LightDoc {
+    #[serde(rename = "spot")]
+    Spot {
+        position: Vec3Array,
+        direction: Option<Vec3Array>,
+        target: Option<Vec3Array>,
+        intensity: Vec3Array,
+        beam_angle: Option<f32>,
+        cutoff_angle: Option<f32>,
+    },
+    #[serde(rename = "directional")]
+    Directional {
+        direction: Vec3Array,
+        irradiance: Vec3Array,
+        region: Option<RegionDoc>,
+    },
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RegionDoc {
+    center: Vec3Array,
+    size: f32,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RsmDoc {
+    size: Option<u32>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct GatherDoc {
+    samples: Option<u32>,
+    r_max: Option<f32>,
+    estimator: Option<toml::Spanned<String>>,
+    seed: Option<u64>,
+    min_distance: Option<f32>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct ShadowDoc {
+    constant_bias: Option<f32>,
+    slope_bias: Option<f32>,
+    pcf_radius: Option<u32>,
+}
+
+// ---------------------------------------------------------------------------------------
+
+/// The 1-based line and column of byte `offset` in `text`.
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = text.get(..offset.min(text.len())).unwrap_or(text);
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+/// Parses a scene document. `source` names it in messages and becomes [`Scene::source`];
+/// `load_mesh` loads the mesh named by a `[[mesh]]` table's `file`.
+pub(crate) fn parse_scene(
+    text: &str,
+    source: &str,
+    load_mesh: &dyn Fn(&str) -> Result<LoadedMesh>,
+) -> Result<Scene> {
+    let scene_error = |message: String| Error::Scene {
+        file: source.to_owned(),
+        message,
+    };
+    // A range error found by a `validate` method: name the file too.
+    let in_file = |e: Error| match e {
+        Error::Parameter { field, message } => scene_error(format!("{field}: {message}")),
+        other => other,
+    };
+
+    let doc: SceneDoc = toml::from_str(text).map_err(|e| {
+        let message = e.message().trim_end().to_owned();
+        match e.span() {
+            Some(span) => {
+                let (line, column) = line_column(text, span.start);
+                // Quote the offending text when it is short and the message does not.
+                let quoted = text
+                    .get(span)
+                    .map(str::trim)
+                    .filter(|t| !t.is_empty() && t.len() <= 40 && !t.contains('\n'))
+                    .filter(|t| !message.contains(t))
+                    .map(|t| format!(" (at `{t}`)"))
+                    .unwrap_or_default();
+                scene_error(format!("line {line}, column {column}{quoted}: {message}"))
+            }
+            None => scene_error(message),
+        }
+    })?;
+
+    let c = doc.camera;
+    let camera = Camera {
+        eye: Vec3::from_array(c.eye),
+        target: Vec3::from_array(c.target),
+        up: c.up.map_or(Camera::DEFAULT_UP, Vec3::from_array),
+        fov_y_degrees: c.fov.unwrap_or(Camera::DEFAULT_FOV_Y_DEGREES),
+        width: c.width.unwrap_or(Camera::DEFAULT_WIDTH),
+        height: c.height.unwrap_or(Camera::DEFAULT_HEIGHT),
+    };
+    camera.validate().map_err(in_file)?;
+
+    if doc.mesh.is_empty() {
+        return Err(scene_error(
+            "no [[mesh]] table: a scene needs at least one mesh".to_owned(),
+        ));
+    }
+    if doc.light.is_empty() {
+        return Err(scene_error(
+            "no [[light]] table: a scene needs at least one light".to_owned(),
+        ));
+    }
+    let mut lights = Vec::with_capacity(doc.light.len());
+    for (i, l) in doc.light.into_iter().enumerate() {
+        let field = format!("light[{i}]");
+        let light = convert_light(l).map_err(|m| scene_error(format!("{field}.{m}")))?;
+        light.validate(&field).map_err(in_file)?;
+        lights.push(light);
+    }
+
+    let mut settings = Settings::default();
+    if let Some(size) = doc.rsm.size {
+        settings.rsm.size = size;
+    }
+    let g = doc.gather;
+    let gather = &mut settings.gather;
+    if let Some(samples) = g.samples {
+        gather.samples = samples;
+    }
+    if let Some(r_max) = g.r_max {
+        gather.r_max = r_max;
+    }
+    if let Some(name) = g.estimator {
+        let (line, column) = line_column(text, name.span().start);
+        gather.estimator = Estimator::from_name(name.get_ref()).ok_or_else(|| {
+            let valid: Vec<&str> = Estimator::ALL.iter().map(|e| e.name()).collect();
+            scene_error(format!(
+                "line {line}, column {column}: gather.estimator: unknown estimator `{}`; \
+                 valid names: {} (exhaustive = exhaustive-map)",
+                name.get_ref(),
+                valid.join(", ")
+            ))
+        })?;
+    }
+    if let Some(seed) = g.seed {
+        gather.seed = seed;
+    }
+    if let Some(d) = g.min_distance {
+        gather.guard = SingularityGuard::MinDistance(d);
+    }
+    let s = doc.shadow;
+    if let Some(b) = s.constant_bias {
+        settings.shadow.constant_bias = b;
+    }
+    if let Some(b) = s.slope_bias {
+        settings.shadow.slope_bias = b;
+    }
+    if let Some(r) = s.pcf_radius {
+        settings.shadow.pcf_radius = r;
+    }
+    settings.validate().map_err(in_file)?;
+
+    let mut geometry = LoadedMesh::default();
+    for (i, m) in doc.mesh.iter().enumerate() {
+        if m.file.trim().is_empty() {
+            return Err(scene_error(format!(
+                "mesh[{i}].file: the file name is empty"
+            )));
+        }
+        geometry.append(load_mesh(&m.file)?)?;
+    }
+    if geometry.triangles.is_empty() {
+        return Err(scene_error(format!(
+            "empty scene: the meshes hold no non-degenerate triangle ({} degenerate skipped)",
+            geometry.skipped
+        )));
+    }
+
+    Ok(Scene {
+        source: source.to_owned(),
+        triangles: geometry.triangles,
+        materials: geometry.materials,
+        camera,
+        lights,
+        settings,
+        skipped_triangles: geometry.skipped,
+    })
+}
+
+/// A finite, non-zero vector normalised; the error is `<key>: ...` for the caller to
+/// prefix with the light's name.
+fn unit(v: Vec3, key: &str) -> std::result::Result<Vec3, String> {
+    let n = v.normalize_or_zero();
+    if !v.is_finite() || n == Vec3::ZERO {
+        return Err(format!("{key}: {v} must be a finite, non-zero vector"));
+    }
+    Ok(n)
+}
+
+/// Turns a `[[light]]` table into a [`Light`]; the error is `<key>: ...`.
+fn convert_light(doc: LightDoc) -> std::result::Result<Light, String> {
+    Ok(match doc {
+        LightDoc::Spot {
+            position,
+            direction,
+            target,
+            intensity,
+            beam_angle,
+            cutoff_angle,
+        } => {
+            let position = Vec3::from_array(position);
+            let direction = match (direction, target) {
+                (Some(_), Some(_)) => {
+                    return Err(
+                        "direction: give either `direction` or `target`, not both".to_owned()
+                    );
+                }
+                (None, None) => {
+                    return Err("direction: a spot light needs `direction` or `target`".to_owned());
+                }
+                (Some(d), None) => unit(Vec3::from_array(d), "direction")?,
+                (None, Some(t)) => {
+                    let t = Vec3::from_array(t);
+                    if t.is_finite() && position.is_finite() && t == position {
+                        return Err(format!("target: {t} coincides with the light's position"));
+                    }
+                    unit(t - position, "target")?
+                }
+            };
+            Light::Spot(SpotLight {
+                position,
+                direction,
+                intensity: Vec3::from_array(intensity),
+                beam_angle: beam_angle
+                    .unwrap_or(SpotLight::DEFAULT_BEAM_ANGLE_DEGREES)
+                    .to_radians(),
+                cutoff_angle: cutoff_angle
+                    .unwrap_or(SpotLight::DEFAULT_CUTOFF_ANGLE_DEGREES)
+                    .to_radians(),
+            })
+        }
+        LightDoc::Directional {
+            direction,
+            irradiance,
+            region,
+        } => Light::Directional(DirectionalLight {
+            direction: unit(Vec3::from_array(direction), "direction")?,
+            irradiance: Vec3::from_array(irradiance),
+            region: region.map(|r| MapRegion {
+                center: Vec3::from_array(r.center),
+                size: r.size,
+            }),
+        }),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_column_counts_from_one() {
+        let text = "a\nbc\nd";
+        assert_eq!(line_column(text, 0), (1, 1));
+        assert_eq!(line_column(text, 3), (2, 2));
+        assert_eq!(line_column(text, 5), (3, 1));
+        assert_eq!(line_column(text, 99), (3, 2));
+    }
+}

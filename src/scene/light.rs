@@ -35,6 +35,11 @@ pub struct SpotLight {
 }
 
 impl SpotLight {
+    /// Default of the scene-file key `beam_angle` (half-angle), degrees.
+    pub const DEFAULT_BEAM_ANGLE_DEGREES: f32 = 30.0;
+    /// Default of the scene-file key `cutoff_angle` (half-angle), degrees.
+    pub const DEFAULT_CUTOFF_ANGLE_DEGREES: f32 = 45.0;
+
     /// The falloff factor in [0, 1] for a direction at angle `theta` (radians) from the axis.
     pub fn falloff(&self, theta: f32) -> f32 {
         if theta <= self.beam_angle {
@@ -112,11 +117,13 @@ impl Light {
                 }
                 check_rgb("intensity", s.intensity)?;
                 let max = 89f32.to_radians();
-                if !(s.cutoff_angle.is_finite() && s.cutoff_angle > 0.0 && s.cutoff_angle <= max)
-                {
+                if !(s.cutoff_angle.is_finite() && s.cutoff_angle > 0.0 && s.cutoff_angle <= max) {
                     return bad(
                         "cutoff_angle",
-                        format!("{} degrees is out of range (0, 89]", s.cutoff_angle.to_degrees()),
+                        format!(
+                            "{} degrees is out of range (0, 89]",
+                            s.cutoff_angle.to_degrees()
+                        ),
                     );
                 }
                 if !(s.beam_angle.is_finite()

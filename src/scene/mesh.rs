@@ -1,1 +1,834 @@
-//! (pending)
+//! Wavefront OBJ and MTL files, loaded into a triangle soup with diffuse materials.
+//!
+//! Geometry is taken as written: world space, metres, no transform. Polygons are fanned
+//! into triangles (by [`tobj`], with `triangulate` and `single_index`).
+//!
+//! # What is read
+//!
+//! OBJ statements:
+//!
+//! | statement | meaning | rules |
+//! | --- | --- | --- |
+//! | `v x y z [w]` / `v x y z r g b` | a vertex position, metres | 3 finite numbers; an optional 4th is the homogeneous `w` (finite, non-zero; `x, y, z` are divided by it); 6 numbers are a position and a vertex colour (the colour is ignored) |
+//! | `vn x y z` | a vertex normal | exactly 3 finite numbers |
+//! | `vt u [v [w]]` | a texture coordinate | 1 to 3 finite numbers; checked, then ignored |
+//! | `f a b c ...` | a polygon | at least 3 vertex references `v`, `v/vt`, `v//vn` or `v/vt/vn`; every index a non-zero integer referring to an element defined *above* the line (negative indices count back from the last one, `-1` being the last); the vertices of one face either all have a normal or none has |
+//! | `mtllib file` | a material library, relative to the OBJ file's directory | the rest of the line is one file name (it may contain spaces); the file must exist |
+//! | `usemtl name` | the material of the faces that follow | the material must be defined in a library named by an earlier `mtllib` |
+//!
+//! Everything else (`o`, `g`, `s`, `l`, `p`, comments, ...) is ignored, as is anything
+//! after a `#` that starts a word. Line continuations (`\` at the end of a line) are not
+//! supported and are an error.
+//!
+//! MTL statements:
+//!
+//! | statement | meaning | rules |
+//! | --- | --- | --- |
+//! | `newmtl name` | starts a material | a non-empty name, unique across the libraries of one OBJ file |
+//! | `Kd r g b` | the diffuse albedo `rho`, linear RGB | exactly 3 finite numbers, each in [0, 1] |
+//! | `Ka`, `Ks`, `Ke` | ambient, specular, emitted colour | exactly 3 finite numbers; checked, then ignored (surfaces are Lambertian) |
+//!
+//! Everything else (`Ns`, `illum`, `map_*`, ...) is ignored. A material without `Kd` has
+//! albedo [`DEFAULT_ALBEDO`].
+//!
+//! Every malformed line is an [`Error::Mesh`] naming the file and the 1-based line, checked
+//! before the text reaches [`tobj`] (which panics on some malformed input; a panic there
+//! would still be caught and turned into an error).
+//!
+//! # What is produced
+//!
+//! * Faces without a material (no `usemtl` before them) get the material
+//!   [`DEFAULT_MATERIAL_NAME`] with albedo [`DEFAULT_ALBEDO`], added to the materials only
+//!   when some face uses it.
+//! * Shading normals are the OBJ's vertex normals, normalised and turned to the side of
+//!   the geometric normal (counter-clockwise winding) where they point away from it; a zero
+//!   or non-finite vertex normal is replaced by the geometric normal. Without vertex normals
+//!   all three normals are the geometric normal.
+//! * Degenerate triangles (a non-finite vertex, or `|cross| <= 1e-12 * l^2` with `l` the
+//!   longest edge) are skipped and counted in [`LoadedMesh::skipped`].
+
+use std::collections::HashMap;
+use std::io::Cursor;
+use std::path::Path;
+
+use glam::Vec3;
+
+use crate::error::{Error, Result};
+use crate::scene::{Material, Triangle};
+
+/// The name of the material given to faces that have none.
+pub const DEFAULT_MATERIAL_NAME: &str = "default";
+
+/// The albedo (every channel) of the [`DEFAULT_MATERIAL_NAME`] material, and of MTL
+/// materials without `Kd`.
+pub const DEFAULT_ALBEDO: f32 = 0.5;
+
+/// A triangle is degenerate when `|cross| <= DEGENERATE_RELATIVE_AREA * l^2`, `l` being its
+/// longest edge.
+pub const DEGENERATE_RELATIVE_AREA: f32 = 1e-12;
+
+/// The triangles and materials of one OBJ file.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LoadedMesh {
+    /// The non-degenerate triangles, in file order; [`Triangle::material`] indexes
+    /// [`LoadedMesh::materials`].
+    pub triangles: Vec<Triangle>,
+    /// The materials of the file's libraries in `mtllib` order, then
+    /// [`DEFAULT_MATERIAL_NAME`] if some face has no material.
+    pub materials: Vec<Material>,
+    /// How many degenerate triangles were skipped.
+    pub skipped: usize,
+}
+
+impl LoadedMesh {
+    /// Appends `other`, offsetting its material indices.
+    ///
+    /// Fails when the total number of materials no longer fits a `u32`.
+    pub fn append(&mut self, other: LoadedMesh) -> Result<()> {
+        let offset = u32::try_from(self.materials.len()).map_err(|_| Error::Mesh {
+            file: "<scene>".to_owned(),
+            line: None,
+            message: "too many materials".to_owned(),
+        })?;
+        self.triangles
+            .extend(other.triangles.into_iter().map(|mut t| {
+                t.material += offset;
+                t
+            }));
+        self.materials.extend(other.materials);
+        self.skipped += other.skipped;
+        Ok(())
+    }
+}
+
+/// Reads a text file; a missing file, a directory or non-UTF-8 content is an
+/// [`Error::Read`] naming the path.
+pub fn read_text(path: &Path) -> Result<String> {
+    if path.is_dir() {
+        return Err(Error::read(
+            path,
+            std::io::Error::new(
+                std::io::ErrorKind::IsADirectory,
+                "is a directory, not a file",
+            ),
+        ));
+    }
+    std::fs::read_to_string(path).map_err(|e| Error::read(path, e))
+}
+
+/// Loads an OBJ file and its material libraries (relative to the OBJ file's directory).
+///
+/// Errors: [`Error::Read`] when the OBJ file or a library cannot be read, [`Error::Mesh`]
+/// (with the line) when either is malformed.
+pub fn load_obj(path: &Path) -> Result<LoadedMesh> {
+    let text = read_text(path)?;
+    let dir = path.parent().unwrap_or(Path::new(""));
+    let name = path.display().to_string();
+    load_obj_text(&name, &text, &|lib: &str| {
+        let lib_path = dir.join(lib);
+        let lib_text = read_text(&lib_path)?;
+        Ok((lib_path.display().to_string(), lib_text))
+    })
+}
+
+/// Loads an OBJ file held in memory.
+///
+/// `name` names the file in messages. `read_mtl` is given each `mtllib` file name as
+/// written and returns the library's name for messages and its text.
+pub fn load_obj_text(
+    name: &str,
+    text: &str,
+    read_mtl: &dyn Fn(&str) -> Result<(String, String)>,
+) -> Result<LoadedMesh> {
+    let obj = check_obj(name, text)?;
+
+    // Read and check every library, in order; remember which materials are defined by
+    // the libraries loaded before each line.
+    let mut libraries: HashMap<String, String> = HashMap::new();
+    let mut defined: HashMap<String, (String, usize)> = HashMap::new();
+    let mut usemtl = obj.usemtl.iter().peekable();
+    for (lib_line, lib) in &obj.mtllib {
+        while let Some(u) = usemtl.next_if(|u| u.0 < *lib_line) {
+            check_usemtl(name, u, &defined)?;
+        }
+        let (lib_name, lib_text) = read_mtl(lib).map_err(|e| match e {
+            Error::Read { path, source } => Error::Mesh {
+                file: name.to_owned(),
+                line: Some(*lib_line),
+                message: format!("mtllib: cannot read {}: {source}", path.display()),
+            },
+            other => other,
+        })?;
+        let mtl = check_mtl(&lib_name, &lib_text)?;
+        for m in &mtl.materials {
+            if let Some((first_file, first_line)) = defined.get(&m.name) {
+                return Err(Error::Mesh {
+                    file: lib_name.clone(),
+                    line: Some(m.line),
+                    message: format!(
+                        "material `{}` is already defined at {first_file}:{first_line}",
+                        m.name
+                    ),
+                });
+            }
+            defined.insert(m.name.clone(), (lib_name.clone(), m.line));
+        }
+        libraries.insert(lib.clone(), mtl.sanitised);
+    }
+    for u in usemtl {
+        check_usemtl(name, u, &defined)?;
+    }
+
+    let options = tobj::LoadOptions {
+        triangulate: true,
+        single_index: true,
+        ..Default::default()
+    };
+    let loader = |p: &Path| match p.to_str().and_then(|s| libraries.get(s)) {
+        Some(t) => tobj::load_mtl_buf(&mut Cursor::new(t.as_bytes())),
+        None => Err(tobj::LoadError::OpenFileFailed),
+    };
+    let loaded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        tobj::load_obj_buf(&mut Cursor::new(obj.sanitised.as_bytes()), &options, loader)
+    }));
+    let tobj_error = |message: String| Error::Mesh {
+        file: name.to_owned(),
+        line: None,
+        message,
+    };
+    let (models, materials) = match loaded {
+        Ok(Ok((models, materials))) => (models, materials),
+        Ok(Err(e)) => return Err(tobj_error(format!("OBJ reader: {e}"))),
+        Err(_) => return Err(tobj_error("the OBJ reader failed (panicked)".to_owned())),
+    };
+    let materials = materials.map_err(|e| tobj_error(format!("MTL reader: {e}")))?;
+    convert(name, &models, &materials)
+}
+
+/// Turns tobj's models into triangles and materials.
+fn convert(
+    name: &str,
+    models: &[tobj::Model],
+    tobj_materials: &[tobj::Material],
+) -> Result<LoadedMesh> {
+    let mut out = LoadedMesh {
+        materials: tobj_materials
+            .iter()
+            .map(|m| Material {
+                name: m.name.clone(),
+                albedo: m
+                    .diffuse
+                    .map(Vec3::from_array)
+                    .unwrap_or(Vec3::splat(DEFAULT_ALBEDO)),
+            })
+            .collect(),
+        ..Default::default()
+    };
+    let internal = |what: &str| Error::Mesh {
+        file: name.to_owned(),
+        line: None,
+        message: format!("inconsistent data from the OBJ reader: {what}"),
+    };
+    let mut default_material: Option<u32> = None;
+    for model in models {
+        let mesh = &model.mesh;
+        let material = match mesh.material_id {
+            Some(id) if id < out.materials.len() => {
+                u32::try_from(id).map_err(|_| internal("material index"))?
+            }
+            Some(_) => return Err(internal("material index out of range")),
+            None => match default_material {
+                Some(m) => m,
+                None => {
+                    let m = u32::try_from(out.materials.len())
+                        .map_err(|_| internal("too many materials"))?;
+                    out.materials.push(Material {
+                        name: DEFAULT_MATERIAL_NAME.to_owned(),
+                        albedo: Vec3::splat(DEFAULT_ALBEDO),
+                    });
+                    default_material = Some(m);
+                    m
+                }
+            },
+        };
+        let has_normals = !mesh.normals.is_empty() && mesh.normals.len() == mesh.positions.len();
+        let fetch = |data: &[f32], i: u32| -> Result<Vec3> {
+            let i = i as usize;
+            data.get(3 * i..3 * i + 3)
+                .map(Vec3::from_slice)
+                .ok_or_else(|| internal("vertex index out of range"))
+        };
+        for face in mesh.indices.chunks_exact(3) {
+            let mut positions = [Vec3::ZERO; 3];
+            for (p, &i) in positions.iter_mut().zip(face) {
+                *p = fetch(&mesh.positions, i)?;
+            }
+            let Some(ng) = face_normal(positions) else {
+                out.skipped += 1;
+                continue;
+            };
+            let mut normals = [ng; 3];
+            if has_normals {
+                for (n, &i) in normals.iter_mut().zip(face) {
+                    let v = fetch(&mesh.normals, i)?.normalize_or_zero();
+                    if v != Vec3::ZERO {
+                        *n = if v.dot(ng) < 0.0 { -v } else { v };
+                    }
+                }
+            }
+            out.triangles.push(Triangle {
+                positions,
+                normals,
+                material,
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// The unit geometric normal (counter-clockwise winding) of a non-degenerate triangle;
+/// `None` for a degenerate one (see the module docs).
+pub fn face_normal(positions: [Vec3; 3]) -> Option<Vec3> {
+    let [p0, p1, p2] = positions;
+    if !(p0.is_finite() && p1.is_finite() && p2.is_finite()) {
+        return None;
+    }
+    let cross = (p1 - p0).cross(p2 - p0);
+    let longest = (p1 - p0)
+        .length_squared()
+        .max((p2 - p1).length_squared())
+        .max((p0 - p2).length_squared());
+    let length = cross.length();
+    if !length.is_finite() || length <= DEGENERATE_RELATIVE_AREA * longest {
+        return None;
+    }
+    let n = cross.normalize_or_zero();
+    (n != Vec3::ZERO).then_some(n)
+}
+
+// ---------------------------------------------------------------------------------------
+// Line validators. They check every statement this module reads and produce a canonical
+// ("sanitised") text, one output line per input line, holding only the statements tobj
+// needs, so that tobj never sees input it mishandles.
+
+/// The result of checking an OBJ text.
+#[derive(Debug, Default)]
+struct ObjCheck {
+    /// The text given to tobj.
+    sanitised: String,
+    /// `(line, file name)` of each distinct `mtllib`, in order.
+    mtllib: Vec<(usize, String)>,
+    /// `(line, material name)` of each `usemtl`, in order.
+    usemtl: Vec<(usize, String)>,
+}
+
+/// One material found by [`check_mtl`].
+#[derive(Debug)]
+struct MtlMaterial {
+    name: String,
+    line: usize,
+}
+
+/// The result of checking an MTL text.
+#[derive(Debug, Default)]
+struct MtlCheck {
+    /// The text given to tobj.
+    sanitised: String,
+    /// The materials, in file order.
+    materials: Vec<MtlMaterial>,
+}
+
+/// Splits a line into its words, dropping a comment (a `#` that starts a word) and a
+/// leading byte-order mark on line 1.
+fn words(line: &str) -> Vec<&str> {
+    let line = line.strip_prefix('\u{feff}').unwrap_or(line);
+    let mut out = Vec::new();
+    for w in line.split_whitespace() {
+        if w.starts_with('#') {
+            break;
+        }
+        out.push(w);
+    }
+    out
+}
+
+/// The rest of a statement after its keyword (comments removed), trimmed: for names that
+/// may contain spaces.
+fn rest_after_keyword(line: &str, keyword: &str) -> String {
+    let line = line.strip_prefix('\u{feff}').unwrap_or(line).trim_start();
+    let rest = line.get(keyword.len()..).unwrap_or("");
+    let mut cut = rest.len();
+    let bytes = rest.as_bytes();
+    for (i, &b) in bytes.iter().enumerate() {
+        if b == b'#' && (i == 0 || bytes[i - 1].is_ascii_whitespace()) {
+            cut = i;
+            break;
+        }
+    }
+    rest[..cut].trim().to_owned()
+}
+
+/// Parses `values` as finite numbers; `what` names them in the message.
+fn finite_numbers(values: &[&str], what: &str) -> std::result::Result<Vec<f32>, String> {
+    values
+        .iter()
+        .map(|s| match s.parse::<f32>() {
+            Ok(x) if x.is_finite() => Ok(x),
+            Ok(_) => Err(format!("{what}: `{s}` is not a finite number")),
+            Err(_) => Err(format!("{what}: `{s}` is not a number")),
+        })
+        .collect()
+}
+
+/// Resolves one OBJ index (1-based, or negative = relative) against `count` elements
+/// defined so far; returns the 0-based index.
+fn resolve_index(text: &str, count: usize, what: &str) -> std::result::Result<usize, String> {
+    let i: i64 = text
+        .parse()
+        .map_err(|_| format!("{what} index `{text}` is not an integer"))?;
+    let resolved = if i > 0 {
+        usize::try_from(i - 1).ok().filter(|&r| r < count)
+    } else if i < 0 {
+        usize::try_from(i.unsigned_abs())
+            .ok()
+            .and_then(|back| count.checked_sub(back))
+    } else {
+        return Err(format!(
+            "{what} index 0 is invalid (OBJ indices start at 1)"
+        ));
+    };
+    resolved.ok_or_else(|| {
+        format!("{what} index {i} is out of range: {count} {what}s are defined above this line")
+    })
+}
+
+/// Checks an OBJ text line by line (see the module docs).
+fn check_obj(file: &str, text: &str) -> Result<ObjCheck> {
+    let mut out = ObjCheck::default();
+    let (mut nv, mut nvt, mut nvn) = (0usize, 0usize, 0usize);
+    for (index, line) in text.lines().enumerate() {
+        let number = index + 1;
+        let fail = |message: String| Error::Mesh {
+            file: file.to_owned(),
+            line: Some(number),
+            message,
+        };
+        let w = words(line);
+        if w.last().is_some_and(|l| l.ends_with('\\')) {
+            return Err(fail(
+                "line continuations (`\\`) are not supported".to_owned(),
+            ));
+        }
+        let canonical = match w.first().copied() {
+            Some("v") => {
+                let n = w.len() - 1;
+                if !matches!(n, 3 | 4 | 6) {
+                    return Err(fail(format!(
+                        "`v` needs 3 coordinates (optionally w, or r g b), found {n} values"
+                    )));
+                }
+                let values = finite_numbers(&w[1..], "vertex").map_err(fail)?;
+                nv += 1;
+                if n == 4 {
+                    if values[3] == 0.0 {
+                        return Err(fail("vertex: w must not be 0".to_owned()));
+                    }
+                    w[..5].join(" ")
+                } else {
+                    w[..4].join(" ")
+                }
+            }
+            Some("vn") => {
+                if w.len() != 4 {
+                    return Err(fail(format!(
+                        "`vn` needs exactly 3 numbers, found {}",
+                        w.len() - 1
+                    )));
+                }
+                finite_numbers(&w[1..], "normal").map_err(fail)?;
+                nvn += 1;
+                w.join(" ")
+            }
+            Some("vt") => {
+                if !(2..=4).contains(&w.len()) {
+                    return Err(fail(format!(
+                        "`vt` needs 1 to 3 numbers, found {}",
+                        w.len() - 1
+                    )));
+                }
+                finite_numbers(&w[1..], "texture coordinate").map_err(fail)?;
+                nvt += 1;
+                // Texture coordinates are not used: tobj does not see them (it would
+                // reject `vt` with one value).
+                String::new()
+            }
+            Some("f") => {
+                if w.len() < 4 {
+                    return Err(fail(format!(
+                        "a face needs at least 3 vertices, found {}",
+                        w.len() - 1
+                    )));
+                }
+                let mut with_normal = 0;
+                let mut refs = Vec::with_capacity(w.len() - 1);
+                for r in &w[1..] {
+                    let parts: Vec<&str> = r.split('/').collect();
+                    if parts.len() > 3 || parts[0].is_empty() {
+                        return Err(fail(format!(
+                            "`{r}` is not a vertex reference (v, v/vt, v//vn or v/vt/vn)"
+                        )));
+                    }
+                    let v = resolve_index(parts[0], nv, "vertex").map_err(fail)?;
+                    if let Some(t) = parts.get(1).filter(|t| !t.is_empty()) {
+                        resolve_index(t, nvt, "texture coordinate").map_err(fail)?;
+                    }
+                    let mut reference = (v + 1).to_string();
+                    if let Some(n) = parts.get(2) {
+                        if n.is_empty() {
+                            return Err(fail(format!(
+                                "`{r}` is not a vertex reference (v, v/vt, v//vn or v/vt/vn)"
+                            )));
+                        }
+                        let n = resolve_index(n, nvn, "normal").map_err(fail)?;
+                        with_normal += 1;
+                        reference = format!("{reference}//{}", n + 1);
+                    }
+                    refs.push(reference);
+                }
+                if with_normal != 0 && with_normal != refs.len() {
+                    return Err(fail(
+                        "a face mixes vertices with and without normals".to_owned(),
+                    ));
+                }
+                format!("f {}", refs.join(" "))
+            }
+            Some(kw @ ("o" | "g")) => {
+                let name = rest_after_keyword(line, kw);
+                if name.is_empty() {
+                    kw.to_owned()
+                } else {
+                    format!("{kw} {name}")
+                }
+            }
+            Some("mtllib") => {
+                let lib = rest_after_keyword(line, "mtllib");
+                if lib.is_empty() {
+                    return Err(fail("`mtllib` needs a file name".to_owned()));
+                }
+                if out.mtllib.iter().any(|(_, l)| *l == lib) {
+                    String::new()
+                } else {
+                    out.mtllib.push((number, lib.clone()));
+                    format!("mtllib {lib}")
+                }
+            }
+            Some("usemtl") => {
+                let name = rest_after_keyword(line, "usemtl");
+                if name.is_empty() {
+                    return Err(fail("`usemtl` needs a material name".to_owned()));
+                }
+                out.usemtl.push((number, name.clone()));
+                format!("usemtl {name}")
+            }
+            _ => String::new(),
+        };
+        out.sanitised.push_str(&canonical);
+        out.sanitised.push('\n');
+    }
+    Ok(out)
+}
+
+/// Checks that a `usemtl` names a material defined by an earlier library.
+fn check_usemtl(
+    file: &str,
+    (line, name): &(usize, String),
+    defined: &HashMap<String, (String, usize)>,
+) -> Result<()> {
+    if defined.contains_key(name) {
+        return Ok(());
+    }
+    let mut known: Vec<&str> = defined.keys().map(String::as_str).collect();
+    known.sort_unstable();
+    let known = if known.is_empty() {
+        "no material is defined above this line (is an `mtllib` missing?)".to_owned()
+    } else {
+        format!(
+            "the materials defined above this line are: {}",
+            known.join(", ")
+        )
+    };
+    Err(Error::Mesh {
+        file: file.to_owned(),
+        line: Some(*line),
+        message: format!("usemtl `{name}`: no such material; {known}"),
+    })
+}
+
+/// Checks an MTL text line by line (see the module docs).
+fn check_mtl(file: &str, text: &str) -> Result<MtlCheck> {
+    let mut out = MtlCheck::default();
+    for (index, line) in text.lines().enumerate() {
+        let number = index + 1;
+        let fail = |message: String| Error::Mesh {
+            file: file.to_owned(),
+            line: Some(number),
+            message,
+        };
+        let w = words(line);
+        let canonical = match w.first().copied() {
+            Some("newmtl") => {
+                let name = rest_after_keyword(line, "newmtl");
+                if name.is_empty() {
+                    return Err(fail("`newmtl` needs a material name".to_owned()));
+                }
+                if let Some(first) = out.materials.iter().find(|m| m.name == name) {
+                    return Err(fail(format!(
+                        "material `{name}` is already defined on line {}",
+                        first.line
+                    )));
+                }
+                out.materials.push(MtlMaterial {
+                    name: name.clone(),
+                    line: number,
+                });
+                format!("newmtl {name}")
+            }
+            Some(kw @ ("Kd" | "Ka" | "Ks" | "Ke")) => {
+                let material = out.materials.last().map(|m| m.name.as_str());
+                let of = material
+                    .map(|m| format!(" of material `{m}`"))
+                    .unwrap_or_default();
+                if w.len() != 4 {
+                    return Err(fail(format!(
+                        "`{kw}`{of} needs exactly 3 numbers (r g b), found {} values",
+                        w.len() - 1
+                    )));
+                }
+                let rgb = finite_numbers(&w[1..], kw).map_err(fail)?;
+                if kw == "Kd" {
+                    let Some(material) = material else {
+                        return Err(fail("`Kd` before any `newmtl`".to_owned()));
+                    };
+                    if rgb.iter().any(|&c| !(0.0..=1.0).contains(&c)) {
+                        return Err(fail(format!(
+                            "`Kd` of material `{material}`: {} {} {} is out of range [0, 1] \
+                             (an albedo cannot exceed 1)",
+                            rgb[0], rgb[1], rgb[2]
+                        )));
+                    }
+                    w.join(" ")
+                } else {
+                    String::new()
+                }
+            }
+            _ => String::new(),
+        };
+        out.sanitised.push_str(&canonical);
+        out.sanitised.push('\n');
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn no_mtl(_: &str) -> Result<(String, String)> {
+        Err(Error::Mesh {
+            file: "none".to_owned(),
+            line: None,
+            message: "no library".to_owned(),
+        })
+    }
+
+    fn line_of(e: &Error) -> Option<usize> {
+        match e {
+            Error::Mesh { line, .. } => *line,
+            _ => None,
+        }
+    }
+
+    fn obj_error(text: &str) -> Error {
+        match check_obj("t.obj", text) {
+            Ok(_) => panic!("accepted: {text:?}"),
+            Err(e) => e,
+        }
+    }
+
+    fn mtl_error(text: &str) -> Error {
+        match check_mtl("t.mtl", text) {
+            Ok(_) => panic!("accepted: {text:?}"),
+            Err(e) => e,
+        }
+    }
+
+    #[test]
+    fn vertex_lines() {
+        assert!(check_obj("t.obj", "v 1 2 3\nv 1 2 3 1\nv 1 2 3 0.5 0.5 0.5\n").is_ok());
+        for bad in [
+            "v 1 2",
+            "v 1 abc 3",
+            "v 1 2 nan",
+            "v 1 2 inf",
+            "v 1 2 3 4 5",
+            "v 1 2 3 0",
+            "v 1 2 3 4 5 6 7",
+            "v 1 2 1e39",
+        ] {
+            let e = obj_error(&format!("# c\n{bad}\n"));
+            assert_eq!(line_of(&e), Some(2), "{bad}: {e}");
+        }
+        assert!(check_obj("t.obj", "vn 0 1 0\nvt 0.5\nvt 0.5 0.5\nvt 0 0 0\n").is_ok());
+        for bad in [
+            "vn 0 1",
+            "vn 0 1 0 0",
+            "vn 0 x 0",
+            "vt",
+            "vt 1 2 3 4",
+            "vt a",
+        ] {
+            assert_eq!(line_of(&obj_error(bad)), Some(1), "{bad}");
+        }
+    }
+
+    #[test]
+    fn face_lines() {
+        let head = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\n";
+        for good in [
+            "f 1 2 3",
+            "f -3 -2 -1",
+            "f 1/1 2/1 3/1",
+            "f 1//1 2//1 3//1",
+            "f 1/1/1 2/1/1 3/-1/-1",
+            "f 1 2 3 # comment",
+        ] {
+            assert!(
+                check_obj("t.obj", &format!("{head}{good}\n")).is_ok(),
+                "{good}"
+            );
+        }
+        for bad in [
+            "f 1 2",
+            "f 1 2 4",
+            "f 0 1 2",
+            "f -4 1 2",
+            "f 1 2 x",
+            "f 1/2 2 3",
+            "f 1//2 2//1 3//1",
+            "f 1//1 2 3",
+            "f 1/1/1/1 2 3",
+            "f /1 2 3",
+            "f 1/1/ 2 3",
+            "f 99999999999999999999 2 3",
+        ] {
+            let e = obj_error(&format!("{head}{bad}\n"));
+            assert_eq!(line_of(&e), Some(6), "{bad}: {e}");
+        }
+        // A face may not refer to a vertex defined below it.
+        assert_eq!(
+            line_of(&obj_error("v 0 0 0\nv 1 0 0\nf 1 2 3\nv 0 1 0\n")),
+            Some(3)
+        );
+    }
+
+    #[test]
+    fn other_obj_lines() {
+        let ok = check_obj(
+            "t.obj",
+            "\u{feff}# hi\no box\ng\ns off\nl 1 2\nmtllib a b.mtl # c\nmtllib a b.mtl\nusemtl red\n",
+        );
+        let ok = match ok {
+            Ok(ok) => ok,
+            Err(e) => panic!("{e}"),
+        };
+        assert_eq!(ok.mtllib, vec![(6, "a b.mtl".to_owned())]);
+        assert_eq!(ok.usemtl, vec![(8, "red".to_owned())]);
+        assert_eq!(ok.sanitised.lines().count(), 8);
+        assert_eq!(line_of(&obj_error("mtllib\n")), Some(1));
+        assert_eq!(line_of(&obj_error("\nusemtl  \n")), Some(2));
+        assert_eq!(line_of(&obj_error("v 1 2 \\\n3\n")), Some(1));
+    }
+
+    #[test]
+    fn mtl_lines() {
+        let ok = check_mtl(
+            "t.mtl",
+            "newmtl a\nKd 0 0.5 1\nKa 1 1 1\nKs 2 2 2\nNs 10\nillum 2\nmap_Kd x.png\nnewmtl b c\n",
+        );
+        let ok = match ok {
+            Ok(ok) => ok,
+            Err(e) => panic!("{e}"),
+        };
+        let names: Vec<&str> = ok.materials.iter().map(|m| m.name.as_str()).collect();
+        assert_eq!(names, ["a", "b c"]);
+        for bad in [
+            "Kd 0.5",
+            "Kd 0.5 0.5",
+            "Kd 0.5 0.5 0.5 0.5",
+            "Kd 0.5 x 0.5",
+            "Kd 0.5 nan 0.5",
+            "Kd 1.5 0.5 0.5",
+            "Kd -0.1 0.5 0.5",
+            "Kd spectral a.rfl",
+            "Ka 1",
+            "Ks 1 2",
+            "Ke 1",
+            "newmtl",
+            "newmtl m",
+        ] {
+            let e = mtl_error(&format!("newmtl m\n{bad}\n"));
+            assert_eq!(line_of(&e), Some(2), "{bad}: {e}");
+        }
+        assert_eq!(line_of(&mtl_error("Kd 0.5 0.5 0.5\n")), Some(1));
+    }
+
+    #[test]
+    fn loads_quads_with_normals_and_default_material() {
+        let obj = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvn 0 0 -2\nf 1//1 2//1 3//1 4//1\n\
+                   f 1 2 3\nf 1 1 2\n";
+        let mesh = match load_obj_text("q.obj", obj, &no_mtl) {
+            Ok(m) => m,
+            Err(e) => panic!("{e}"),
+        };
+        assert_eq!(mesh.triangles.len(), 3);
+        assert_eq!(mesh.skipped, 1);
+        assert_eq!(mesh.materials.len(), 1);
+        assert_eq!(mesh.materials[0].name, DEFAULT_MATERIAL_NAME);
+        for t in &mesh.triangles {
+            assert_eq!(t.geometric_normal(), Vec3::Z);
+            // The vertex normal (0, 0, -1) is turned to the geometric normal's side.
+            assert_eq!(t.normals, [Vec3::Z; 3]);
+        }
+    }
+
+    #[test]
+    fn usemtl_needs_an_earlier_library() {
+        let mtl = |_: &str| Ok(("m.mtl".to_owned(), "newmtl red\nKd 1 0 0\n".to_owned()));
+        let obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl red\nmtllib m.mtl\nf 1 2 3\n";
+        let e = match load_obj_text("o.obj", obj, &mtl) {
+            Ok(_) => panic!("accepted"),
+            Err(e) => e,
+        };
+        assert_eq!(line_of(&e), Some(4), "{e}");
+        let obj = "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl red\nf 1 2 3\n";
+        let mesh = match load_obj_text("o.obj", obj, &mtl) {
+            Ok(m) => m,
+            Err(e) => panic!("{e}"),
+        };
+        assert_eq!(mesh.materials.len(), 1);
+        assert_eq!(mesh.materials[0].albedo, Vec3::X);
+        assert_eq!(mesh.triangles[0].material, 0);
+    }
+
+    #[test]
+    fn degenerate_triangles() {
+        let tri = |a: Vec3, b: Vec3, c: Vec3| face_normal([a, b, c]);
+        assert_eq!(tri(Vec3::ZERO, Vec3::X, Vec3::Y), Some(Vec3::Z));
+        assert_eq!(tri(Vec3::ZERO, Vec3::X, 2.0 * Vec3::X), None);
+        assert_eq!(tri(Vec3::ZERO, Vec3::ZERO, Vec3::ZERO), None);
+        assert_eq!(tri(Vec3::ZERO, Vec3::X, Vec3::NAN), None);
+        assert_eq!(tri(Vec3::ZERO, Vec3::X, Vec3::INFINITY), None);
+        // Tiny but well-shaped triangles are kept.
+        assert!(tri(Vec3::ZERO, 1e-6 * Vec3::X, 1e-6 * Vec3::Y).is_some());
+    }
+}

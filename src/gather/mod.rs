@@ -1,0 +1,226 @@
+//! Pass 2: the gather of indirect light from the RSM at the camera's visible points.
+//!
+//! Every receiver `x` (normal `n`, albedo `rho`) of the camera's G-buffer projects into the
+//! map at `(s, t)`; the estimators of [`Estimator`] sum the texels' irradiance
+//! [`vpl::texel_irradiance`], and the output is outgoing radiance
+//! `L_ind(x) = rho(x) / pi * sum_p w_p E_p(x)` (W/m^2/sr), with `w_p` the estimator's weight.
+//!
+//! * `paper`, `unbiased`: the [`pattern::SamplePattern`] shared by all receivers. Sample
+//!   `k` reads texel `(floor(s N + o_k.x), floor(t N + o_k.y))` (nearest, no filtering);
+//!   samples outside the map contribute nothing.
+//! * `exhaustive-disc`: every texel overlapping the disc of radius `R = r_max N` texels
+//!   around `(s N, t N)`, weighted by the exact overlap area ([`disc`]).
+//! * `exhaustive-map`: every texel of the map, weight one.
+//!
+//! A receiver that has no projection (at or behind a spot light's map plane) gets nothing
+//! from the disc-based estimators: the disc is undefined there, which is one cause of the
+//! truncation error the study reports. Pixels are independent; each one's sum runs in a
+//! fixed order, so the image is bit-identical for any thread count.
+
+pub mod disc;
+pub mod pattern;
+pub mod vpl;
+
+use std::f32::consts::PI;
+
+use glam::{Vec2, Vec3};
+use rayon::prelude::*;
+
+use crate::error::Result;
+use crate::image::Image;
+use crate::progress::Progress;
+use crate::raster::{NO_TRIANGLE, SurfaceBuffer};
+use crate::rsm::Rsm;
+use crate::settings::{Estimator, GatherSettings};
+
+pub use pattern::SamplePattern;
+
+/// The RSM's planes as the gather reads them: structure of arrays, row-major.
+#[derive(Clone, Debug)]
+pub struct RsmPlanes {
+    /// Map side `N` in texels.
+    pub size: u32,
+    /// Positions `x_p`: x, y, z planes.
+    pub position: [Vec<f32>; 3],
+    /// Normals `n_p`: x, y, z planes.
+    pub normal: [Vec<f32>; 3],
+    /// Reflected flux `Phi_p` pre-divided by `pi`: r, g, b planes.
+    pub flux_over_pi: [Vec<f32>; 3],
+    /// Indices of the texels that see a surface, ascending.
+    pub covered: Vec<u32>,
+}
+
+impl RsmPlanes {
+    /// Splits the RSM into planes.
+    pub fn new(rsm: &Rsm) -> RsmPlanes {
+        let split = |v: &[Vec3], scale: f32| -> [Vec<f32>; 3] {
+            [
+                v.iter().map(|p| p.x * scale).collect(),
+                v.iter().map(|p| p.y * scale).collect(),
+                v.iter().map(|p| p.z * scale).collect(),
+            ]
+        };
+        RsmPlanes {
+            size: rsm.size(),
+            position: split(&rsm.position, 1.0),
+            normal: split(&rsm.normal, 1.0),
+            flux_over_pi: split(&rsm.flux, 1.0 / PI),
+            covered: (0..rsm.triangle.len() as u32)
+                .filter(|&k| rsm.triangle[k as usize] != NO_TRIANGLE)
+                .collect(),
+        }
+    }
+
+    #[inline]
+    fn texel(&self, k: usize) -> (Vec3, Vec3, Vec3) {
+        (
+            Vec3::new(self.position[0][k], self.position[1][k], self.position[2][k]),
+            Vec3::new(self.normal[0][k], self.normal[1][k], self.normal[2][k]),
+            Vec3::new(
+                self.flux_over_pi[0][k],
+                self.flux_over_pi[1][k],
+                self.flux_over_pi[2][k],
+            ),
+        )
+    }
+}
+
+/// Everything the gather needs besides the receivers: the RSM's planes, its projection
+/// and the settings, with the sample pattern made once.
+pub struct Gatherer<'a> {
+    rsm: &'a Rsm,
+    planes: RsmPlanes,
+    pattern: SamplePattern,
+    settings: GatherSettings,
+    min_distance_sq: f32,
+}
+
+impl<'a> Gatherer<'a> {
+    /// Prepares a gather over `rsm` with `settings`.
+    pub fn new(rsm: &'a Rsm, settings: &GatherSettings) -> Gatherer<'a> {
+        let pattern = SamplePattern::new(
+            settings.samples,
+            settings.r_max,
+            rsm.size(),
+            settings.estimator,
+            settings.seed,
+        );
+        let d = settings.guard.min_distance();
+        Gatherer {
+            rsm,
+            planes: RsmPlanes::new(rsm),
+            pattern,
+            settings: settings.clone(),
+            min_distance_sq: d * d,
+        }
+    }
+
+    /// The sample pattern in use.
+    pub fn pattern(&self) -> &SamplePattern {
+        &self.pattern
+    }
+
+    /// The indirect irradiance `sum_p w_p E_p(x, n)` [W/m^2] at receiver `x` with unit
+    /// normal `n` (facing the viewer).
+    pub fn irradiance(&self, x: Vec3, n: Vec3) -> Vec3 {
+        match self.settings.estimator {
+            Estimator::ExhaustiveMap => self.exhaustive_map(x, n),
+            estimator => {
+                let Some(st) = self.rsm.frame.project(x) else {
+                    return Vec3::ZERO;
+                };
+                let centre = st * self.planes.size as f32;
+                if estimator == Estimator::ExhaustiveDisc {
+                    self.exhaustive_disc(x, n, centre)
+                } else {
+                    self.sampled(x, n, centre)
+                }
+            }
+        }
+    }
+
+    fn sampled(&self, x: Vec3, n: Vec3, centre: Vec2) -> Vec3 {
+        let size = self.planes.size as i32;
+        let mut sum = Vec3::ZERO;
+        for (o, &w) in self.pattern.offsets.iter().zip(&self.pattern.weights) {
+            let p = centre + *o;
+            let (fi, fj) = (p.x.floor(), p.y.floor());
+            if !(fi >= 0.0 && fj >= 0.0 && fi < size as f32 && fj < size as f32) {
+                continue;
+            }
+            let k = fj as usize * size as usize + fi as usize;
+            let (x_p, n_p, f) = self.planes.texel(k);
+            let g = vpl::geometry_term(x, n, x_p, n_p, self.min_distance_sq);
+            sum += f * (w * g);
+        }
+        sum
+    }
+
+    fn exhaustive_disc(&self, x: Vec3, n: Vec3, centre: Vec2) -> Vec3 {
+        let size = self.planes.size as i64;
+        let r = f64::from(self.pattern.radius_texels);
+        let (cx, cy) = (f64::from(centre.x), f64::from(centre.y));
+        let i0 = ((cx - r).floor() as i64).max(0);
+        let i1 = ((cx + r).ceil() as i64).min(size);
+        let j0 = ((cy - r).floor() as i64).max(0);
+        let j1 = ((cy + r).ceil() as i64).min(size);
+        let mut sum = [0f64; 3];
+        for j in j0..j1 {
+            for i in i0..i1 {
+                let (x0, y0) = (i as f64, j as f64);
+                let a = disc::disc_rectangle_overlap(cx, cy, r, x0, x0 + 1.0, y0, y0 + 1.0);
+                if a <= 0.0 {
+                    continue;
+                }
+                let k = (j * size + i) as usize;
+                let (x_p, n_p, f) = self.planes.texel(k);
+                let g = f64::from(vpl::geometry_term(x, n, x_p, n_p, self.min_distance_sq));
+                let wg = a * g;
+                sum[0] += wg * f64::from(f.x);
+                sum[1] += wg * f64::from(f.y);
+                sum[2] += wg * f64::from(f.z);
+            }
+        }
+        Vec3::new(sum[0] as f32, sum[1] as f32, sum[2] as f32)
+    }
+
+    fn exhaustive_map(&self, x: Vec3, n: Vec3) -> Vec3 {
+        let mut sum = [0f64; 3];
+        for &k in &self.planes.covered {
+            let (x_p, n_p, f) = self.planes.texel(k as usize);
+            let g = f64::from(vpl::geometry_term(x, n, x_p, n_p, self.min_distance_sq));
+            sum[0] += g * f64::from(f.x);
+            sum[1] += g * f64::from(f.y);
+            sum[2] += g * f64::from(f.z);
+        }
+        Vec3::new(sum[0] as f32, sum[1] as f32, sum[2] as f32)
+    }
+
+    /// The indirect radiance image `L_ind = rho / pi * E` over the camera's G-buffer.
+    /// Reports one unit of progress per image row; stops when cancelled.
+    pub fn radiance_image(&self, gbuffer: &SurfaceBuffer, progress: &Progress) -> Result<Image> {
+        let width = gbuffer.width as usize;
+        let mut pixels = vec![Vec3::ZERO; gbuffer.triangle.len()];
+        pixels
+            .par_chunks_mut(width.max(1))
+            .enumerate()
+            .try_for_each(|(j, row)| {
+                progress.check()?;
+                for (i, out) in row.iter_mut().enumerate() {
+                    let k = j * width + i;
+                    if gbuffer.triangle[k] == NO_TRIANGLE {
+                        continue;
+                    }
+                    let e = self.irradiance(gbuffer.position[k], gbuffer.normal[k]);
+                    *out = gbuffer.albedo[k] * e * (1.0 / PI);
+                }
+                progress.advance(1);
+                Ok(())
+            })?;
+        Ok(Image {
+            width: gbuffer.width,
+            height: gbuffer.height,
+            pixels,
+        })
+    }
+}

@@ -1,0 +1,135 @@
+//! The pipeline of one frame: camera G-buffer, then per light the RSM, the shadow-mapped
+//! direct light and the gathered indirect light, summed over the lights.
+
+pub mod output;
+
+use std::time::Instant;
+
+use glam::Vec3;
+
+use crate::error::Result;
+use crate::gather::Gatherer;
+use crate::image::Image;
+use crate::progress::Progress;
+use crate::raster::{self, SurfaceBuffer, Viewpoint};
+use crate::rsm::Rsm;
+use crate::scene::Scene;
+use crate::shading::direct;
+
+/// Seconds spent in one named stage.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StageTime {
+    /// The stage's name (`gbuffer`, `rsm`, `direct`, `gather`).
+    pub stage: String,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+}
+
+/// The result of rendering one frame.
+pub struct Frame {
+    /// The camera's G-buffer.
+    pub gbuffer: SurfaceBuffer,
+    /// One RSM per light, in the scene's order.
+    pub rsms: Vec<Rsm>,
+    /// Shadow-mapped direct radiance, all lights.
+    pub direct: Image,
+    /// Gathered indirect radiance (one bounce), all lights.
+    pub indirect: Image,
+    /// `direct + indirect`.
+    pub combined: Image,
+    /// Time per stage, in the order run (stages of several lights are added up).
+    pub timings: Vec<StageTime>,
+}
+
+/// The camera's G-buffer (position, normal, albedo, depth of the first visible surface).
+pub fn camera_gbuffer(scene: &Scene) -> SurfaceBuffer {
+    let cam = &scene.camera;
+    let (lo, hi) = scene.bounds();
+    let diagonal = (hi - lo).length().max(1e-3);
+    let far = (0..8)
+        .map(|k| {
+            let c = Vec3::new(
+                if k & 1 == 0 { lo.x } else { hi.x },
+                if k & 2 == 0 { lo.y } else { hi.y },
+                if k & 4 == 0 { lo.z } else { hi.z },
+            );
+            (c - cam.eye).length()
+        })
+        .fold(0.0f32, f32::max)
+        * 1.01
+        + 1e-3 * diagonal;
+    let near = 1e-4 * diagonal;
+    let view_projection = cam.projection(near, far) * cam.view();
+    raster::rasterize(
+        &scene.triangles,
+        &scene.materials,
+        view_projection,
+        Viewpoint::Point(cam.eye),
+        cam.width,
+        cam.height,
+    )
+}
+
+/// Renders one frame of `scene` with its settings (see [`Scene::settings`]).
+pub fn render(scene: &Scene, progress: &Progress, show_progress: bool) -> Result<Frame> {
+    let settings = &scene.settings;
+    let mut timings = Vec::new();
+    let mut time = |stage: &str, since: Instant| {
+        let seconds = since.elapsed().as_secs_f64();
+        match timings.iter_mut().find(|t: &&mut StageTime| t.stage == stage) {
+            Some(t) => t.seconds += seconds,
+            None => timings.push(StageTime {
+                stage: stage.to_string(),
+                seconds,
+            }),
+        }
+    };
+    let t = Instant::now();
+    let gbuffer = camera_gbuffer(scene);
+    time("gbuffer", t);
+    progress.check()?;
+
+    let (w, h) = (gbuffer.width, gbuffer.height);
+    let mut direct = Image::new(w, h);
+    let mut indirect = Image::new(w, h);
+    let mut rsms = Vec::with_capacity(scene.lights.len());
+    for light in &scene.lights {
+        let t = Instant::now();
+        let rsm = Rsm::render(scene, light, settings.rsm.size);
+        time("rsm", t);
+        progress.check()?;
+
+        let t = Instant::now();
+        let d = direct::direct_image(&gbuffer, light, &rsm, &settings.shadow);
+        time("direct", t);
+        progress.check()?;
+
+        let t = Instant::now();
+        let gatherer = Gatherer::new(&rsm, &settings.gather);
+        let bar = progress.stage("gather", u64::from(h), show_progress);
+        let ind = gatherer.radiance_image(&gbuffer, &bar);
+        bar.finish();
+        let ind = ind?;
+        time("gather", t);
+
+        add_into(&mut direct, &d);
+        add_into(&mut indirect, &ind);
+        rsms.push(rsm);
+    }
+    let mut combined = direct.clone();
+    add_into(&mut combined, &indirect);
+    Ok(Frame {
+        gbuffer,
+        rsms,
+        direct,
+        indirect,
+        combined,
+        timings,
+    })
+}
+
+fn add_into(acc: &mut Image, other: &Image) {
+    for (a, b) in acc.pixels.iter_mut().zip(&other.pixels) {
+        *a += *b;
+    }
+}

@@ -1,0 +1,91 @@
+//! Writing a rendered [`Frame`] to a directory.
+//!
+//! * `render.exr`: layers `direct`, `indirect`, `combined` (linear radiance, W/m^2/sr);
+//! * `direct.png`, `indirect.png`, `combined.png`: previews (exposure, clamp, sRGB);
+//! * `rsm.exr` (`rsm-K.exr` for light `K` when the scene has several lights): the RSM's
+//!   `position.X/Y/Z` (m), `normal.X/Y/Z`, `flux.R/G/B` (W), `depth.Z` (m along the
+//!   light's axis; `inf` where empty).
+//!
+//! Every file is written atomically (a temporary name, then a rename).
+
+use std::path::{Path, PathBuf};
+
+use crate::error::Result;
+use crate::image::{atomic, exr, png};
+use crate::render::Frame;
+
+/// The paths of the files [`write_frame`] wrote.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct WrittenFiles {
+    /// The multi-layer radiance EXR.
+    pub render_exr: PathBuf,
+    /// The PNG previews, `(layer, path)`.
+    pub previews: Vec<(String, PathBuf)>,
+    /// The RSM EXRs, one per light.
+    pub rsm_exr: Vec<PathBuf>,
+}
+
+/// Writes `frame` into `dir` (created if needed), previews tone-mapped with `exposure`
+/// stops.
+pub fn write_frame(frame: &Frame, dir: &Path, exposure: f32) -> Result<WrittenFiles> {
+    atomic::ensure_dir(dir)?;
+    let (w, h) = (frame.direct.width, frame.direct.height);
+    let render_exr = dir.join("render.exr");
+    let layers = [
+        ("direct", &frame.direct),
+        ("indirect", &frame.indirect),
+        ("combined", &frame.combined),
+    ];
+    let exr_layers: Vec<exr::Layer> = layers
+        .iter()
+        .map(|(name, img)| exr::Layer {
+            name,
+            channels: exr::Channels::Rgb(&img.pixels),
+        })
+        .collect();
+    exr::write_layers(&render_exr, w, h, &exr_layers)?;
+    let mut previews = Vec::new();
+    for (name, img) in layers {
+        let path = dir.join(format!("{name}.png"));
+        png::write_preview(&path, img, exposure)?;
+        previews.push((name.to_string(), path));
+    }
+    let mut rsm_exr = Vec::new();
+    for (k, rsm) in frame.rsms.iter().enumerate() {
+        let path = if frame.rsms.len() == 1 {
+            dir.join("rsm.exr")
+        } else {
+            dir.join(format!("rsm-{k}.exr"))
+        };
+        let n = rsm.size();
+        exr::write_layers(
+            &path,
+            n,
+            n,
+            &[
+                exr::Layer {
+                    name: "position",
+                    channels: exr::Channels::Xyz(&rsm.position),
+                },
+                exr::Layer {
+                    name: "normal",
+                    channels: exr::Channels::Xyz(&rsm.normal),
+                },
+                exr::Layer {
+                    name: "flux",
+                    channels: exr::Channels::Rgb(&rsm.flux),
+                },
+                exr::Layer {
+                    name: "depth",
+                    channels: exr::Channels::Depth(&rsm.depth),
+                },
+            ],
+        )?;
+        rsm_exr.push(path);
+    }
+    Ok(WrittenFiles {
+        render_exr,
+        previews,
+        rsm_exr,
+    })
+}

@@ -1,0 +1,87 @@
+//! Scenes built in code for the tests.
+#![allow(dead_code)]
+
+use glam::Vec3;
+use rsm_reference::scene::{Camera, Light, Material, Scene, Triangle};
+use rsm_reference::settings::Settings;
+
+/// The two triangles of the quad `a, b, c, d` (counter-clockwise seen from its front).
+pub fn quad(a: Vec3, b: Vec3, c: Vec3, d: Vec3, material: u32) -> [Triangle; 2] {
+    let n = (b - a).cross(c - a).normalize();
+    [
+        Triangle {
+            positions: [a, b, c],
+            normals: [n; 3],
+            material,
+        },
+        Triangle {
+            positions: [a, c, d],
+            normals: [n; 3],
+            material,
+        },
+    ]
+}
+
+/// A horizontal square floor at height `y`, side `2 half`, centred on the origin, facing up.
+pub fn floor(y: f32, half: f32, material: u32) -> [Triangle; 2] {
+    quad(
+        Vec3::new(-half, y, half),
+        Vec3::new(half, y, half),
+        Vec3::new(half, y, -half),
+        Vec3::new(-half, y, -half),
+        material,
+    )
+}
+
+/// A scene from parts, with default settings.
+pub fn scene(triangles: Vec<Triangle>, materials: Vec<Material>, camera: Camera, lights: Vec<Light>) -> Scene {
+    Scene {
+        source: "<test>".into(),
+        triangles,
+        materials,
+        camera,
+        lights,
+        settings: Settings::default(),
+        skipped_triangles: 0,
+    }
+}
+
+/// A material of grey albedo `a`.
+pub fn grey(a: f32) -> Material {
+    Material {
+        name: format!("grey{a}"),
+        albedo: Vec3::splat(a),
+    }
+}
+
+/// A camera at `eye` looking at `target`.
+pub fn camera(eye: Vec3, target: Vec3, width: u32, height: u32) -> Camera {
+    let up = if (target - eye).normalize().y.abs() > 0.99 { Vec3::Z } else { Vec3::Y };
+    Camera {
+        eye,
+        target,
+        up,
+        fov_y_degrees: 60.0,
+        width,
+        height,
+    }
+}
+
+/// An open-topped box room (floor and four walls, no ceiling): `side` wide, `height` high,
+/// floor at y = 0 centred on the origin, walls coloured to give colour bleeding.
+pub fn open_box(side: f32, height: f32) -> (Vec<Triangle>, Vec<Material>) {
+    let h = side / 2.0;
+    let p = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
+    let mut t = Vec::new();
+    t.extend(floor(0.0, h, 0));
+    t.extend(quad(p(-h, 0.0, -h), p(-h, 0.0, h), p(-h, height, h), p(-h, height, -h), 1));
+    t.extend(quad(p(h, 0.0, h), p(h, 0.0, -h), p(h, height, -h), p(h, height, h), 2));
+    t.extend(quad(p(h, 0.0, -h), p(-h, 0.0, -h), p(-h, height, -h), p(h, height, -h), 0));
+    t.extend(quad(p(-h, 0.0, h), p(h, 0.0, h), p(h, height, h), p(-h, height, h), 0));
+    let materials = vec![
+        grey(0.7),
+        Material { name: "red".into(), albedo: Vec3::new(0.7, 0.1, 0.1) },
+        Material { name: "green".into(), albedo: Vec3::new(0.1, 0.6, 0.1) },
+    ];
+    (t, materials)
+}
