@@ -16,11 +16,20 @@ fn sphere(centre: Vec3, radius: f32, rings: u32, segments: u32, out: &mut Vec<Tr
     let point = |r: u32, s: u32| {
         let theta = std::f32::consts::PI * r as f32 / rings as f32;
         let phi = std::f32::consts::TAU * s as f32 / segments as f32;
-        Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin())
+        Vec3::new(
+            theta.sin() * phi.cos(),
+            theta.cos(),
+            theta.sin() * phi.sin(),
+        )
     };
     for r in 0..rings {
         for s in 0..segments {
-            let n = [point(r, s), point(r + 1, s), point(r + 1, s + 1), point(r, s + 1)];
+            let n = [
+                point(r, s),
+                point(r + 1, s),
+                point(r + 1, s + 1),
+                point(r, s + 1),
+            ];
             let p = n.map(|n| centre + radius * n);
             out.push(Triangle {
                 positions: [p[0], p[1], p[2]],
@@ -47,7 +56,12 @@ fn floor(size: f32, n: u32, out: &mut Vec<Triangle>) {
     };
     for b in 0..n {
         for a in 0..n {
-            let p = [point(a, b), point(a + 1, b), point(a + 1, b + 1), point(a, b + 1)];
+            let p = [
+                point(a, b),
+                point(a + 1, b),
+                point(a + 1, b + 1),
+                point(a, b + 1),
+            ];
             out.push(Triangle {
                 positions: [p[0], p[2], p[1]],
                 normals: [Vec3::Y; 3],

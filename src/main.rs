@@ -99,10 +99,13 @@ fn main() -> ExitCode {
     let progress = Progress::with_cancel(cancel);
     let result = match cli.command {
         Some(Command::Render(args)) => run_render(&args, &progress),
-        None => run_render(&RenderArgs {
-            out: PathBuf::from("out"),
-            ..RenderArgs::default()
-        }, &progress),
+        None => run_render(
+            &RenderArgs {
+                out: PathBuf::from("out"),
+                ..RenderArgs::default()
+            },
+            &progress,
+        ),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -140,7 +143,10 @@ fn load(args: &RenderArgs) -> Result<Scene> {
             let names: Vec<&str> = Estimator::ALL.iter().map(|e| e.name()).collect();
             Error::parameter(
                 "--estimator",
-                format!("unknown estimator `{name}`; expected one of {}", names.join(", ")),
+                format!(
+                    "unknown estimator `{name}`; expected one of {}",
+                    names.join(", ")
+                ),
             )
         })?;
     }
@@ -264,9 +270,17 @@ fn print_parameters(scene: &Scene, threads: usize) {
         scene.triangles.len(),
         scene.skipped_triangles,
         scene.lights.len(),
-        scene.lights.iter().map(|l| l.kind()).collect::<Vec<_>>().join(", ")
+        scene
+            .lights
+            .iter()
+            .map(|l| l.kind())
+            .collect::<Vec<_>>()
+            .join(", ")
     );
-    println!("  camera     {}x{}, fov {} deg", c.width, c.height, c.fov_y_degrees);
+    println!(
+        "  camera     {}x{}, fov {} deg",
+        c.width, c.height, c.fov_y_degrees
+    );
     println!("  rsm        {0}x{0} texels", s.rsm.size);
     println!(
         "  gather     {} estimator, {} samples, r_max {}, seed {}, guard {}",

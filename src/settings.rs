@@ -146,10 +146,11 @@ impl Default for GatherSettings {
 
 /// Parameters of the shadow-mapped direct light.
 ///
-/// A receiver at light-space depth `z` is lit by a shadow-map texel of depth `z_p` when
+/// The receiver `x` with normal `n` is first moved to `x + normal_offset * w * n`; the
+/// moved point at light-space depth `z` is lit by a shadow-map texel of depth `z_p` when
 /// `z <= z_p + bias`, with `bias = (constant_bias + slope_bias * tan(theta)) * w`, where
 /// `theta` is the angle between the receiver's normal and the direction to the light and
-/// `w` the world-space width of one texel at the receiver (`tan(theta)` is capped at 10).
+/// `w` the world-space width of one texel at the receiver (`tan(theta)` is capped at 100).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ShadowSettings {
     /// Constant part of the depth bias, in texel widths. Default 1.0.
@@ -157,6 +158,8 @@ pub struct ShadowSettings {
     /// Slope-scaled part of the depth bias, in texel widths per unit of `tan(theta)`.
     /// Default 1.0.
     pub slope_bias: f32,
+    /// Offset of the lookup point along the receiver's normal, in texel widths. Default 1.0.
+    pub normal_offset: f32,
     /// Percentage-closer filtering radius in texels: the visibility is the mean over the
     /// `(2 r + 1)^2` texels around the receiver's. Default 0 (a single lookup).
     pub pcf_radius: u32,
@@ -167,6 +170,7 @@ impl Default for ShadowSettings {
         ShadowSettings {
             constant_bias: 1.0,
             slope_bias: 1.0,
+            normal_offset: 1.0,
             pcf_radius: 0,
         }
     }
@@ -207,7 +211,10 @@ impl Settings {
         if !(g.r_max.is_finite() && g.r_max > 0.0 && g.r_max <= 2.0) {
             return Err(Error::parameter(
                 "gather.r_max",
-                format!("{} is out of range (0, 2] (a fraction of the map's side)", g.r_max),
+                format!(
+                    "{} is out of range (0, 2] (a fraction of the map's side)",
+                    g.r_max
+                ),
             ));
         }
         if let SingularityGuard::MinDistance(d) = g.guard
@@ -222,9 +229,13 @@ impl Settings {
         for (name, v) in [
             ("shadow.constant_bias", s.constant_bias),
             ("shadow.slope_bias", s.slope_bias),
+            ("shadow.normal_offset", s.normal_offset),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::parameter(name, format!("{v} must be finite and >= 0")));
+                return Err(Error::parameter(
+                    name,
+                    format!("{v} must be finite and >= 0"),
+                ));
             }
         }
         if s.pcf_radius > 16 {

@@ -25,7 +25,12 @@ fn spot_light_on_a_plane_gives_rho_over_pi_i_cos_over_d_squared() {
     let light = Light::Spot(spot.clone());
     let rho = 0.6;
     let cam = common::camera(Vec3::new(0.0, 3.0, 2.0), Vec3::ZERO, 96, 72);
-    let scene = common::scene(common::floor(0.0, 3.0, 0).to_vec(), vec![common::grey(rho)], cam, vec![light.clone()]);
+    let scene = common::scene(
+        common::floor(0.0, 3.0, 0).to_vec(),
+        vec![common::grey(rho)],
+        cam,
+        vec![light.clone()],
+    );
     let g = camera_gbuffer(&scene);
     let rsm = Rsm::render(&scene, &light, 256);
     let img = direct_image(&g, &light, &rsm, &ShadowSettings::default());
@@ -60,7 +65,10 @@ fn spot_light_on_a_plane_gives_rho_over_pi_i_cos_over_d_squared() {
         }
         checked += 1;
     }
-    assert!(checked > 1000, "the floor fills the image ({checked} pixels)");
+    assert!(
+        checked > 1000,
+        "the floor fills the image ({checked} pixels)"
+    );
 }
 
 #[test]
@@ -73,7 +81,12 @@ fn directional_light_on_a_plane_gives_rho_over_pi_e_cos() {
     });
     let rho = 0.5;
     let cam = common::camera(Vec3::new(0.0, 3.0, 2.0), Vec3::ZERO, 64, 48);
-    let scene = common::scene(common::floor(0.0, 1.0, 0).to_vec(), vec![common::grey(rho)], cam, vec![light.clone()]);
+    let scene = common::scene(
+        common::floor(0.0, 1.0, 0).to_vec(),
+        vec![common::grey(rho)],
+        cam,
+        vec![light.clone()],
+    );
     let g = camera_gbuffer(&scene);
     let rsm = Rsm::render(&scene, &light, 256);
     let img = direct_image(&g, &light, &rsm, &ShadowSettings::default());
@@ -127,7 +140,11 @@ fn a_render_is_bit_identical_with_one_and_two_threads() {
     };
     let a = run(1);
     let b = run(2);
-    let bits = |v: &[Vec3]| v.iter().flat_map(|p| p.to_array().map(f32::to_bits)).collect::<Vec<_>>();
+    let bits = |v: &[Vec3]| {
+        v.iter()
+            .flat_map(|p| p.to_array().map(f32::to_bits))
+            .collect::<Vec<_>>()
+    };
     assert_eq!(bits(&a.direct.pixels), bits(&b.direct.pixels));
     assert_eq!(bits(&a.indirect.pixels), bits(&b.indirect.pixels));
     assert_eq!(bits(&a.rsms[0].flux), bits(&b.rsms[0].flux));

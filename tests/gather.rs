@@ -76,7 +76,10 @@ fn a_single_texel_gives_the_closed_form() {
     let g = Gatherer::new(&rsm, &settings(Estimator::ExhaustiveMap, 1, 0));
     for (x, n) in [
         (Vec3::new(-1.0, 0.5, 0.1), Vec3::X),
-        (Vec3::new(0.9, 0.7, 0.9), Vec3::new(-1.0, -0.2, -1.0).normalize()),
+        (
+            Vec3::new(0.9, 0.7, 0.9),
+            Vec3::new(-1.0, -0.2, -1.0).normalize(),
+        ),
         (Vec3::new(0.3, 1.0, -0.2), -Vec3::Y),
     ] {
         let e = g.irradiance(x, n);
@@ -88,7 +91,10 @@ fn a_single_texel_gives_the_closed_form() {
     }
     // A receiver behind the texel, or facing away, gets nothing.
     assert_eq!(g.irradiance(Vec3::new(0.0, -0.5, 0.0), Vec3::Y), Vec3::ZERO);
-    assert_eq!(g.irradiance(Vec3::new(-1.0, 0.5, 0.1), -Vec3::X), Vec3::ZERO);
+    assert_eq!(
+        g.irradiance(Vec3::new(-1.0, 0.5, 0.1), -Vec3::X),
+        Vec3::ZERO
+    );
     // A receiver at the texel's position gets nothing (not NaN).
     assert_eq!(g.irradiance(xp, Vec3::Y), Vec3::ZERO);
 }
@@ -212,5 +218,8 @@ fn unbiased_converges_to_the_exhaustive_disc_and_paper_does_not() {
             paper_off += 1;
         }
     }
-    assert!(paper_off >= 1, "the paper's weights are biased; the test must see it");
+    assert!(
+        paper_off >= 1,
+        "the paper's weights are biased; the test must see it"
+    );
 }

@@ -3,9 +3,7 @@
 //! orientation and thread-count independence.
 
 use glam::{DMat4, DVec3, DVec4, Mat4, Vec3};
-use rsm_reference::raster::{
-    NO_TRIANGLE, SurfaceBuffer, Viewpoint, coverage_count, rasterize,
-};
+use rsm_reference::raster::{NO_TRIANGLE, SurfaceBuffer, Viewpoint, coverage_count, rasterize};
 use rsm_reference::scene::{Material, Triangle, transform};
 
 /// A deterministic hash to `[0, 1)` (splitmix64), for jitter without a random crate.
@@ -92,7 +90,11 @@ fn segment_hits(near: DVec3, far: DVec3, tri: &Triangle) -> Option<f64> {
 }
 
 fn covered(buffer: &SurfaceBuffer) -> usize {
-    buffer.triangle.iter().filter(|&&t| t != NO_TRIANGLE).count()
+    buffer
+        .triangle
+        .iter()
+        .filter(|&&t| t != NO_TRIANGLE)
+        .count()
 }
 
 /// A grid of `nx` x `ny` quads (two triangles each) in the plane `z = z0`, spanning
@@ -107,7 +109,11 @@ fn jittered_grid(nx: u32, ny: u32, sx: f32, sy: f32, z0: f32, seed: u64) -> Vec<
         if b > 0 && b < ny {
             v += 0.45 * (hash01(seed ^ (a as u64 * 15_485_863 + b as u64 * 32_452_843)) - 0.5);
         }
-        Vec3::new(-sx + 2.0 * sx * u / nx as f32, -sy + 2.0 * sy * v / ny as f32, z0)
+        Vec3::new(
+            -sx + 2.0 * sx * u / nx as f32,
+            -sy + 2.0 * sy * v / ny as f32,
+            z0,
+        )
     };
     let mut tris = Vec::new();
     for b in 0..ny {
@@ -138,8 +144,19 @@ fn a_jittered_grid_covers_every_pixel_exactly_once() {
     let (w, h) = (333, 250);
     let ortho = transform::orthographic(1.0, 0.75, 0.1, 10.0)
         * transform::look_to(Vec3::new(0.0, 0.0, 1.0), -Vec3::Z, Vec3::Y);
-    let persp = perspective_camera(Vec3::new(0.3, -0.2, 4.0), Vec3::new(0.5, 0.1, 0.0), 40.0, w, h, 0.1, 100.0);
-    for (name, vp, sx, sy) in [("ortho", ortho, 1.05, 0.8), ("perspective", persp, 3.5, 3.0)] {
+    let persp = perspective_camera(
+        Vec3::new(0.3, -0.2, 4.0),
+        Vec3::new(0.5, 0.1, 0.0),
+        40.0,
+        w,
+        h,
+        0.1,
+        100.0,
+    );
+    for (name, vp, sx, sy) in [
+        ("ortho", ortho, 1.05, 0.8),
+        ("perspective", persp, 3.5, 3.0),
+    ] {
         for seed in 0..3 {
             let tris = jittered_grid(40, 30, sx, sy, 0.0, seed);
             let count = coverage_count(&tris, vp, w, h);
@@ -149,7 +166,11 @@ fn a_jittered_grid_covers_every_pixel_exactly_once() {
                 .filter(|(_, c)| **c != 1)
                 .map(|(o, c)| (o as u32 % w, o as u32 / w, *c))
                 .collect();
-            assert!(wrong.is_empty(), "{name}, seed {seed}: pixels (i, j, count) {:?}", &wrong[..wrong.len().min(10)]);
+            assert!(
+                wrong.is_empty(),
+                "{name}, seed {seed}: pixels (i, j, count) {:?}",
+                &wrong[..wrong.len().min(10)]
+            );
             // And the depth-tested buffer sees a triangle everywhere.
             let buffer = rasterize(&tris, &materials(), vp, Viewpoint::Point(Vec3::ZERO), w, h);
             assert_eq!(covered(&buffer), (w * h) as usize);
@@ -163,7 +184,15 @@ fn a_floor_clipped_by_the_near_plane_stays_watertight() {
     // clipped into fans. Every pixel is covered at most once, and all below the horizon
     // (with a margin for the far plane) are covered.
     let (w, h) = (200, 160);
-    let vp = perspective_camera(Vec3::new(0.0, 1.0, 0.0), Vec3::new(0.2, 0.6, -5.0), 70.0, w, h, 0.05, 500.0);
+    let vp = perspective_camera(
+        Vec3::new(0.0, 1.0, 0.0),
+        Vec3::new(0.2, 0.6, -5.0),
+        70.0,
+        w,
+        h,
+        0.05,
+        500.0,
+    );
     let mut tris = jittered_grid(37, 23, 20.0, 20.0, 0.0, 7);
     for t in &mut tris {
         // Lay the grid (in the xy plane) down as the floor y = 0.
@@ -197,11 +226,36 @@ fn the_nearest_triangle_wins_in_any_order_and_ties_go_to_the_smaller_index() {
     let (w, h) = (64, 48);
     let eye = Vec3::new(0.0, 0.0, 5.0);
     let vp = perspective_camera(eye, Vec3::ZERO, 45.0, w, h, 0.1, 50.0);
-    let near = triangle([Vec3::new(-1.0, -1.0, 1.0), Vec3::new(1.5, -1.0, 1.0), Vec3::new(0.0, 1.5, 1.0)], 1);
-    let far = triangle([Vec3::new(-2.0, -2.0, -1.0), Vec3::new(2.0, -2.0, -1.0), Vec3::new(0.0, 2.0, -1.0)], 0);
+    let near = triangle(
+        [
+            Vec3::new(-1.0, -1.0, 1.0),
+            Vec3::new(1.5, -1.0, 1.0),
+            Vec3::new(0.0, 1.5, 1.0),
+        ],
+        1,
+    );
+    let far = triangle(
+        [
+            Vec3::new(-2.0, -2.0, -1.0),
+            Vec3::new(2.0, -2.0, -1.0),
+            Vec3::new(0.0, 2.0, -1.0),
+        ],
+        0,
+    );
     // Interpenetrating: tilted through both.
-    let tilted = triangle([Vec3::new(-2.0, 0.0, -2.0), Vec3::new(2.0, 0.0, -2.0), Vec3::new(0.0, 0.2, 3.0)], 0);
-    let scenes = [vec![near, far, tilted], vec![far, tilted, near], vec![tilted, near, far]];
+    let tilted = triangle(
+        [
+            Vec3::new(-2.0, 0.0, -2.0),
+            Vec3::new(2.0, 0.0, -2.0),
+            Vec3::new(0.0, 0.2, 3.0),
+        ],
+        0,
+    );
+    let scenes = [
+        vec![near, far, tilted],
+        vec![far, tilted, near],
+        vec![tilted, near, far],
+    ];
     let buffers: Vec<_> = scenes
         .iter()
         .map(|s| rasterize(s, &materials(), vp, Viewpoint::Point(eye), w, h))
@@ -219,19 +273,21 @@ fn the_nearest_triangle_wins_in_any_order_and_ties_go_to_the_smaller_index() {
                     .enumerate()
                     .filter_map(|(k, t)| segment_hits(a, b, t).map(|s| (s, k)))
                     .collect();
-                let ambiguous = [(0.01, 0.0), (-0.01, 0.0), (0.0, 0.01), (0.0, -0.01)].iter().any(|&off| {
-                    let (x, y) = ndc(i, j, w, h, off);
-                    let (a, b) = ray(&inverse, x, y);
-                    let mut h2: Vec<(f64, usize)> = scene
-                        .iter()
-                        .enumerate()
-                        .filter_map(|(k, t)| segment_hits(a, b, t).map(|s| (s, k)))
-                        .collect();
-                    h2.sort_by(|p, q| p.0.total_cmp(&q.0));
-                    let mut h1 = hits.clone();
-                    h1.sort_by(|p, q| p.0.total_cmp(&q.0));
-                    h1.first().map(|p| p.1) != h2.first().map(|p| p.1)
-                });
+                let ambiguous = [(0.01, 0.0), (-0.01, 0.0), (0.0, 0.01), (0.0, -0.01)]
+                    .iter()
+                    .any(|&off| {
+                        let (x, y) = ndc(i, j, w, h, off);
+                        let (a, b) = ray(&inverse, x, y);
+                        let mut h2: Vec<(f64, usize)> = scene
+                            .iter()
+                            .enumerate()
+                            .filter_map(|(k, t)| segment_hits(a, b, t).map(|s| (s, k)))
+                            .collect();
+                        h2.sort_by(|p, q| p.0.total_cmp(&q.0));
+                        let mut h1 = hits.clone();
+                        h1.sort_by(|p, q| p.0.total_cmp(&q.0));
+                        h1.first().map(|p| p.1) != h2.first().map(|p| p.1)
+                    });
                 if ambiguous {
                     continue;
                 }
@@ -240,7 +296,10 @@ fn the_nearest_triangle_wins_in_any_order_and_ties_go_to_the_smaller_index() {
                     None => assert_eq!(buffer.triangle[o], NO_TRIANGLE),
                     Some(&(_, k)) => {
                         assert_eq!(buffer.triangle[o], k as u32, "pixel ({i}, {j})");
-                        assert_eq!(buffer.albedo[o], materials()[scene[k].material as usize].albedo);
+                        assert_eq!(
+                            buffer.albedo[o],
+                            materials()[scene[k].material as usize].albedo
+                        );
                     }
                 }
             }
@@ -253,7 +312,14 @@ fn the_nearest_triangle_wins_in_any_order_and_ties_go_to_the_smaller_index() {
         assert_eq!(buffers[0].ndc_depth[o], buffers[1].ndc_depth[o]);
     }
     // Identical, coplanar triangles tie exactly: the smaller index wins, in any order.
-    let twin = triangle([Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::new(0.0, 1.0, 0.0)], 0);
+    let twin = triangle(
+        [
+            Vec3::new(-1.0, -1.0, 0.0),
+            Vec3::new(1.0, -1.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+        ],
+        0,
+    );
     let mut other = twin;
     other.material = 1;
     for scene in [vec![twin, other], vec![other, twin]] {
@@ -340,10 +406,22 @@ fn check_coverage_against_rays(tris: &[Triangle], vp: Mat4, w: u32, h: u32) -> u
             let got = buffer.triangle[buffer.index(i, j)] != NO_TRIANGLE;
             if got != expected {
                 let e = 0.01;
-                let near_edge = [(e, 0.0), (-e, 0.0), (0.0, e), (0.0, -e), (e, e), (-e, -e), (e, -e), (-e, e)]
-                    .iter()
-                    .any(|&off| hit(i, j, off) != expected);
-                assert!(near_edge, "pixel ({i}, {j}): covered {got}, expected {expected}");
+                let near_edge = [
+                    (e, 0.0),
+                    (-e, 0.0),
+                    (0.0, e),
+                    (0.0, -e),
+                    (e, e),
+                    (-e, -e),
+                    (e, -e),
+                    (-e, e),
+                ]
+                .iter()
+                .any(|&off| hit(i, j, off) != expected);
+                assert!(
+                    near_edge,
+                    "pixel ({i}, {j}): covered {got}, expected {expected}"
+                );
                 differing += 1;
             }
         }
@@ -360,10 +438,31 @@ fn triangles_crossing_the_near_plane_are_clipped_not_dropped() {
     let vp = perspective_camera(eye, -Vec3::Z, 60.0, w, h, near, 30.0);
     // One vertex behind the eye, two in front; and two behind (one beside the eye, inside
     // the near distance), one in front. Both cut the near plane through the view.
-    let one_behind = triangle([Vec3::new(-0.3, -0.4, 2.0), Vec3::new(1.5, -0.5, -4.0), Vec3::new(-1.0, 1.2, -5.0)], 0);
-    let two_behind = triangle([Vec3::new(0.2, 0.1, -0.2), Vec3::new(-2.0, 0.3, 1.0), Vec3::new(0.5, -0.6, -3.0)], 0);
+    let one_behind = triangle(
+        [
+            Vec3::new(-0.3, -0.4, 2.0),
+            Vec3::new(1.5, -0.5, -4.0),
+            Vec3::new(-1.0, 1.2, -5.0),
+        ],
+        0,
+    );
+    let two_behind = triangle(
+        [
+            Vec3::new(0.2, 0.1, -0.2),
+            Vec3::new(-2.0, 0.3, 1.0),
+            Vec3::new(0.5, -0.6, -3.0),
+        ],
+        0,
+    );
     // Crossing both the near and the far plane.
-    let long = triangle([Vec3::new(-0.5, -0.3, 1.0), Vec3::new(20.0, -10.0, -60.0), Vec3::new(-15.0, 18.0, -60.0)], 0);
+    let long = triangle(
+        [
+            Vec3::new(-0.5, -0.3, 1.0),
+            Vec3::new(20.0, -10.0, -60.0),
+            Vec3::new(-15.0, 18.0, -60.0),
+        ],
+        0,
+    );
     for tri in [one_behind, two_behind, long] {
         let n = check_coverage_against_rays(&[tri], vp, w, h);
         eprintln!("{n} pixels covered");
@@ -377,11 +476,26 @@ fn orthographic_views_work() {
     let forward = Vec3::new(0.3, -1.0, -0.2).normalize();
     let centre = Vec3::new(0.0, 0.0, 0.0);
     let eye = centre - forward * 10.0;
-    let vp = transform::orthographic(3.0, 2.5, 1.0, 20.0) * transform::look_to(eye, forward, transform::default_up(forward));
+    let vp = transform::orthographic(3.0, 2.5, 1.0, 20.0)
+        * transform::look_to(eye, forward, transform::default_up(forward));
     let tris = vec![
-        triangle([Vec3::new(-2.0, 0.0, -2.0), Vec3::new(2.0, 0.5, -1.0), Vec3::new(0.0, -0.5, 2.0)], 0),
+        triangle(
+            [
+                Vec3::new(-2.0, 0.0, -2.0),
+                Vec3::new(2.0, 0.5, -1.0),
+                Vec3::new(0.0, -0.5, 2.0),
+            ],
+            0,
+        ),
         // Reversed winding, crossing the far plane (below, 20 m along the view).
-        triangle([Vec3::new(-1.0, -30.0, 1.0), Vec3::new(2.0, 1.0, 2.0), Vec3::new(-2.0, 1.0, 2.0)], 1),
+        triangle(
+            [
+                Vec3::new(-1.0, -30.0, 1.0),
+                Vec3::new(2.0, 1.0, 2.0),
+                Vec3::new(-2.0, 1.0, 2.0),
+            ],
+            1,
+        ),
     ];
     check_coverage_against_rays(&tris, vp, w, h);
     let buffer = rasterize(&tris, &materials(), vp, Viewpoint::Direction(forward), w, h);
@@ -409,7 +523,11 @@ fn orthographic_views_work() {
 #[test]
 fn normals_face_the_viewpoint_for_both_windings() {
     let (w, h) = (48, 48);
-    let p = [Vec3::new(-1.0, -1.0, 0.3), Vec3::new(1.0, -0.8, -0.2), Vec3::new(0.1, 1.0, 0.0)];
+    let p = [
+        Vec3::new(-1.0, -1.0, 0.3),
+        Vec3::new(1.0, -0.8, -0.2),
+        Vec3::new(0.1, 1.0, 0.0),
+    ];
     let ccw = triangle(p, 0);
     let cw = triangle([p[0], p[2], p[1]], 0);
     // Tilted shading normals, different at each vertex.
@@ -433,9 +551,17 @@ fn normals_face_the_viewpoint_for_both_windings() {
         }
         // Orthographic, along the same direction.
         let forward = (Vec3::ZERO - eye).normalize();
-        let vp = transform::orthographic(2.0, 2.0, 0.5, 10.0) * transform::look_to(eye, forward, Vec3::Y);
+        let vp = transform::orthographic(2.0, 2.0, 0.5, 10.0)
+            * transform::look_to(eye, forward, Vec3::Y);
         for tri in [ccw, cw, odd] {
-            let b = rasterize(&[tri], &materials(), vp, Viewpoint::Direction(forward), w, h);
+            let b = rasterize(
+                &[tri],
+                &materials(),
+                vp,
+                Viewpoint::Direction(forward),
+                w,
+                h,
+            );
             assert!(covered(&b) > 150);
             for o in 0..b.triangle.len() {
                 if b.triangle[o] != NO_TRIANGLE {
@@ -454,7 +580,8 @@ fn random_soup(n: u64) -> Vec<Triangle> {
         let r = |c: u64| hash01(k * 16 + c);
         let centre = Vec3::new(8.0 * r(0) - 4.0, 6.0 * r(1) - 3.0, -12.0 * r(2) + 3.0);
         let size = if r(3) < 0.9 { 0.3 } else { 4.0 };
-        let p = [4, 7, 10].map(|c| centre + size * Vec3::new(r(c) - 0.5, r(c + 1) - 0.5, r(c + 2) - 0.5));
+        let p = [4, 7, 10]
+            .map(|c| centre + size * Vec3::new(r(c) - 0.5, r(c + 1) - 0.5, r(c + 2) - 0.5));
         let mut t = triangle(p, (k % 3) as u32);
         if t.normals[0].is_nan() {
             t.normals = [Vec3::Z; 3];
@@ -464,14 +591,25 @@ fn random_soup(n: u64) -> Vec<Triangle> {
     tris[3].positions[1].x = f32::NAN;
     tris[5].positions[2].y = f32::INFINITY;
     tris[7].positions[0] = Vec3::splat(3e38);
-    tris[9].positions = [Vec3::new(1e20, 0.0, -1.0), Vec3::new(-1e20, 1e20, -1.0), Vec3::new(0.0, -1e20, -2.0)];
+    tris[9].positions = [
+        Vec3::new(1e20, 0.0, -1.0),
+        Vec3::new(-1e20, 1e20, -1.0),
+        Vec3::new(0.0, -1e20, -2.0),
+    ];
     tris
 }
 
 fn assert_bit_identical(a: &SurfaceBuffer, b: &SurfaceBuffer) {
     assert_eq!(a.triangle, b.triangle);
-    let bits = |v: &[Vec3]| v.iter().flat_map(|p| p.to_array().map(f32::to_bits)).collect::<Vec<_>>();
-    assert_eq!(a.ndc_depth.iter().map(|z| z.to_bits()).collect::<Vec<_>>(), b.ndc_depth.iter().map(|z| z.to_bits()).collect::<Vec<_>>());
+    let bits = |v: &[Vec3]| {
+        v.iter()
+            .flat_map(|p| p.to_array().map(f32::to_bits))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(
+        a.ndc_depth.iter().map(|z| z.to_bits()).collect::<Vec<_>>(),
+        b.ndc_depth.iter().map(|z| z.to_bits()).collect::<Vec<_>>()
+    );
     assert_eq!(bits(&a.position), bits(&b.position));
     assert_eq!(bits(&a.normal), bits(&b.normal));
     assert_eq!(bits(&a.albedo), bits(&b.albedo));
@@ -518,7 +656,15 @@ fn output_is_bit_identical_for_any_thread_count() -> Result<(), Box<dyn std::err
 #[test]
 fn degenerate_inputs_do_not_panic() {
     let tris = random_soup(200);
-    let vp = perspective_camera(Vec3::new(0.0, 0.0, 4.0), Vec3::ZERO, 60.0, 32, 32, 0.1, 10.0);
+    let vp = perspective_camera(
+        Vec3::new(0.0, 0.0, 4.0),
+        Vec3::ZERO,
+        60.0,
+        32,
+        32,
+        0.1,
+        10.0,
+    );
     for (w, h) in [(0, 0), (0, 7), (7, 0), (1, 1), (1, 300), (300, 1)] {
         let b = rasterize(&tris, &[], vp, Viewpoint::Point(Vec3::ZERO), w, h);
         assert_eq!(b.triangle.len(), (w * h) as usize);
@@ -527,14 +673,40 @@ fn degenerate_inputs_do_not_panic() {
         assert!(b.position.iter().all(|p| p.is_finite()));
     }
     // Degenerate matrices: all zero, NaN, and one mapping everything to w = 0.
-    let flat = Mat4::from_cols_array(&[1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    let flat = Mat4::from_cols_array(&[
+        1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    ]);
     for m in [Mat4::ZERO, Mat4::NAN, flat, Mat4::IDENTITY * 1e30] {
-        let b = rasterize(&tris, &materials(), m, Viewpoint::Direction(Vec3::Z), 16, 16);
+        let b = rasterize(
+            &tris,
+            &materials(),
+            m,
+            Viewpoint::Direction(Vec3::Z),
+            16,
+            16,
+        );
         assert!(b.ndc_depth.iter().all(|z| (0.0..=1.0).contains(z)));
         let _ = coverage_count(&tris, m, 16, 16);
     }
     // Zero-area triangles (after snapping) produce nothing.
-    let sliver = triangle([Vec3::new(-1.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 0.0)], 0);
-    let b = rasterize(&[Triangle { normals: [Vec3::Y; 3], ..sliver }], &materials(), vp, Viewpoint::Point(Vec3::ZERO), 32, 32);
+    let sliver = triangle(
+        [
+            Vec3::new(-1.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(0.0, 0.0, 0.0),
+        ],
+        0,
+    );
+    let b = rasterize(
+        &[Triangle {
+            normals: [Vec3::Y; 3],
+            ..sliver
+        }],
+        &materials(),
+        vp,
+        Viewpoint::Point(Vec3::ZERO),
+        32,
+        32,
+    );
     assert_eq!(covered(&b), 0);
 }

@@ -76,25 +76,43 @@ fn spot_rsm_flux_sums_to_the_intensity_integral_over_the_cone() {
     let mut errors = Vec::new();
     for size in [64u32, 128, 256] {
         let light = Light::Spot(spot(beam, cutoff));
-        let (t, m) = (common::floor(0.0, 100.0, 0).to_vec(), vec![common::grey(0.5)]);
+        let (t, m) = (
+            common::floor(0.0, 100.0, 0).to_vec(),
+            vec![common::grey(0.5)],
+        );
         let cam = common::camera(Vec3::new(0.0, 2.0, 2.0), Vec3::ZERO, 8, 8);
         let scene = common::scene(t, m, cam, vec![light.clone()]);
         let rsm = Rsm::render(&scene, &light, size);
-        assert_eq!(rsm.covered_texels(), (size * size) as usize, "every texel sees the floor");
+        assert_eq!(
+            rsm.covered_texels(),
+            (size * size) as usize,
+            "every texel sees the floor"
+        );
         let sum = flux_over_albedo(&rsm);
         for (c, intensity) in [2.0, 3.0, 5.0].into_iter().enumerate() {
-            let exact = cone_flux(intensity, f64::from(beam).to_radians(), f64::from(cutoff).to_radians());
+            let exact = cone_flux(
+                intensity,
+                f64::from(beam).to_radians(),
+                f64::from(cutoff).to_radians(),
+            );
             let rel = (sum[c] - exact) / exact;
             if c == 0 {
                 errors.push(rel.abs());
             }
             // The texel-centre rule errs only where the falloff's slope changes (at the beam
             // and cutoff circles); the error falls as 1/N^2 (checked below).
-            assert!(rel.abs() < 2e-3, "size {size} channel {c}: {} vs {exact}", sum[c]);
+            assert!(
+                rel.abs() < 2e-3,
+                "size {size} channel {c}: {} vs {exact}",
+                sum[c]
+            );
         }
     }
     // Second order convergence: each doubling of N cuts the error by about 4 (at least 2.5).
-    assert!(errors[0] / errors[1] > 2.5 && errors[1] / errors[2] > 2.5, "{errors:?}");
+    assert!(
+        errors[0] / errors[1] > 2.5 && errors[1] / errors[2] > 2.5,
+        "{errors:?}"
+    );
 }
 
 #[test]
@@ -103,7 +121,10 @@ fn spot_rsm_with_beam_covering_the_whole_map_is_exact() {
     // gets the full intensity (2 W/sr in red), any other none, so the sum is exactly twice
     // the sum of those texels' exact solid angles (up to the f32 rounding of the flux).
     let light = Light::Spot(spot(60.0, 60.0));
-    let (t, m) = (common::floor(0.0, 1000.0, 0).to_vec(), vec![common::grey(0.25)]);
+    let (t, m) = (
+        common::floor(0.0, 1000.0, 0).to_vec(),
+        vec![common::grey(0.25)],
+    );
     let cam = common::camera(Vec3::new(0.0, 2.0, 2.0), Vec3::ZERO, 8, 8);
     let scene = common::scene(t, m, cam, vec![light.clone()]);
     let size = 32;
@@ -134,7 +155,10 @@ fn directional_rsm_flux_is_irradiance_times_area() {
             size: 2.0,
         }),
     });
-    let (t, m) = (common::floor(0.0, 10.0, 0).to_vec(), vec![common::grey(0.8)]);
+    let (t, m) = (
+        common::floor(0.0, 10.0, 0).to_vec(),
+        vec![common::grey(0.8)],
+    );
     let cam = common::camera(Vec3::new(0.0, 2.0, 2.0), Vec3::ZERO, 8, 8);
     let scene = common::scene(t, m, cam, vec![light.clone()]);
     let rsm = Rsm::render(&scene, &light, 128);

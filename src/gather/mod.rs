@@ -74,7 +74,11 @@ impl RsmPlanes {
     #[inline]
     fn texel(&self, k: usize) -> (Vec3, Vec3, Vec3) {
         (
-            Vec3::new(self.position[0][k], self.position[1][k], self.position[2][k]),
+            Vec3::new(
+                self.position[0][k],
+                self.position[1][k],
+                self.position[2][k],
+            ),
             Vec3::new(self.normal[0][k], self.normal[1][k], self.normal[2][k]),
             Vec3::new(
                 self.flux_over_pi[0][k],

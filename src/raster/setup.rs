@@ -180,12 +180,7 @@ pub fn setup_triangle(
 /// Snaps the convex polygon `vertices` (clip space, inside the clip volume) and emits its
 /// fan `(0, k, k + 1)`. The fan's inner edges are shared with opposite directions, so the
 /// fill rule covers pixel centres on them once.
-fn fan(
-    vertices: &[DVec4],
-    index: u32,
-    viewport: Viewport,
-    emit: &mut impl FnMut(RasterTriangle),
-) {
+fn fan(vertices: &[DVec4], index: u32, viewport: Viewport, emit: &mut impl FnMut(RasterTriangle)) {
     let mut screen = [ScreenVertex::default(); MAX_POLYGON_VERTICES];
     let n = vertices.len().min(MAX_POLYGON_VERTICES);
     for (s, v) in screen.iter_mut().zip(&vertices[..n]) {
@@ -254,8 +249,14 @@ fn raster_triangle(
         v.swap(1, 2);
         area = -area;
     }
-    let (min_x, max_x) = (v[0].x.min(v[1].x).min(v[2].x), v[0].x.max(v[1].x).max(v[2].x));
-    let (min_y, max_y) = (v[0].y.min(v[1].y).min(v[2].y), v[0].y.max(v[1].y).max(v[2].y));
+    let (min_x, max_x) = (
+        v[0].x.min(v[1].x).min(v[2].x),
+        v[0].x.max(v[1].x).max(v[2].x),
+    );
+    let (min_y, max_y) = (
+        v[0].y.min(v[1].y).min(v[2].y),
+        v[0].y.max(v[1].y).max(v[2].y),
+    );
     // Pixel centres i * ONE + HALF within [min, max], clamped to the image.
     let i0 = ceil_div(min_x - HALF).max(0);
     let i1 = floor_div(max_x - HALF).min(viewport.width as i64 - 1);
@@ -417,7 +418,11 @@ mod tests {
     #[test]
     fn zero_area_triangles_produce_nothing() {
         let vp = Viewport::new(4, 4).unwrap();
-        let t = raster_triangle([vertex(0.0, 0.0), vertex(2.0, 2.0), vertex(4.0, 4.0)], 0, vp);
+        let t = raster_triangle(
+            [vertex(0.0, 0.0), vertex(2.0, 2.0), vertex(4.0, 4.0)],
+            0,
+            vp,
+        );
         assert!(t.is_none());
     }
 

@@ -76,7 +76,10 @@ pub fn render(scene: &Scene, progress: &Progress, show_progress: bool) -> Result
     let mut timings = Vec::new();
     let mut time = |stage: &str, since: Instant| {
         let seconds = since.elapsed().as_secs_f64();
-        match timings.iter_mut().find(|t: &&mut StageTime| t.stage == stage) {
+        match timings
+            .iter_mut()
+            .find(|t: &&mut StageTime| t.stage == stage)
+        {
             Some(t) => t.seconds += seconds,
             None => timings.push(StageTime {
                 stage: stage.to_string(),

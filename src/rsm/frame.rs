@@ -241,5 +241,7 @@ fn basis(view: &Mat4) -> (Vec3, Vec3) {
 
 fn min_max(v: &[f32]) -> (f32, f32) {
     v.iter()
-        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)))
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        })
 }

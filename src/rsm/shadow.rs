@@ -1,8 +1,9 @@
 //! The shadow map: the RSM's depth plane used to decide whether a receiver sees the light.
 //!
-//! A receiver `x` with normal `n` projects into texel `(i, j)` (nearest, no filtering).
-//! It is lit when `depth(x) <= depth_p + bias`, with the slope-scaled bias of
-//! [`ShadowSettings`]: `bias = (constant_bias + slope_bias * min(tan(theta), 10)) * w`,
+//! A receiver `x` with normal `n` is moved along its normal to
+//! `x' = x + normal_offset * w * n`, which projects into texel `(i, j)` (nearest, no
+//! filtering). It is lit when `depth(x') <= depth_p + bias`, with the slope-scaled bias of
+//! [`ShadowSettings`]: `bias = (constant_bias + slope_bias * min(tan(theta), 100)) * w`,
 //! where `theta` is the angle between `n` and the direction to the light and `w` the
 //! texel's world width at the receiver ([`LightFrame::texel_width`]). With PCF the result
 //! is the fraction of lit texels in the `(2 r + 1)^2` neighbourhood (texels outside the map
@@ -18,6 +19,8 @@ use crate::settings::ShadowSettings;
 /// `to_light` is the unit direction from `x` toward the light.
 pub fn visibility(rsm: &Rsm, settings: &ShadowSettings, x: Vec3, n: Vec3, to_light: Vec3) -> f32 {
     let frame = &rsm.frame;
+    let w = frame.texel_width(frame.depth(x)).abs();
+    let x = x + n * (settings.normal_offset * w);
     let Some(st) = frame.project(x) else {
         return 0.0;
     };
@@ -30,8 +33,8 @@ pub fn visibility(rsm: &Rsm, settings: &ShadowSettings, x: Vec3, n: Vec3, to_lig
     let (ci, cj) = (fi as i64, fj as i64);
     let z = frame.depth(x);
     let cos = n.dot(to_light).clamp(1e-4, 1.0);
-    let tan = ((1.0 - cos * cos).sqrt() / cos).min(10.0);
-    let bias = (settings.constant_bias + settings.slope_bias * tan) * frame.texel_width(z);
+    let tan = ((1.0 - cos * cos).sqrt() / cos).min(100.0);
+    let bias = (settings.constant_bias + settings.slope_bias * tan) * w;
     let r = i64::from(settings.pcf_radius);
     let mut lit = 0u32;
     for dj in -r..=r {

@@ -60,6 +60,8 @@
 //! [shadow]                 # optional
 //! constant_bias = 1.0      # depth bias, texel widths, >= 0; default 1
 //! slope_bias = 1.0         # slope-scaled depth bias, texel widths, >= 0; default 1
+//! normal_offset = 1.0      # the lookup point moves along the normal, texel widths, >= 0;
+//!                          # default 1
 //! pcf_radius = 0           # percentage-closer filter radius, texels, 0..=16; default 0
 //! ```
 //!
@@ -216,6 +218,7 @@ struct GatherDoc {
 struct ShadowDoc {
     constant_bias: Option<f32>,
     slope_bias: Option<f32>,
+    normal_offset: Option<f32>,
     pcf_radius: Option<u32>,
 }
 
@@ -330,6 +333,9 @@ pub(crate) fn parse_scene(
     }
     if let Some(b) = s.slope_bias {
         settings.shadow.slope_bias = b;
+    }
+    if let Some(o) = s.normal_offset {
+        settings.shadow.normal_offset = o;
     }
     if let Some(r) = s.pcf_radius {
         settings.shadow.pcf_radius = r;

@@ -34,7 +34,12 @@ pub fn floor(y: f32, half: f32, material: u32) -> [Triangle; 2] {
 }
 
 /// A scene from parts, with default settings.
-pub fn scene(triangles: Vec<Triangle>, materials: Vec<Material>, camera: Camera, lights: Vec<Light>) -> Scene {
+pub fn scene(
+    triangles: Vec<Triangle>,
+    materials: Vec<Material>,
+    camera: Camera,
+    lights: Vec<Light>,
+) -> Scene {
     Scene {
         source: "<test>".into(),
         triangles,
@@ -56,7 +61,11 @@ pub fn grey(a: f32) -> Material {
 
 /// A camera at `eye` looking at `target`.
 pub fn camera(eye: Vec3, target: Vec3, width: u32, height: u32) -> Camera {
-    let up = if (target - eye).normalize().y.abs() > 0.99 { Vec3::Z } else { Vec3::Y };
+    let up = if (target - eye).normalize().y.abs() > 0.99 {
+        Vec3::Z
+    } else {
+        Vec3::Y
+    };
     Camera {
         eye,
         target,
@@ -74,14 +83,44 @@ pub fn open_box(side: f32, height: f32) -> (Vec<Triangle>, Vec<Material>) {
     let p = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
     let mut t = Vec::new();
     t.extend(floor(0.0, h, 0));
-    t.extend(quad(p(-h, 0.0, -h), p(-h, 0.0, h), p(-h, height, h), p(-h, height, -h), 1));
-    t.extend(quad(p(h, 0.0, h), p(h, 0.0, -h), p(h, height, -h), p(h, height, h), 2));
-    t.extend(quad(p(h, 0.0, -h), p(-h, 0.0, -h), p(-h, height, -h), p(h, height, -h), 0));
-    t.extend(quad(p(-h, 0.0, h), p(h, 0.0, h), p(h, height, h), p(-h, height, h), 0));
+    t.extend(quad(
+        p(-h, 0.0, -h),
+        p(-h, 0.0, h),
+        p(-h, height, h),
+        p(-h, height, -h),
+        1,
+    ));
+    t.extend(quad(
+        p(h, 0.0, h),
+        p(h, 0.0, -h),
+        p(h, height, -h),
+        p(h, height, h),
+        2,
+    ));
+    t.extend(quad(
+        p(h, 0.0, -h),
+        p(-h, 0.0, -h),
+        p(-h, height, -h),
+        p(h, height, -h),
+        0,
+    ));
+    t.extend(quad(
+        p(-h, 0.0, h),
+        p(h, 0.0, h),
+        p(h, height, h),
+        p(-h, height, h),
+        0,
+    ));
     let materials = vec![
         grey(0.7),
-        Material { name: "red".into(), albedo: Vec3::new(0.7, 0.1, 0.1) },
-        Material { name: "green".into(), albedo: Vec3::new(0.1, 0.6, 0.1) },
+        Material {
+            name: "red".into(),
+            albedo: Vec3::new(0.7, 0.1, 0.1),
+        },
+        Material {
+            name: "green".into(),
+            albedo: Vec3::new(0.1, 0.6, 0.1),
+        },
     ];
     (t, materials)
 }
