@@ -132,26 +132,37 @@ pub enum Clipped {
     Polygon(Polygon),
 }
 
+/// The outcode of `v`: bit `k` is set when `v` is outside plane `k` (in the order of the
+/// module documentation). Zero means inside the clip volume.
+#[inline]
+pub fn outcode(v: DVec4, guard: (f64, f64)) -> u8 {
+    let (gx, gy) = (guard.0 * v.w, guard.1 * v.w);
+    u8::from(v.z < 0.0)
+        | u8::from(v.w - v.z < 0.0) << 1
+        | u8::from(v.x + gx < 0.0) << 2
+        | u8::from(gx - v.x < 0.0) << 3
+        | u8::from(v.y + gy < 0.0) << 4
+        | u8::from(gy - v.y < 0.0) << 5
+}
+
 /// Clips the triangle `v` (homogeneous clip coordinates, finite) against the near and far
-/// planes and the guard band `|x| <= guard.0 w`, `|y| <= guard.1 w`.
+/// planes and the guard band `|x| <= guard.0 w`, `|y| <= guard.1 w`. (The rasterizer
+/// inlines this classification and calls [`clip_crossing`] itself.)
+#[cfg(test)]
 pub fn clip_triangle(v: [DVec4; 3], guard: (f64, f64)) -> Clipped {
-    let planes = planes(guard);
-    // Outcodes: bit k set when a vertex is outside plane k.
-    let mut codes = [0u8; 3];
-    for (code, vertex) in codes.iter_mut().zip(v) {
-        for (k, plane) in planes.iter().enumerate() {
-            if plane.normal.dot(vertex) < 0.0 {
-                *code |= 1 << k;
-            }
-        }
-    }
+    let codes = v.map(|v| outcode(v, guard));
     if codes[0] | codes[1] | codes[2] == 0 {
         return Clipped::Inside;
     }
     if codes[0] & codes[1] & codes[2] != 0 {
         return Clipped::Outside;
     }
-    let crossed = codes[0] | codes[1] | codes[2];
+    clip_crossing(v, codes[0] | codes[1] | codes[2], guard)
+}
+
+/// Clips the triangle `v` against the planes whose bits are set in `crossed`.
+pub fn clip_crossing(v: [DVec4; 3], crossed: u8, guard: (f64, f64)) -> Clipped {
+    let planes = planes(guard);
     let mut polygon = Polygon::triangle(v);
     for (k, plane) in planes.iter().enumerate() {
         if crossed & (1 << k) == 0 {
@@ -211,6 +222,20 @@ mod tests {
         match c {
             Clipped::Polygon(p) => p,
             other => panic!("expected a polygon, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn outcodes_agree_with_the_plane_distances() {
+        let ps = planes(G);
+        for k in 0..200u32 {
+            let f = |s: u32| ((k * 2_654_435_761u32).rotate_left(s) % 1000) as f64 / 250.0 - 2.0;
+            let v = DVec4::new(3.0 * f(0), 3.0 * f(7), f(13), f(21));
+            let expected = ps
+                .iter()
+                .enumerate()
+                .fold(0u8, |c, (i, p)| c | u8::from(p.normal.dot(v) < 0.0) << i);
+            assert_eq!(outcode(v, G), expected, "{v}");
         }
     }
 

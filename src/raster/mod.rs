@@ -52,7 +52,7 @@
 mod clip;
 mod setup;
 
-use glam::{DMat4, DVec3, DVec4, Mat4, Vec3};
+use glam::{DVec3, DVec4, Mat4, Vec3};
 use rayon::prelude::*;
 
 use crate::scene::{Material, Triangle};
@@ -134,7 +134,10 @@ pub fn rasterize(
     let resolver = Resolver {
         triangles,
         materials,
-        view_projection: view_projection.as_dmat4(),
+        clip_rows: {
+            let m = view_projection.as_dmat4();
+            [m.row(0), m.row(1), m.row(3)]
+        },
         viewpoint,
         width,
         height,
@@ -248,7 +251,8 @@ struct Cached {
 struct Resolver<'a> {
     triangles: &'a [Triangle],
     materials: &'a [Material],
-    view_projection: DMat4,
+    /// The rows of the view-projection matrix giving clip `x`, `y` and `w`.
+    clip_rows: [DVec4; 3],
     viewpoint: Viewpoint,
     width: u32,
     height: u32,
@@ -261,9 +265,10 @@ impl Resolver<'_> {
         let rows = match cache {
             Some(c) if c.index == index => c.rows,
             _ => {
+                let [rx, ry, rw] = self.clip_rows;
                 let c = tri.positions.map(|p| {
-                    let v = self.view_projection * DVec4::from((p.as_dvec3(), 1.0));
-                    DVec3::new(v.x, v.y, v.w)
+                    let p = DVec4::from((p.as_dvec3(), 1.0));
+                    DVec3::new(rx.dot(p), ry.dot(p), rw.dot(p))
                 });
                 let rows = [c[1].cross(c[2]), c[2].cross(c[0]), c[0].cross(c[1])];
                 *cache = Some(Cached { index, rows });

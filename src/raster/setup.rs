@@ -15,7 +15,7 @@ use std::ops::Range;
 use glam::{DVec4, Mat4};
 use rayon::prelude::*;
 
-use super::clip::{Clipped, MAX_POLYGON_VERTICES, clip_triangle};
+use super::clip::{Clipped, MAX_POLYGON_VERTICES, clip_crossing, outcode};
 use crate::scene::Triangle;
 
 /// Fractional bits of the snapped screen coordinates: vertices land on a 1/256 pixel grid.
@@ -170,10 +170,19 @@ pub fn setup_triangle(
         return;
     }
     let clip = clip.map(|c| c.as_dvec4());
-    match clip_triangle(clip, viewport.guard) {
-        Clipped::Inside => fan(&clip, index, viewport, emit),
-        Clipped::Outside => {}
-        Clipped::Polygon(p) => fan(p.vertices(), index, viewport, emit),
+    let codes = clip.map(|c| outcode(c, viewport.guard));
+    if codes[0] | codes[1] | codes[2] == 0 {
+        // The common case: inside the guard band, between near and far.
+        let [Some(a), Some(b), Some(c)] = clip.map(|c| snap(c, viewport)) else {
+            return;
+        };
+        if let Some(t) = raster_triangle([a, b, c], index, viewport) {
+            emit(t);
+        }
+    } else if codes[0] & codes[1] & codes[2] == 0 {
+        if let Clipped::Polygon(p) = clip_crossing(clip, codes[0] | codes[1] | codes[2], viewport.guard) {
+            fan(p.vertices(), index, viewport, emit);
+        }
     }
 }
 
@@ -213,10 +222,17 @@ fn snap(v: DVec4, viewport: Viewport) -> Option<ScreenVertex> {
     let limit = (1u64 << (21 + SUBPIXEL_BITS)) as f64;
     let scale = ONE as f64;
     Some(ScreenVertex {
-        x: (sx * scale).round().clamp(-limit, limit) as i64,
-        y: (sy * scale).round().clamp(-limit, limit) as i64,
+        x: round((sx * scale).clamp(-limit, limit)),
+        y: round((sy * scale).clamp(-limit, limit)),
         depth: depth.clamp(0.0, 1.0),
     })
+}
+
+/// Rounds half away from zero (like `f64::round`, without a library call): `as` truncates
+/// toward zero.
+#[inline]
+fn round(v: f64) -> i64 {
+    (v + 0.5f64.copysign(v)) as i64
 }
 
 /// Twice the signed area of the snapped triangle, `edge(v0 -> v1) at v2`.
