@@ -23,7 +23,9 @@
 //! function of (seed, stream, index) ([`random`]), so outputs are bit-identical for any
 //! number of threads. Errors ([`Error`]) name the file, line or field at fault.
 
+pub mod compare;
 pub mod error;
+pub mod export;
 pub mod gather;
 pub mod image;
 pub mod progress;
@@ -34,5 +36,7 @@ pub mod rsm;
 pub mod scene;
 pub mod settings;
 pub mod shading;
+pub mod study;
+pub mod trace;
 
 pub use error::{Error, Result};

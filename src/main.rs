@@ -33,6 +33,20 @@ enum Command {
     /// linear radiance in W/m^2/sr), direct.png, indirect.png, combined.png (tone-mapped
     /// previews) and rsm.exr (position, normal, flux, depth).
     Render(RenderArgs),
+    /// Export everything a GPU implementation needs to reproduce the sampled RSM image S.
+    ///
+    /// Writes into the output directory (docs/validation.md documents each file):
+    /// params.json (parameters, matrices, conventions), rsm.exr (rsm-K.exr per light when
+    /// several), gbuffer.exr (camera G-buffer with a coverage mask), pattern.bin and
+    /// pattern.json (the sample pattern) and indirect.exr (S, linear radiance).
+    Export(ExportArgs),
+    /// Compare an image (EXR or 8-bit PNG) against a reference; exit 0 pass, 1 fail, 2
+    /// unusable input.
+    ///
+    /// Prints mean absolute error, RMSE, relative MSE, the maximum absolute error and where,
+    /// the fraction of pixels over a per-pixel tolerance, FLIP, and NaN/inf pixels of the
+    /// candidate (always a failure). The limits (--tolerance, --max-*) decide pass or fail.
+    Compare(CompareArgs),
 }
 
 /// Options of `rsm render`. Each option given overrides the scene file.
@@ -99,6 +113,12 @@ fn main() -> ExitCode {
     let progress = Progress::with_cancel(cancel);
     let result = match cli.command {
         Some(Command::Render(args)) => run_render(&args, &progress),
+        Some(Command::Export(args)) => run_export(&args, &progress),
+        Some(Command::Compare(args)) => match run_compare(&args) {
+            Ok(true) => Ok(()),
+            Ok(false) => return ExitCode::from(1),
+            Err(e) => Err(e),
+        },
         None => run_render(
             &RenderArgs {
                 out: PathBuf::from("out"),
@@ -294,4 +314,315 @@ fn print_parameters(scene: &Scene, threads: usize) {
         }
     );
     println!("  threads    {threads}");
+}
+
+// ---------------------------------------------------------------------------------------
+// `rsm export` and `rsm compare` (issue 4). Self-contained: the work is in the library
+// (`rsm_reference::export`, `rsm_reference::compare`); these functions only parse options.
+
+/// Options of `rsm export`. Each option given overrides the scene file.
+#[derive(Args, Debug, Default)]
+struct ExportArgs {
+    /// The scene file (TOML). Default: the built-in Cornell box.
+    scene: Option<PathBuf>,
+    /// Output directory, created if needed.
+    #[arg(long, default_value = "export")]
+    out: PathBuf,
+    /// Image width in pixels (overrides camera.width).
+    #[arg(long)]
+    width: Option<u32>,
+    /// Image height in pixels (overrides camera.height).
+    #[arg(long)]
+    height: Option<u32>,
+    /// RSM side in texels (overrides rsm.size; default 256).
+    #[arg(long)]
+    rsm_size: Option<u32>,
+    /// Gather samples per pixel (overrides gather.samples; default 400).
+    #[arg(long)]
+    samples: Option<u32>,
+    /// Sampling disc radius as a fraction of the map's side (overrides gather.r_max;
+    /// default 0.1).
+    #[arg(long)]
+    r_max: Option<f32>,
+    /// Estimator: paper, unbiased, exhaustive-disc or exhaustive-map (overrides
+    /// gather.estimator; default unbiased).
+    #[arg(long)]
+    estimator: Option<String>,
+    /// Seed of the sample pattern (overrides gather.seed; default 0).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Singularity guard: minimum distance in metres between receiver and texel
+    /// (overrides gather.min_distance; default none).
+    #[arg(long)]
+    min_distance: Option<f32>,
+    /// Worker threads (default: one per core). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Print one JSON summary on stdout instead of the human-readable report.
+    #[arg(long)]
+    json: bool,
+}
+
+fn run_export(args: &ExportArgs, progress: &Progress) -> Result<()> {
+    let pool = thread_pool(args.threads)?;
+    let scene = load(&RenderArgs {
+        scene: args.scene.clone(),
+        out: args.out.clone(),
+        width: args.width,
+        height: args.height,
+        rsm_size: args.rsm_size,
+        samples: args.samples,
+        r_max: args.r_max,
+        estimator: args.estimator.clone(),
+        seed: args.seed,
+        min_distance: args.min_distance,
+        ..RenderArgs::default()
+    })?;
+    let show = !args.json;
+    let exported =
+        pool.install(|| rsm_reference::export::export(&scene, &args.out, progress, show))?;
+    let files: Vec<String> = exported.files.all().iter().map(|p| path_str(p)).collect();
+    let mean = exported.frame.indirect.mean();
+    if args.json {
+        let summary = json!({
+            "scene": scene.source,
+            "out": path_str(&args.out),
+            "files": files,
+            "expected_mean": [mean.x, mean.y, mean.z],
+            "params": exported.params,
+        });
+        println!("{summary}");
+    } else {
+        let g = &scene.settings.gather;
+        println!("rsm export: {}", scene.source);
+        println!(
+            "  {}x{} pixels, {2}x{2} RSM, {3} estimator, {4} samples, r_max {5}, seed {6}",
+            scene.camera.width,
+            scene.camera.height,
+            scene.settings.rsm.size,
+            g.estimator,
+            g.samples,
+            g.r_max,
+            g.seed
+        );
+        println!(
+            "  expected S mean (W/m^2/sr): ({:.6}, {:.6}, {:.6})",
+            mean.x, mean.y, mean.z
+        );
+        println!("wrote:");
+        for f in &files {
+            println!("  {f}");
+        }
+    }
+    Ok(())
+}
+
+/// Options of `rsm compare`.
+#[derive(Args, Debug)]
+struct CompareArgs {
+    /// The image to check: an EXR (linear radiance) or an 8-bit PNG.
+    candidate: PathBuf,
+    /// The reference: an EXR (for example `rsm export`'s indirect.exr) or an 8-bit PNG.
+    reference: PathBuf,
+    /// The EXR layer (channel prefix LAYER.R/G/B) to read from both files; "" for plain
+    /// R, G, B. Default: plain R, G, B, or the file's only RGB layer.
+    #[arg(long)]
+    layer: Option<String>,
+    /// The candidate's EXR layer (overrides --layer).
+    #[arg(long)]
+    candidate_layer: Option<String>,
+    /// The reference's EXR layer (overrides --layer).
+    #[arg(long)]
+    reference_layer: Option<String>,
+    /// How a PNG was made from radiance: exposure in stops (L * 2^exposure, then clamped
+    /// to [0, 1]); an EXR compared with a PNG is tone-mapped the same way. Also the FLIP
+    /// exposure for two EXRs (default there: the reference's mean luminance to 0.18).
+    #[arg(long, allow_negative_numbers = true)]
+    exposure: Option<f32>,
+    /// How a PNG was made from radiance: srgb (the sRGB curve, as `rsm render`'s previews)
+    /// or linear (round(255 v)).
+    #[arg(long, default_value = "srgb")]
+    transfer: String,
+    /// Compare only the pixels where this image (EXR or PNG, same size) is nonzero, for
+    /// example `rsm export`'s gbuffer.exr (its coverage.Z channel).
+    #[arg(long)]
+    mask: Option<PathBuf>,
+    /// The mask's EXR channel (default: coverage.Z, the only channel, R or Y).
+    #[arg(long)]
+    mask_channel: Option<String>,
+    /// eps of the relative MSE mean((a-b)^2 / (b^2 + eps)), in the images' unit squared.
+    #[arg(long, default_value_t = 1e-2)]
+    eps: f64,
+    /// Per-pixel tolerance, absolute part: a pixel is over when some channel has
+    /// |a - b| > pixel_abs + pixel_rel * |b|.
+    #[arg(long, default_value_t = 1e-6)]
+    pixel_abs: f64,
+    /// Per-pixel tolerance, relative part (see --pixel-abs).
+    #[arg(long, default_value_t = 1e-3)]
+    pixel_rel: f64,
+    /// Pass/fail on the relative MSE: the same as --max-rel-mse.
+    #[arg(long)]
+    tolerance: Option<f64>,
+    /// Fail when the relative MSE exceeds this.
+    #[arg(long)]
+    max_rel_mse: Option<f64>,
+    /// Fail when any channel of any pixel differs by more than this.
+    #[arg(long)]
+    max_abs: Option<f64>,
+    /// Fail when the mean absolute error exceeds this.
+    #[arg(long)]
+    max_mean_abs: Option<f64>,
+    /// Fail when the RMSE exceeds this.
+    #[arg(long)]
+    max_rmse: Option<f64>,
+    /// Fail when the mean FLIP exceeds this (in [0, 1]).
+    #[arg(long)]
+    max_flip: Option<f64>,
+    /// Fail when more than this fraction of the compared pixels is over the per-pixel
+    /// tolerance (0: none may be).
+    #[arg(long)]
+    max_fraction_over: Option<f64>,
+    /// Skip FLIP.
+    #[arg(long)]
+    no_flip: bool,
+    /// FLIP's viewing condition in pixels per degree.
+    #[arg(long, default_value_t = 67.0)]
+    pixels_per_degree: f32,
+    /// Write the report as JSON to this file; "-" prints only the JSON on stdout.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Write a false-colour PNG of the signed error (red: candidate too bright, blue: too
+    /// dark, white: equal, black: NaN/inf, grey: masked out).
+    #[arg(long)]
+    error_map: Option<PathBuf>,
+    /// The error map's saturation value (default: the maximum absolute error).
+    #[arg(long)]
+    error_map_max: Option<f32>,
+}
+
+/// Runs `rsm compare`; `Ok(passed)`. Nothing is written when an error is returned.
+fn run_compare(args: &CompareArgs) -> Result<bool> {
+    use rsm_reference::compare::{self, CompareOptions, Domain, FlipOptions, Thresholds};
+    let transfer = compare::Transfer::from_name(&args.transfer).ok_or_else(|| {
+        Error::parameter(
+            "--transfer",
+            format!(
+                "unknown transfer `{}`; expected srgb or linear",
+                args.transfer
+            ),
+        )
+    })?;
+    if let Some(e) = args.exposure
+        && !e.is_finite()
+    {
+        return Err(Error::parameter("--exposure", "must be finite"));
+    }
+    let c_layer = args.candidate_layer.as_deref().or(args.layer.as_deref());
+    let r_layer = args.reference_layer.as_deref().or(args.layer.as_deref());
+    let cand = compare::load_image(&args.candidate, c_layer)?;
+    let refr = compare::load_image(&args.reference, r_layer)?;
+    let (ci, ri) = (&cand.image, &refr.image);
+    if ci.width != ri.width || ci.height != ri.height {
+        return Err(Error::parameter(
+            "image size",
+            format!(
+                "the candidate {} is {}x{} but the reference {} is {}x{}",
+                args.candidate.display(),
+                ci.width,
+                ci.height,
+                args.reference.display(),
+                ri.width,
+                ri.height
+            ),
+        ));
+    }
+    let exposure = args.exposure.unwrap_or(0.0);
+    let (candidate, reference, domain) = match (cand.domain, refr.domain) {
+        (Domain::Linear, Domain::Linear) => (cand.image, refr.image, Domain::Linear),
+        (Domain::Display, Domain::Display) => (cand.image, refr.image, Domain::Display),
+        (Domain::Display, Domain::Linear) => (
+            cand.image,
+            compare::to_display(&refr.image, exposure, transfer),
+            Domain::Display,
+        ),
+        (Domain::Linear, Domain::Display) => (
+            compare::to_display(&cand.image, exposure, transfer),
+            refr.image,
+            Domain::Display,
+        ),
+    };
+    let mask = match &args.mask {
+        Some(p) => Some(compare::load_mask(
+            p,
+            args.mask_channel.as_deref(),
+            candidate.width,
+            candidate.height,
+        )?),
+        None => None,
+    };
+    let options = CompareOptions {
+        domain,
+        eps: args.eps,
+        pixel_tolerance: compare::PixelTolerance {
+            abs: args.pixel_abs,
+            rel: args.pixel_rel,
+        },
+        mask,
+        thresholds: Thresholds {
+            max_rel_mse: args.max_rel_mse.or(args.tolerance),
+            max_abs: args.max_abs,
+            max_mean_abs: args.max_mean_abs,
+            max_rmse: args.max_rmse,
+            max_flip: args.max_flip,
+            max_fraction_over: args.max_fraction_over,
+        },
+        flip: (!args.no_flip).then_some(FlipOptions {
+            exposure: args.exposure,
+            pixels_per_degree: args.pixels_per_degree,
+        }),
+        max_locations: 10,
+    };
+    if args.tolerance.is_some() && args.max_rel_mse.is_some() {
+        return Err(Error::parameter(
+            "--tolerance",
+            "is the same as --max-rel-mse; give one of them",
+        ));
+    }
+    let report = compare::compare(&candidate, &reference, &options)?;
+    let mut document =
+        serde_json::to_value(&report).map_err(|e| Error::parameter("report", e.to_string()))?;
+    if let Some(map) = document.as_object_mut() {
+        map.insert("candidate".into(), json!(path_str(&args.candidate)));
+        map.insert("reference".into(), json!(path_str(&args.reference)));
+    }
+    let json_stdout = args.json.as_deref() == Some(Path::new("-"));
+    if let Some(path) = &args.error_map {
+        let max = compare::write_error_map(&report, path, args.error_map_max)?;
+        if let Some(map) = document.as_object_mut() {
+            map.insert(
+                "error_map".into(),
+                json!({"file": path_str(path), "saturation": max}),
+            );
+        }
+    }
+    let text = serde_json::to_string_pretty(&document)
+        .map_err(|e| Error::parameter("report", e.to_string()))?;
+    match &args.json {
+        Some(_) if json_stdout => println!("{text}"),
+        Some(path) => rsm_reference::image::atomic::write_atomically(path, |w| {
+            use std::io::Write;
+            w.write_all(text.as_bytes())?;
+            w.write_all(b"\n")
+        })?,
+        None => {}
+    }
+    if !json_stdout {
+        println!(
+            "rsm compare: {} against {}",
+            args.candidate.display(),
+            args.reference.display()
+        );
+        print!("{}", report.summary());
+    }
+    Ok(report.passed())
 }

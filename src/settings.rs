@@ -185,6 +185,8 @@ pub struct Settings {
     pub gather: GatherSettings,
     /// The shadow-mapped direct light.
     pub shadow: ShadowSettings,
+    /// Screen-space interpolation of the gather ([`crate::gather::interpolate`]).
+    pub interpolation: InterpolationSettings,
 }
 
 impl Settings {
@@ -242,6 +244,89 @@ impl Settings {
             return Err(Error::parameter(
                 "shadow.pcf_radius",
                 format!("{} is out of range 0..=16", s.pcf_radius),
+            ));
+        }
+        self.interpolation.validate()?;
+        Ok(())
+    }
+}
+
+/// The largest low-resolution factor accepted by [`InterpolationSettings::factor`].
+pub const MAX_INTERPOLATION_FACTOR: u32 = 1024;
+
+/// Parameters of the screen-space interpolation of the gather (the paper's speed-up; see
+/// [`crate::gather::interpolate`] for the method).
+///
+/// The indirect irradiance is gathered at one low-resolution sample per `factor x factor`
+/// pixels; every other pixel interpolates it from the (up to) four surrounding samples that
+/// are *suitable* for it (normal within `normal_threshold_degrees`, position within
+/// `distance_threshold` times the scene's diagonal), and is gathered fully when fewer than
+/// `min_suitable` of them are.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InterpolationSettings {
+    /// The low-resolution factor `k`, in pixels: the samples are the pixels `(k a, k b)`
+    /// (plus the last column and row). Default 4 (1/16 of the pixels are samples). `1` makes
+    /// every pixel a sample, so the interpolated image equals the full gather exactly.
+    /// Range 1..=[`MAX_INTERPOLATION_FACTOR`].
+    pub factor: u32,
+    /// A sample is suitable for a pixel when the angle between their normals is at most
+    /// this, in degrees. Default 25. Range [0, 180].
+    pub normal_threshold_degrees: f32,
+    /// A sample is suitable for a pixel when their world positions are at most
+    /// `distance_threshold * d` apart, where `d` is the diagonal of the scene's bounding
+    /// box (a fraction, no unit). Default 0.02: for the Cornell box (d = 0.96 m) 1.9 cm,
+    /// several times the world footprint of a 4x4-pixel cell at 640x480 and above on
+    /// surfaces facing the camera, and well below the depth steps at the blocks' silhouettes
+    /// (tens of centimetres). Range [0, infinity).
+    pub distance_threshold: f32,
+    /// How many of the four surrounding samples must be suitable for a pixel to be
+    /// interpolated (from the suitable ones, with renormalised bilinear weights); with fewer
+    /// it is gathered fully. Default 3 (the paper's). Range 1..=4.
+    pub min_suitable: u32,
+}
+
+impl Default for InterpolationSettings {
+    fn default() -> Self {
+        InterpolationSettings {
+            factor: 4,
+            normal_threshold_degrees: 25.0,
+            distance_threshold: 0.02,
+            min_suitable: 3,
+        }
+    }
+}
+
+impl InterpolationSettings {
+    /// Checks every parameter's range; the error names the field (`interpolation.factor`,
+    /// ...).
+    pub fn validate(&self) -> Result<()> {
+        if self.factor == 0 || self.factor > MAX_INTERPOLATION_FACTOR {
+            return Err(Error::parameter(
+                "interpolation.factor",
+                format!(
+                    "{} is out of range 1..={MAX_INTERPOLATION_FACTOR} (pixels per low-resolution sample, per side)",
+                    self.factor
+                ),
+            ));
+        }
+        let a = self.normal_threshold_degrees;
+        if !(a.is_finite() && (0.0..=180.0).contains(&a)) {
+            return Err(Error::parameter(
+                "interpolation.normal_threshold_degrees",
+                format!("{a} is out of range [0, 180] (degrees)"),
+            ));
+        }
+        let d = self.distance_threshold;
+        if !(d.is_finite() && d >= 0.0) {
+            return Err(Error::parameter(
+                "interpolation.distance_threshold",
+                format!("{d} must be finite and >= 0 (a fraction of the scene's diagonal)"),
+            ));
+        }
+        if !(1..=4).contains(&self.min_suitable) {
+            return Err(Error::parameter(
+                "interpolation.min_suitable",
+                format!("{} is out of range 1..=4", self.min_suitable),
             ));
         }
         Ok(())

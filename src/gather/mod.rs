@@ -18,6 +18,8 @@
 //! fixed order, so the image is bit-identical for any thread count.
 
 pub mod disc;
+pub mod interpolate;
+pub mod kernel;
 pub mod pattern;
 pub mod vpl;
 
@@ -95,6 +97,8 @@ pub struct Gatherer<'a> {
     rsm: &'a Rsm,
     planes: RsmPlanes,
     pattern: SamplePattern,
+    packed: kernel::PackedPattern,
+    isa: kernel::Isa,
     settings: GatherSettings,
     min_distance_sq: f32,
 }
@@ -113,6 +117,8 @@ impl<'a> Gatherer<'a> {
         Gatherer {
             rsm,
             planes: RsmPlanes::new(rsm),
+            packed: kernel::PackedPattern::new(&pattern),
+            isa: kernel::Isa::detect(),
             pattern,
             settings: settings.clone(),
             min_distance_sq: d * d,
@@ -144,20 +150,15 @@ impl<'a> Gatherer<'a> {
     }
 
     fn sampled(&self, x: Vec3, n: Vec3, centre: Vec2) -> Vec3 {
-        let size = self.planes.size as i32;
-        let mut sum = Vec3::ZERO;
-        for (o, &w) in self.pattern.offsets.iter().zip(&self.pattern.weights) {
-            let p = centre + *o;
-            let (fi, fj) = (p.x.floor(), p.y.floor());
-            if !(fi >= 0.0 && fj >= 0.0 && fi < size as f32 && fj < size as f32) {
-                continue;
-            }
-            let k = fj as usize * size as usize + fi as usize;
-            let (x_p, n_p, f) = self.planes.texel(k);
-            let g = vpl::geometry_term(x, n, x_p, n_p, self.min_distance_sq);
-            sum += f * (w * g);
-        }
-        sum
+        kernel::sampled(
+            self.isa,
+            &self.planes,
+            &self.packed,
+            x,
+            n,
+            centre,
+            self.min_distance_sq,
+        )
     }
 
     fn exhaustive_disc(&self, x: Vec3, n: Vec3, centre: Vec2) -> Vec3 {

@@ -122,14 +122,15 @@ fn planes(guard: (f64, f64)) -> [Plane; 6] {
 }
 
 /// The result of classifying a triangle against the clip volume.
-#[derive(Clone, Copy, Debug)]
+#[cfg(test)]
+#[derive(Clone, Debug)]
 pub enum Clipped {
     /// Entirely inside every plane: rasterize the triangle as it is.
     Inside,
     /// Entirely outside some plane (or degenerate after clipping): nothing to draw.
     Outside,
     /// Crosses at least one plane: this convex polygon (3 or more vertices) is what remains.
-    Polygon(Polygon),
+    Polygon(Box<Polygon>),
 }
 
 /// The outcode of `v`: bit `k` is set when `v` is outside plane `k` (in the order of the
@@ -157,11 +158,15 @@ pub fn clip_triangle(v: [DVec4; 3], guard: (f64, f64)) -> Clipped {
     if codes[0] & codes[1] & codes[2] != 0 {
         return Clipped::Outside;
     }
-    clip_crossing(v, codes[0] | codes[1] | codes[2], guard)
+    match clip_crossing(v, codes[0] | codes[1] | codes[2], guard) {
+        Some(p) => Clipped::Polygon(Box::new(p)),
+        None => Clipped::Outside,
+    }
 }
 
-/// Clips the triangle `v` against the planes whose bits are set in `crossed`.
-pub fn clip_crossing(v: [DVec4; 3], crossed: u8, guard: (f64, f64)) -> Clipped {
+/// Clips the triangle `v` against the planes whose bits are set in `crossed` (an `or` of
+/// [`outcode`]s); `None` when nothing remains.
+pub fn clip_crossing(v: [DVec4; 3], crossed: u8, guard: (f64, f64)) -> Option<Polygon> {
     let planes = planes(guard);
     let mut polygon = Polygon::triangle(v);
     for (k, plane) in planes.iter().enumerate() {
@@ -170,10 +175,10 @@ pub fn clip_crossing(v: [DVec4; 3], crossed: u8, guard: (f64, f64)) -> Clipped {
         }
         match clip_polygon(&polygon, plane) {
             Some(p) if p.len >= 3 => polygon = p,
-            _ => return Clipped::Outside,
+            _ => return None,
         }
     }
-    Clipped::Polygon(polygon)
+    Some(polygon)
 }
 
 /// One Sutherland–Hodgman pass: the part of `polygon` with `plane` distance `>= 0`.
@@ -220,7 +225,7 @@ mod tests {
 
     fn polygon(c: Clipped) -> Polygon {
         match c {
-            Clipped::Polygon(p) => p,
+            Clipped::Polygon(p) => *p,
             other => panic!("expected a polygon, got {other:?}"),
         }
     }
@@ -229,7 +234,8 @@ mod tests {
     fn outcodes_agree_with_the_plane_distances() {
         let ps = planes(G);
         for k in 0..200u32 {
-            let f = |s: u32| ((k * 2_654_435_761u32).rotate_left(s) % 1000) as f64 / 250.0 - 2.0;
+            let f =
+                |s: u32| (k.wrapping_mul(2_654_435_761).rotate_left(s) % 1000) as f64 / 250.0 - 2.0;
             let v = DVec4::new(3.0 * f(0), 3.0 * f(7), f(13), f(21));
             let expected = ps
                 .iter()

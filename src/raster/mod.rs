@@ -282,8 +282,9 @@ impl Resolver<'_> {
         );
         let b = DVec3::new(rows[0].dot(q), rows[1].dot(q), rows[2].dot(q));
         let sum = b.x + b.y + b.z;
-        let b = if sum != 0.0 && (b / sum).is_finite() {
-            b / sum
+        let b = b * (1.0 / sum);
+        let b = if b.is_finite() {
+            b
         } else {
             // The triangle's plane contains the eye: it is seen edge-on.
             DVec3::splat(1.0 / 3.0)

@@ -15,7 +15,7 @@ use std::ops::Range;
 use glam::{DVec4, Mat4};
 use rayon::prelude::*;
 
-use super::clip::{Clipped, MAX_POLYGON_VERTICES, clip_crossing, outcode};
+use super::clip::{MAX_POLYGON_VERTICES, clip_crossing, outcode};
 use crate::scene::Triangle;
 
 /// Fractional bits of the snapped screen coordinates: vertices land on a 1/256 pixel grid.
@@ -179,10 +179,10 @@ pub fn setup_triangle(
         if let Some(t) = raster_triangle([a, b, c], index, viewport) {
             emit(t);
         }
-    } else if codes[0] & codes[1] & codes[2] == 0 {
-        if let Clipped::Polygon(p) = clip_crossing(clip, codes[0] | codes[1] | codes[2], viewport.guard) {
-            fan(p.vertices(), index, viewport, emit);
-        }
+    } else if codes[0] & codes[1] & codes[2] == 0
+        && let Some(p) = clip_crossing(clip, codes[0] | codes[1] | codes[2], viewport.guard)
+    {
+        fan(p.vertices(), index, viewport, emit);
     }
 }
 
@@ -208,7 +208,8 @@ fn fan(vertices: &[DVec4], index: u32, viewport: Viewport, emit: &mut impl FnMut
 /// The snapped screen position and depth of a clip-space vertex; `None` when `w <= 0` or
 /// the result is not finite (possible only for degenerate projection matrices).
 fn snap(v: DVec4, viewport: Viewport) -> Option<ScreenVertex> {
-    if !(v.w > 0.0) {
+    // Also rejects a NaN w.
+    if v.w.is_nan() || v.w <= 0.0 {
         return None;
     }
     let inv_w = 1.0 / v.w;

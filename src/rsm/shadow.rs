@@ -8,7 +8,8 @@
 //! texel's world width at the receiver ([`LightFrame::texel_width`]). With PCF the result
 //! is the fraction of lit texels in the `(2 r + 1)^2` neighbourhood (texels outside the map
 //! count as unlit). Receivers outside the map (outside a spot's cone, outside a
-//! directional light's region, behind a spot) are unlit.
+//! directional light's region, behind a spot) are unlit; a lookup point that the normal
+//! offset moves outside the map reads the nearest edge texel.
 
 use glam::Vec3;
 
@@ -19,18 +20,25 @@ use crate::settings::ShadowSettings;
 /// `to_light` is the unit direction from `x` toward the light.
 pub fn visibility(rsm: &Rsm, settings: &ShadowSettings, x: Vec3, n: Vec3, to_light: Vec3) -> f32 {
     let frame = &rsm.frame;
+    let size = frame.size as i64;
+    let inside = |x: Vec3| {
+        let st = frame.project(x)?;
+        let fi = (st.x * frame.size as f32).floor();
+        let fj = (st.y * frame.size as f32).floor();
+        (fi >= 0.0 && fj >= 0.0 && fi < size as f32 && fj < size as f32).then_some((fi, fj))
+    };
+    // The receiver itself decides whether it is inside the map; the offset lookup point
+    // is clamped to the map's edge.
+    if inside(x).is_none() {
+        return 0.0;
+    }
     let w = frame.texel_width(frame.depth(x)).abs();
     let x = x + n * (settings.normal_offset * w);
     let Some(st) = frame.project(x) else {
         return 0.0;
     };
-    let size = frame.size as i64;
-    let fi = (st.x * frame.size as f32).floor();
-    let fj = (st.y * frame.size as f32).floor();
-    if !(fi >= 0.0 && fj >= 0.0 && fi < size as f32 && fj < size as f32) {
-        return 0.0;
-    }
-    let (ci, cj) = (fi as i64, fj as i64);
+    let clamp = |v: f32| ((v * frame.size as f32).floor() as i64).clamp(0, size - 1);
+    let (ci, cj) = (clamp(st.x), clamp(st.y));
     let z = frame.depth(x);
     let cos = n.dot(to_light).clamp(1e-4, 1.0);
     let tan = ((1.0 - cos * cos).sqrt() / cos).min(100.0);

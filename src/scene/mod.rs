@@ -7,6 +7,7 @@
 
 pub mod camera;
 pub mod file;
+pub mod generate;
 pub mod light;
 pub mod mesh;
 pub mod transform;

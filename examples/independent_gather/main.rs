@@ -1,0 +1,68 @@
+//! The RSM gather implemented a second time, from `rsm export`'s files alone.
+//!
+//! ```text
+//! rsm export --out export --width 320 --height 240 --rsm-size 128 --samples 64
+//! cargo run --release --example independent_gather -- export independent.exr
+//! rsm compare independent.exr export/indirect.exr --mask export/gbuffer.exr \
+//!     --pixel-rel 1e-5 --pixel-abs 1e-9 --max-fraction-over 0
+//! ```
+//!
+//! A third argument `--variant NAME` plants a typical bug (`missing-inv-pi`,
+//! `paper-weights`, `half-texel`), which the comparison then reports. See `gather.rs` for
+//! the implementation and docs/validation.md for the conventions it follows.
+
+mod gather;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use rsm_reference::image::{Image, exr};
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut positional = Vec::new();
+    let mut variant = gather::Variant::Correct;
+    let mut k = 0;
+    while k < args.len() {
+        if args[k] == "--variant" {
+            let Some(v) = args.get(k + 1).and_then(|n| gather::Variant::from_name(n)) else {
+                eprintln!("--variant takes correct, missing-inv-pi, paper-weights or half-texel");
+                return ExitCode::from(2);
+            };
+            variant = v;
+            k += 2;
+        } else {
+            positional.push(args[k].clone());
+            k += 1;
+        }
+    }
+    let Some(dir) = positional.first().map(PathBuf::from) else {
+        eprintln!("usage: independent_gather EXPORT_DIR [OUT.exr] [--variant NAME]");
+        return ExitCode::from(2);
+    };
+    let out = positional
+        .get(1)
+        .map_or_else(|| dir.join("independent.exr"), PathBuf::from);
+    let g = match gather::gather(&dir, variant) {
+        Ok(g) => g,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let image = Image {
+        width: g.width,
+        height: g.height,
+        pixels: g
+            .pixels
+            .iter()
+            .map(|p| glam::Vec3::from_array(*p))
+            .collect(),
+    };
+    if let Err(e) = exr::write_rgb(&out, &image, "") {
+        eprintln!("error: {e}");
+        return ExitCode::from(1);
+    }
+    println!("wrote {} ({variant:?})", out.display());
+    ExitCode::SUCCESS
+}

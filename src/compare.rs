@@ -1,0 +1,999 @@
+//! Comparing any image against a reference: the engine of `rsm compare`, and a library call
+//! for a GPU project's own tests.
+//!
+//! ```no_run
+//! use rsm_reference::compare::{self, CompareOptions, Thresholds};
+//! use rsm_reference::image::exr;
+//! # fn main() -> rsm_reference::Result<()> {
+//! let reference = exr::read_rgb("export/indirect.exr".as_ref(), None)?;
+//! let candidate = exr::read_rgb("my_gpu_output.exr".as_ref(), None)?;
+//! let options = CompareOptions {
+//!     thresholds: Thresholds { max_rel_mse: Some(1e-6), ..Thresholds::default() },
+//!     ..CompareOptions::default()
+//! };
+//! let report = compare::compare(&candidate, &reference, &options)?;
+//! assert!(report.passed(), "{}", report.summary());
+//! # Ok(()) }
+//! ```
+//!
+//! # What is compared
+//!
+//! Two images of the same size, channel by channel ([`crate::study::metrics`]), over the
+//! pixels the optional mask selects. The *domain* says what the values are: linear
+//! radiance (EXR files, [`Domain::Linear`]) or displayed 8-bit code values divided by 255
+//! ([`Domain::Display`]: a PNG, or an EXR turned into what a PNG would hold with
+//! [`to_display`]).
+//!
+//! # The report
+//!
+//! * `mean_error`, `mean_abs_error`, `rmse`, `relative_mse` (`mean((a - b)^2 / (b^2 + eps))`
+//!   with `eps` = [`CompareOptions::eps`], default 1e-2), `max_abs_error` with its pixel
+//!   `(i, j)` (column, row from the top) and channel: over the selected pixels whose values
+//!   are finite in both images; `a` the candidate, `b` the reference.
+//! * The pixel tolerance: a pixel is *over* when for some channel
+//!   `abs(a - b) > abs + rel * abs(b)` ([`PixelTolerance`], default `abs` 1e-6, `rel` 1e-3);
+//!   the report gives their count and fraction of the compared pixels, the first few, and
+//!   `max_tolerance_ratio`, the largest `abs(a - b) / (abs + rel * abs(b))` (at most 1 means
+//!   no pixel is over).
+//! * FLIP ([`crate::study::flip`]) on the displayed images: for linear images at
+//!   [`FlipOptions::exposure`] stops, by default the one that maps the reference's mean
+//!   luminance to 0.18 ([`crate::study::flip::auto_exposure`]); display images as they are.
+//! * NaN or infinite pixels of the candidate inside the mask: counted and located (the
+//!   first [`CompareOptions::max_locations`]); they are left out of the metrics and are
+//!   *always* a failure. Non-finite reference pixels are counted and left out.
+//! * `checks`: each threshold of [`Thresholds`] that was set, with its value and verdict.
+//! * `hints`: patterns that point at a cause (a ratio of means of `pi` is a missing `1/pi`).
+//!
+//! [`Report::passed`] is true when every check passes, the candidate has no non-finite
+//! pixel inside the mask, and at least one pixel was compared.
+
+use std::f64::consts::PI;
+use std::io::Read;
+use std::path::Path;
+
+use image::ImageEncoder;
+use image::codecs::png::PngEncoder;
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::image::atomic::write_atomically;
+use crate::image::{Image, exr, png};
+use crate::study::{flip, metrics};
+
+/// What the pixel values of the compared images are.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Domain {
+    /// Linear radiance, W/m^2/sr (EXR files). Default.
+    #[default]
+    Linear,
+    /// Displayed values: 8-bit code values divided by 255, in `[0, 1]` (PNG files).
+    Display,
+}
+
+/// How an 8-bit PNG was made from linear radiance `L` (after the exposure and the clamp
+/// `v = clamp(L * 2^exposure, 0, 1)`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Transfer {
+    /// `round(255 * srgb_encode(v))`, as `rsm render`'s previews. Default.
+    #[default]
+    Srgb,
+    /// `round(255 * v)`: no transfer curve.
+    Linear,
+}
+
+impl Transfer {
+    /// Parses `srgb` or `linear`.
+    pub fn from_name(name: &str) -> Option<Transfer> {
+        match name {
+            "srgb" => Some(Transfer::Srgb),
+            "linear" => Some(Transfer::Linear),
+            _ => None,
+        }
+    }
+}
+
+/// The per-pixel tolerance: a pixel is over when some channel has
+/// `abs(a - b) > abs + rel * abs(b)`, `a` the candidate and `b` the reference.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct PixelTolerance {
+    /// Absolute part, in the images' unit (W/m^2/sr, or code/255). Default 1e-6.
+    pub abs: f64,
+    /// Relative part, a fraction of `abs(b)`. Default 1e-3.
+    pub rel: f64,
+}
+
+impl Default for PixelTolerance {
+    fn default() -> Self {
+        PixelTolerance {
+            abs: 1e-6,
+            rel: 1e-3,
+        }
+    }
+}
+
+/// Limits that decide pass or fail; each is checked only when set (`value <= limit`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Thresholds {
+    /// Largest relative MSE (with [`CompareOptions::eps`]).
+    pub max_rel_mse: Option<f64>,
+    /// Largest absolute error of any channel of any pixel.
+    pub max_abs: Option<f64>,
+    /// Largest mean absolute error.
+    pub max_mean_abs: Option<f64>,
+    /// Largest RMSE.
+    pub max_rmse: Option<f64>,
+    /// Largest mean FLIP.
+    pub max_flip: Option<f64>,
+    /// Largest fraction of compared pixels over the [`PixelTolerance`] (0 allows none).
+    pub max_fraction_over: Option<f64>,
+}
+
+/// The FLIP settings.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct FlipOptions {
+    /// Exposure in stops for linear images; `None` (default) picks
+    /// [`flip::auto_exposure`] of the reference. Ignored for display images.
+    pub exposure: Option<f32>,
+    /// Viewing condition; default [`flip::DEFAULT_PIXELS_PER_DEGREE`] (67).
+    pub pixels_per_degree: f32,
+}
+
+impl Default for FlipOptions {
+    fn default() -> Self {
+        FlipOptions {
+            exposure: None,
+            pixels_per_degree: flip::DEFAULT_PIXELS_PER_DEGREE,
+        }
+    }
+}
+
+/// The options of [`compare`]. `Default` gives the documented defaults.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CompareOptions {
+    /// What the values are. Default [`Domain::Linear`].
+    pub domain: Domain,
+    /// `eps` of the relative MSE, in the images' unit squared. Default 1e-2.
+    pub eps: f64,
+    /// The per-pixel tolerance.
+    pub pixel_tolerance: PixelTolerance,
+    /// The pixels to compare (`true`), row-major; `None` compares all. Default `None`.
+    pub mask: Option<Vec<bool>>,
+    /// The pass/fail limits. Default: none set.
+    pub thresholds: Thresholds,
+    /// FLIP's settings; `None` skips FLIP. Default `Some(FlipOptions::default())`.
+    pub flip: Option<FlipOptions>,
+    /// How many pixel locations to list (non-finite, over tolerance). Default 10.
+    pub max_locations: usize,
+}
+
+impl Default for CompareOptions {
+    fn default() -> Self {
+        CompareOptions {
+            domain: Domain::Linear,
+            eps: metrics::DEFAULT_RELATIVE_EPS,
+            pixel_tolerance: PixelTolerance::default(),
+            mask: None,
+            thresholds: Thresholds::default(),
+            flip: Some(FlipOptions::default()),
+            max_locations: 10,
+        }
+    }
+}
+
+/// Non-finite pixels of one image inside the mask.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct NonFinite {
+    /// How many pixels hold a NaN or an infinity in some channel.
+    pub count: usize,
+    /// The first ones, `[i, j]`, row-major.
+    pub first: Vec<[u32; 2]>,
+}
+
+/// FLIP's result.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FlipReport {
+    /// The mean FLIP error over the compared pixels, in `[0, 1]`.
+    pub mean: f64,
+    /// The exposure in stops used for linear images (`null` for display images).
+    pub exposure: Option<f32>,
+    /// `auto` (from the reference's mean), `given`, or `display` (no tone mapping).
+    pub exposure_source: &'static str,
+    /// The viewing condition.
+    pub pixels_per_degree: f32,
+}
+
+/// One threshold's verdict.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Check {
+    /// The metric's name as in the report (`relative_mse`, `max_abs_error`, ...).
+    pub metric: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// The limit.
+    pub limit: f64,
+    /// `value <= limit`.
+    pub passed: bool,
+}
+
+/// The result of [`compare`]; serialises to the JSON `rsm compare --json` writes.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Report {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// What the values are.
+    pub domain: Domain,
+    /// Pixels the metrics used (selected, finite in both images).
+    pub compared_pixels: usize,
+    /// Pixels the mask left out.
+    pub masked_out: usize,
+    /// The candidate's non-finite pixels inside the mask (a failure when any).
+    pub candidate_nonfinite: NonFinite,
+    /// The reference's non-finite pixels inside the mask (left out).
+    pub reference_nonfinite: NonFinite,
+    /// The candidate's mean per channel over the compared pixels.
+    pub candidate_mean: [f64; 3],
+    /// The reference's mean per channel over the compared pixels.
+    pub reference_mean: [f64; 3],
+    /// `sum(candidate_mean) / sum(reference_mean)` (`null` when the latter is 0).
+    pub mean_ratio: Option<f64>,
+    /// `mean(a - b)`.
+    pub mean_error: f64,
+    /// `mean(abs(a - b))`.
+    pub mean_abs_error: f64,
+    /// `sqrt(mean((a - b)^2))`.
+    pub rmse: f64,
+    /// `mean((a - b)^2 / (b^2 + eps))`.
+    pub relative_mse: f64,
+    /// The `eps` of `relative_mse`.
+    pub relative_mse_eps: f64,
+    /// The largest absolute error and where (`null` when nothing was compared).
+    pub max_abs_error: Option<metrics::MaxError>,
+    /// The per-pixel tolerance used.
+    pub pixel_tolerance: PixelTolerance,
+    /// Compared pixels over the tolerance.
+    pub pixels_over: usize,
+    /// `pixels_over / compared_pixels` (0 when nothing was compared).
+    pub fraction_over: f64,
+    /// The first pixels over the tolerance, `[i, j]`.
+    pub first_over: Vec<[u32; 2]>,
+    /// The largest `abs(a - b) / (abs + rel * abs(b))` over compared channels.
+    pub max_tolerance_ratio: f64,
+    /// FLIP, when computed.
+    pub flip: Option<FlipReport>,
+    /// Each threshold set, with its verdict.
+    pub checks: Vec<Check>,
+    /// Why the comparison failed, one sentence each (empty when it passed).
+    pub failures: Vec<String>,
+    /// Patterns in the difference that point at a cause.
+    pub hints: Vec<String>,
+    /// The verdict ([`Report::passed`]).
+    pub passed: bool,
+    /// Per pixel, the signed difference `a - b` of the channel whose absolute difference is
+    /// largest; NaN where a value is not finite. For [`write_error_map`].
+    #[serde(skip)]
+    pub signed_error: Vec<f32>,
+    /// Per pixel, whether the mask selects it. For [`write_error_map`].
+    #[serde(skip)]
+    pub selected: Vec<bool>,
+}
+
+impl Report {
+    /// Whether the comparison passed: every check passed, no non-finite candidate pixel
+    /// inside the mask, at least one pixel compared.
+    pub fn passed(&self) -> bool {
+        self.passed
+    }
+
+    /// The report as pretty-printed JSON.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+    }
+
+    /// A human-readable summary, several lines.
+    pub fn summary(&self) -> String {
+        let mut s = String::new();
+        let unit = match self.domain {
+            Domain::Linear => "linear radiance",
+            Domain::Display => "display values (8-bit code / 255)",
+        };
+        s += &format!(
+            "compared {} of {} pixels ({}x{}, {unit}); {} masked out\n",
+            self.compared_pixels,
+            self.width as usize * self.height as usize,
+            self.width,
+            self.height,
+            self.masked_out
+        );
+        let m = |v: [f64; 3]| format!("({:.6e}, {:.6e}, {:.6e})", v[0], v[1], v[2]);
+        s += &format!("  mean candidate   {}\n", m(self.candidate_mean));
+        s += &format!("  mean reference   {}\n", m(self.reference_mean));
+        if let Some(r) = self.mean_ratio {
+            s += &format!("  mean ratio       {r:.6}\n");
+        }
+        s += &format!("  mean error       {:.6e}\n", self.mean_error);
+        s += &format!("  mean abs error   {:.6e}\n", self.mean_abs_error);
+        s += &format!("  RMSE             {:.6e}\n", self.rmse);
+        s += &format!(
+            "  relative MSE     {:.6e} (eps {})\n",
+            self.relative_mse, self.relative_mse_eps
+        );
+        if let Some(e) = &self.max_abs_error {
+            s += &format!(
+                "  max abs error    {:.6e} at pixel ({}, {}) channel {}: candidate {:e}, reference {:e}\n",
+                e.value,
+                e.i,
+                e.j,
+                ["R", "G", "B"][e.channel.min(2)],
+                e.candidate,
+                e.reference
+            );
+        }
+        s += &format!(
+            "  over tolerance   {} pixels ({:.4}%) with |a-b| > {:e} + {:e} |b|; worst ratio {:.3e}{}\n",
+            self.pixels_over,
+            100.0 * self.fraction_over,
+            self.pixel_tolerance.abs,
+            self.pixel_tolerance.rel,
+            self.max_tolerance_ratio,
+            locations(&self.first_over)
+        );
+        if let Some(f) = &self.flip {
+            let how = match f.exposure {
+                Some(e) => format!("exposure {e:.3} stops ({})", f.exposure_source),
+                None => "display values".to_string(),
+            };
+            s += &format!(
+                "  FLIP mean        {:.6} ({how}, {} px/degree)\n",
+                f.mean, f.pixels_per_degree
+            );
+        }
+        if self.candidate_nonfinite.count > 0 {
+            s += &format!(
+                "  NaN/inf          {} candidate pixels{}\n",
+                self.candidate_nonfinite.count,
+                locations(&self.candidate_nonfinite.first)
+            );
+        }
+        if self.reference_nonfinite.count > 0 {
+            s += &format!(
+                "  NaN/inf          {} reference pixels (left out){}\n",
+                self.reference_nonfinite.count,
+                locations(&self.reference_nonfinite.first)
+            );
+        }
+        for c in &self.checks {
+            s += &format!(
+                "  check {:<18} {:.6e} <= {:e}: {}\n",
+                c.metric,
+                c.value,
+                c.limit,
+                if c.passed { "pass" } else { "FAIL" }
+            );
+        }
+        for h in &self.hints {
+            s += &format!("  hint: {h}\n");
+        }
+        if self.passed {
+            s += "PASS\n";
+        } else {
+            s += &format!("FAIL: {}\n", self.failures.join("; "));
+        }
+        s
+    }
+}
+
+fn locations(first: &[[u32; 2]]) -> String {
+    if first.is_empty() {
+        return String::new();
+    }
+    let list: Vec<String> = first.iter().map(|[i, j]| format!("({i}, {j})")).collect();
+    format!("; first at {}", list.join(", "))
+}
+
+/// Compares `candidate` against `reference` (see the [module documentation](self)).
+///
+/// # Errors
+///
+/// [`Error::Parameter`] (exit status 2 in the program) when the sizes differ (naming both),
+/// an image is empty or its pixel count is not `width * height`, the mask's length is not
+/// the pixel count, the mask selects no pixel, or an option is out of range (`eps` and the
+/// tolerances must be finite and non-negative, `eps` positive).
+pub fn compare(candidate: &Image, reference: &Image, options: &CompareOptions) -> Result<Report> {
+    if candidate.width != reference.width || candidate.height != reference.height {
+        return Err(Error::parameter(
+            "image size",
+            format!(
+                "the candidate is {}x{} but the reference is {}x{}",
+                candidate.width, candidate.height, reference.width, reference.height
+            ),
+        ));
+    }
+    if candidate.width == 0 || candidate.height == 0 {
+        return Err(Error::parameter(
+            "image size",
+            format!(
+                "cannot compare empty {}x{} images",
+                candidate.width, candidate.height
+            ),
+        ));
+    }
+    let n = candidate.width as usize * candidate.height as usize;
+    if candidate.pixels.len() != n || reference.pixels.len() != n {
+        return Err(Error::parameter(
+            "image size",
+            format!(
+                "a {}x{} image must hold {n} pixels; the candidate holds {}, the reference {}",
+                candidate.width,
+                candidate.height,
+                candidate.pixels.len(),
+                reference.pixels.len()
+            ),
+        ));
+    }
+    let tol = options.pixel_tolerance;
+    for (name, v) in [
+        ("pixel tolerance (abs)", tol.abs),
+        ("pixel tolerance (rel)", tol.rel),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(Error::parameter(
+                name,
+                format!("{v} must be finite and >= 0"),
+            ));
+        }
+    }
+    let mask = options.mask.as_deref();
+    if let Some(m) = mask {
+        if m.len() != n {
+            return Err(Error::parameter(
+                "mask",
+                format!(
+                    "the mask holds {} values but the images are {}x{} = {n} pixels",
+                    m.len(),
+                    candidate.width,
+                    candidate.height
+                ),
+            ));
+        }
+        if !m.iter().any(|&b| b) {
+            return Err(Error::parameter("mask", "the mask selects no pixel"));
+        }
+    }
+    let selected: Vec<bool> = mask.map_or_else(|| vec![true; n], <[bool]>::to_vec);
+    let (a, b) = (candidate, reference);
+
+    let relative_mse = metrics::relative_mse(a, b, options.eps, mask)?;
+    let compared_pixels = metrics::used_pixels(a, b, mask)?;
+    let max_abs_error = metrics::max_abs_error(a, b, mask)?;
+    let mean_error = metrics::mean_error(a, b, mask)?;
+    let mean_abs_error = metrics::mean_abs_error(a, b, mask)?;
+    let rmse = metrics::rmse(a, b, mask)?;
+    // Means over the compared pixels only (finite in both), so that they are comparable.
+    let compared: Vec<bool> = (0..n)
+        .map(|k| selected[k] && a.pixels[k].is_finite() && b.pixels[k].is_finite())
+        .collect();
+    let candidate_mean = metrics::mean(a, Some(&compared))?;
+    let reference_mean = metrics::mean(b, Some(&compared))?;
+    let sum_ref: f64 = reference_mean.iter().sum();
+    let mean_ratio = (sum_ref != 0.0).then(|| candidate_mean.iter().sum::<f64>() / sum_ref);
+
+    let nonfinite = |img: &Image| -> Result<NonFinite> {
+        let all = metrics::nonfinite_pixels(img, mask)?;
+        Ok(NonFinite {
+            count: all.len(),
+            first: all
+                .iter()
+                .take(options.max_locations)
+                .map(|&(i, j)| [i, j])
+                .collect(),
+        })
+    };
+    let candidate_nonfinite = nonfinite(a)?;
+    let reference_nonfinite = nonfinite(b)?;
+
+    // Per-pixel tolerance, and the signed error for the map.
+    let w = a.width as usize;
+    let mut pixels_over = 0usize;
+    let mut first_over = Vec::new();
+    let mut max_tolerance_ratio = 0.0f64;
+    let mut signed_error = vec![0.0f32; n];
+    let mut zero_where_lit = 0usize;
+    let mut lit = 0usize;
+    for k in 0..n {
+        let (p, q) = (a.pixels[k], b.pixels[k]);
+        if !(p.is_finite() && q.is_finite()) {
+            signed_error[k] = f32::NAN;
+            continue;
+        }
+        let (pc, qc) = (p.to_array(), q.to_array());
+        let mut worst = 0.0f64;
+        let mut over = false;
+        let mut ratio = 0.0f64;
+        for c in 0..3 {
+            let d = f64::from(pc[c]) - f64::from(qc[c]);
+            if d.abs() > worst.abs() {
+                worst = d;
+            }
+            let allowed = tol.abs + tol.rel * f64::from(qc[c]).abs();
+            if d.abs() > allowed {
+                over = true;
+            }
+            let r = if d == 0.0 {
+                0.0
+            } else if allowed > 0.0 {
+                d.abs() / allowed
+            } else {
+                f64::INFINITY
+            };
+            ratio = ratio.max(r);
+        }
+        signed_error[k] = worst as f32;
+        if !selected[k] {
+            continue;
+        }
+        max_tolerance_ratio = max_tolerance_ratio.max(ratio);
+        if over {
+            pixels_over += 1;
+            if first_over.len() < options.max_locations {
+                first_over.push([(k % w) as u32, (k / w) as u32]);
+            }
+        }
+        if q.max_element() > 0.0 {
+            lit += 1;
+            if p == glam::Vec3::ZERO {
+                zero_where_lit += 1;
+            }
+        }
+    }
+    let fraction_over = if compared_pixels == 0 {
+        0.0
+    } else {
+        pixels_over as f64 / compared_pixels as f64
+    };
+
+    let flip = match options.flip {
+        None => None,
+        Some(f) => Some(flip_report(a, b, &selected, options.domain, f)?),
+    };
+
+    let t = &options.thresholds;
+    let mut checks = Vec::new();
+    let mut check = |metric: &'static str, value: f64, limit: Option<f64>| -> Result<()> {
+        if let Some(limit) = limit {
+            if !(limit.is_finite() && limit >= 0.0) {
+                return Err(Error::parameter(
+                    format!("limit on {metric}"),
+                    format!("{limit} must be finite and >= 0"),
+                ));
+            }
+            checks.push(Check {
+                metric,
+                value,
+                limit,
+                passed: value <= limit,
+            });
+        }
+        Ok(())
+    };
+    check("relative_mse", relative_mse, t.max_rel_mse)?;
+    check(
+        "max_abs_error",
+        max_abs_error.map_or(0.0, |m| m.value),
+        t.max_abs,
+    )?;
+    check("mean_abs_error", mean_abs_error, t.max_mean_abs)?;
+    check("rmse", rmse, t.max_rmse)?;
+    if t.max_flip.is_some() {
+        let Some(f) = &flip else {
+            return Err(Error::parameter(
+                "limit on FLIP",
+                "a FLIP limit needs FLIP to be computed",
+            ));
+        };
+        check("flip", f.mean, t.max_flip)?;
+    }
+    check("fraction_over", fraction_over, t.max_fraction_over)?;
+
+    let mut failures = Vec::new();
+    if candidate_nonfinite.count > 0 {
+        failures.push(format!(
+            "the candidate has {} NaN or infinite pixels{}",
+            candidate_nonfinite.count,
+            locations(&candidate_nonfinite.first)
+        ));
+    }
+    if compared_pixels == 0 {
+        failures.push("no pixel could be compared".to_string());
+    }
+    for c in checks.iter().filter(|c| !c.passed) {
+        failures.push(format!(
+            "{} = {:.6e} exceeds the limit {:e}",
+            c.metric, c.value, c.limit
+        ));
+    }
+    let passed = failures.is_empty();
+
+    let mut hints = Vec::new();
+    if let Some(r) = mean_ratio
+        && compared_pixels > 0
+        && mean_abs_error > 0.0
+    {
+        let named = [
+            (
+                PI,
+                "pi times the reference: a missing 1/pi (the texel's Lambertian 1/pi, or the receiver's rho/pi)?",
+            ),
+            (1.0 / PI, "1/pi times the reference: an extra 1/pi?"),
+            (
+                PI * PI,
+                "pi^2 times the reference: both 1/pi factors missing?",
+            ),
+            (
+                1.0 / (PI * PI),
+                "1/pi^2 times the reference: two extra 1/pi factors?",
+            ),
+        ];
+        let mut found = false;
+        for (k, text) in named {
+            if (r / k - 1.0).abs() < 5e-3 {
+                hints.push(format!("the candidate's mean is {r:.4} = {text}"));
+                found = true;
+            }
+        }
+        if !found && (r - 1.0).abs() < 0.02 && !passed {
+            hints.push(format!(
+                "the means agree within {:.2}% (ratio {r:.5}): not a global scale; look at \
+                 where samples land (texel offset, floor versus round, the (s, t) flip) or \
+                 at the weights (paper versus unbiased)",
+                100.0 * (r - 1.0).abs()
+            ));
+        } else if !found && !passed {
+            hints.push(format!(
+                "the candidate's mean is {r:.4} times the reference's"
+            ));
+        }
+    }
+    if lit > 0 && zero_where_lit * 4 > lit {
+        hints.push(format!(
+            "the candidate is zero in {zero_where_lit} of the {lit} compared pixels where the \
+             reference is lit: check the projection into the map, the behind-the-light rule \
+             and the coverage"
+        ));
+    }
+    if reference_nonfinite.count > 0 {
+        hints.push(format!(
+            "the reference has {} non-finite pixels, left out",
+            reference_nonfinite.count
+        ));
+    }
+
+    Ok(Report {
+        width: a.width,
+        height: a.height,
+        domain: options.domain,
+        compared_pixels,
+        masked_out: selected.iter().filter(|&&s| !s).count(),
+        candidate_nonfinite,
+        reference_nonfinite,
+        candidate_mean,
+        reference_mean,
+        mean_ratio,
+        mean_error,
+        mean_abs_error,
+        rmse,
+        relative_mse,
+        relative_mse_eps: options.eps,
+        max_abs_error,
+        pixel_tolerance: tol,
+        pixels_over,
+        fraction_over,
+        first_over,
+        max_tolerance_ratio,
+        flip,
+        checks,
+        failures,
+        hints,
+        passed,
+        signed_error,
+        selected,
+    })
+}
+
+fn flip_report(
+    a: &Image,
+    b: &Image,
+    selected: &[bool],
+    domain: Domain,
+    options: FlipOptions,
+) -> Result<FlipReport> {
+    // Outside the mask the candidate shows the reference, so that the mask's edge is no
+    // difference.
+    let mut shown = a.clone();
+    for (k, s) in selected.iter().enumerate() {
+        if !s {
+            shown.pixels[k] = b.pixels[k];
+        }
+    }
+    let ppd = options.pixels_per_degree;
+    let (map, exposure, source) = match domain {
+        Domain::Linear => {
+            let (e, source) = match options.exposure {
+                Some(e) if e.is_finite() => (e, "given"),
+                Some(e) => {
+                    return Err(Error::parameter(
+                        "FLIP exposure",
+                        format!("{e} must be finite"),
+                    ));
+                }
+                None => (flip::auto_exposure(b, Some(selected)), "auto"),
+            };
+            (flip::flip_linear(&shown, b, e, ppd)?, Some(e), source)
+        }
+        Domain::Display => {
+            let bytes = |img: &Image| -> Vec<u8> {
+                img.pixels
+                    .iter()
+                    .flat_map(|p| p.to_array())
+                    .map(|v| {
+                        let v = if v.is_nan() { 0.0 } else { v };
+                        (v * 255.0).round().clamp(0.0, 255.0) as u8
+                    })
+                    .collect()
+            };
+            let map = flip::flip_srgb8(&bytes(&shown), &bytes(b), a.width, a.height, ppd)?;
+            (map, None, "display")
+        }
+    };
+    Ok(FlipReport {
+        mean: flip::mean(&map, Some(selected)),
+        exposure,
+        exposure_source: source,
+        pixels_per_degree: ppd,
+    })
+}
+
+/// Writes the report's error map as an 8-bit PNG, atomically: the signed error `a - b` of
+/// each pixel's worst channel through [`png::false_colour`] (red where the candidate is
+/// too bright, blue where too dark, white where equal), saturated at `max` (default: the
+/// report's maximum absolute error); non-finite pixels black; pixels outside the mask mid
+/// grey `(128, 128, 128)`. Returns the saturation value used.
+///
+/// # Errors
+///
+/// [`Error::Write`] naming `path` when it cannot be written; [`Error::Image`] for a report
+/// without pixels.
+pub fn write_error_map(report: &Report, path: &Path, max: Option<f32>) -> Result<f32> {
+    let n = report.width as usize * report.height as usize;
+    if n == 0 || report.signed_error.len() != n || report.selected.len() != n {
+        return Err(Error::Image {
+            path: path.to_path_buf(),
+            message: "the report holds no error map".into(),
+        });
+    }
+    let max = max.unwrap_or_else(|| report.max_abs_error.map_or(0.0, |m| m.value as f32));
+    let rgb: Vec<u8> = report
+        .signed_error
+        .iter()
+        .zip(&report.selected)
+        .flat_map(|(&e, &s)| {
+            if s {
+                png::false_colour(e, max)
+            } else {
+                [128, 128, 128]
+            }
+        })
+        .collect();
+    write_atomically(path, |w| {
+        PngEncoder::new(w)
+            .write_image(
+                &rgb,
+                report.width,
+                report.height,
+                image::ExtendedColorType::Rgb8,
+            )
+            .map_err(|e| match e {
+                image::ImageError::IoError(io) => io,
+                other => std::io::Error::other(other.to_string()),
+            })
+    })?;
+    Ok(max)
+}
+
+/// An image read from a file by [`load_image`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoadedImage {
+    /// The pixels: radiance for EXR, code values / 255 for PNG.
+    pub image: Image,
+    /// [`Domain::Linear`] for EXR, [`Domain::Display`] for PNG (and JPEG).
+    pub domain: Domain,
+}
+
+/// Whether the file at `path` starts with the OpenEXR magic number.
+///
+/// # Errors
+///
+/// [`Error::Read`] naming `path` when it cannot be opened or read.
+pub fn is_exr(path: &Path) -> Result<bool> {
+    let mut f = std::fs::File::open(path).map_err(|e| Error::read(path, e))?;
+    let mut magic = [0u8; 4];
+    let mut got = 0;
+    while got < 4 {
+        match f.read(&mut magic[got..]) {
+            Ok(0) => break,
+            Ok(k) => got += k,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(Error::read(path, e)),
+        }
+    }
+    Ok(got == 4 && magic == [0x76, 0x2f, 0x31, 0x01])
+}
+
+/// Reads an image to compare: an EXR file's RGB layer `layer` (`None`: the plain `R`, `G`,
+/// `B` channels or the only RGB layer; see [`exr::ChannelSet::rgb`]), or an 8-bit PNG
+/// (JPEG too) as code values / 255. The format is detected from the content.
+///
+/// # Errors
+///
+/// [`Error::Read`] when the file cannot be read; [`Error::Image`] when it cannot be decoded
+/// or lacks the channels (listing those present); [`Error::Parameter`] when `layer` is given
+/// for a PNG.
+pub fn load_image(path: &Path, layer: Option<&str>) -> Result<LoadedImage> {
+    if is_exr(path)? {
+        return Ok(LoadedImage {
+            image: exr::read_rgb(path, layer)?,
+            domain: Domain::Linear,
+        });
+    }
+    if let Some(l) = layer {
+        return Err(Error::parameter(
+            "--layer",
+            format!(
+                "{} is not an EXR file, so it has no layer `{l}`",
+                path.display()
+            ),
+        ));
+    }
+    let (width, height, bytes) = png::read_srgb8(path)?;
+    let pixels = bytes
+        .chunks_exact(3)
+        .map(|c| {
+            glam::Vec3::new(
+                f32::from(c[0]) / 255.0,
+                f32::from(c[1]) / 255.0,
+                f32::from(c[2]) / 255.0,
+            )
+        })
+        .collect();
+    Ok(LoadedImage {
+        image: Image {
+            width,
+            height,
+            pixels,
+        },
+        domain: Domain::Display,
+    })
+}
+
+/// What an 8-bit PNG made from the radiance image `image` would hold, as code values / 255:
+/// `round(255 * T(clamp(L * 2^exposure, 0, 1))) / 255` with `T` the sRGB transfer function
+/// or the identity ([`Transfer`]). NaN becomes 0.
+pub fn to_display(image: &Image, exposure: f32, transfer: Transfer) -> Image {
+    let code = |l: f32| -> f32 {
+        let v = png::tone_map(l, exposure);
+        let v = match transfer {
+            Transfer::Srgb => png::srgb_encode(v),
+            Transfer::Linear => v,
+        };
+        (v * 255.0).round().clamp(0.0, 255.0) / 255.0
+    };
+    Image {
+        width: image.width,
+        height: image.height,
+        pixels: image
+            .pixels
+            .iter()
+            .map(|p| glam::Vec3::new(code(p.x), code(p.y), code(p.z)))
+            .collect(),
+    }
+}
+
+/// Reads a mask of `width x height` pixels: nonzero (and not NaN) values select a pixel.
+///
+/// For an EXR, the channel `channel`, by default `coverage.Z` (the G-buffer coverage
+/// `rsm export` writes) if present, else the file's only channel, else `R`, else `Y`. For a
+/// PNG, a pixel is selected when any of its bytes is nonzero.
+///
+/// # Errors
+///
+/// [`Error::Read`] / [`Error::Image`] as [`load_image`], naming the channels present when
+/// the channel is missing; [`Error::Parameter`] when the mask's size is not
+/// `width x height` (naming both) or `channel` is given for a PNG.
+pub fn load_mask(path: &Path, channel: Option<&str>, width: u32, height: u32) -> Result<Vec<bool>> {
+    let size_error = |w: u32, h: u32| {
+        Error::parameter(
+            "--mask",
+            format!(
+                "the mask {} is {w}x{h} but the images are {width}x{height}",
+                path.display()
+            ),
+        )
+    };
+    if is_exr(path)? {
+        let set = exr::read_channels(path)?;
+        if set.width != width || set.height != height {
+            return Err(size_error(set.width, set.height));
+        }
+        let names = set.names();
+        let chosen: Option<&str> = match channel {
+            Some(c) => Some(c),
+            None => ["coverage.Z"]
+                .into_iter()
+                .find(|c| names.contains(c))
+                .or(if names.len() == 1 {
+                    Some(names[0])
+                } else {
+                    None
+                })
+                .or_else(|| ["R", "Y"].into_iter().find(|c| names.contains(c))),
+        };
+        let values = chosen
+            .and_then(|c| set.get(c))
+            .ok_or_else(|| Error::Image {
+                path: path.to_path_buf(),
+                message: format!(
+                    "no mask channel {}; channels present: {}",
+                    chosen.map_or_else(
+                        || "(coverage.Z, R or Y, or a single channel)".to_string(),
+                        |c| format!("`{c}`")
+                    ),
+                    if names.is_empty() {
+                        "none".to_string()
+                    } else {
+                        names.join(", ")
+                    }
+                ),
+            })?;
+        return Ok(values.iter().map(|&v| v != 0.0 && !v.is_nan()).collect());
+    }
+    if channel.is_some() {
+        return Err(Error::parameter(
+            "--mask-channel",
+            format!("{} is not an EXR file", path.display()),
+        ));
+    }
+    let (w, h, bytes) = png::read_srgb8(path)?;
+    if w != width || h != height {
+        return Err(size_error(w, h));
+    }
+    Ok(bytes
+        .chunks_exact(3)
+        .map(|c| c.iter().any(|&b| b != 0))
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+
+    #[test]
+    fn to_display_follows_the_preview_pipeline() {
+        let img = Image {
+            width: 3,
+            height: 1,
+            pixels: vec![Vec3::splat(0.5), Vec3::splat(2.0), Vec3::splat(f32::NAN)],
+        };
+        let lin = to_display(&img, 0.0, Transfer::Linear);
+        assert_eq!(lin.pixels[0].x, 128.0 / 255.0);
+        assert_eq!(lin.pixels[1].x, 1.0);
+        assert_eq!(lin.pixels[2].x, 0.0);
+        let s = to_display(&img, -1.0, Transfer::Srgb);
+        let bytes = png::to_srgb8(&img, -1.0);
+        assert_eq!(s.pixels[0].x, f32::from(bytes[0]) / 255.0);
+        assert_eq!(s.pixels[1].x, f32::from(bytes[3]) / 255.0);
+    }
+}

@@ -1,0 +1,185 @@
+//! Scenes made in code: a closed room of any number of triangles, for benchmarks and tests
+//! of the BVH.
+
+use std::f32::consts::PI;
+
+use glam::Vec3;
+
+use crate::scene::{Camera, Light, Material, Scene, SpotLight, Triangle};
+use crate::settings::Settings;
+
+/// [`Scene::source`] of the scenes [`closed_room`] makes.
+pub const CLOSED_ROOM_SOURCE: &str = "<generated closed room>";
+
+/// A closed room of about `n_triangles` triangles (at least a few hundred): a box 6 m wide
+/// (x), 3 m high (y) and 8 m deep (z), floor at `y = 0`, all six walls finely tessellated
+/// into square grids (about 80% of the triangles), with four UV spheres and four
+/// tessellated boxes standing on the floor (the rest). A spot light under the ceiling
+/// points down (beam 50, cutoff 70 degrees); the camera (640 x 480, 60 degrees) stands
+/// near one end wall looking down the room. Every surface lies on the room's bounding
+/// box's faces or inside it, so the ceiling and the far walls sit exactly on the maximum
+/// faces (the case that obvhs 0.4.0's Morton codes get wrong, see
+/// [`crate::trace::bvh`]). Deterministic.
+pub fn closed_room(n_triangles: usize) -> Scene {
+    let (w, h, d) = (6.0f32, 3.0f32, 8.0f32);
+    let wall_budget = (n_triangles as f32 * 0.8).max(200.0);
+    let object_budget = (n_triangles as f32 * 0.2).max(100.0);
+    let walls_area = 2.0 * (w * h + w * d + h * d);
+    // Square cells of side `cell` so that 2 * area / cell^2 = wall_budget.
+    let cell = (2.0 * walls_area / wall_budget).sqrt();
+    let mut tris = Vec::with_capacity(n_triangles + 1024);
+    let p = Vec3::new;
+    // Floor, ceiling, and the four walls, as (corner, edge u, edge v, material).
+    let walls = [
+        (p(0.0, 0.0, 0.0), p(w, 0.0, 0.0), p(0.0, 0.0, d), 0),
+        (p(0.0, h, 0.0), p(0.0, 0.0, d), p(w, 0.0, 0.0), 0),
+        (p(0.0, 0.0, 0.0), p(0.0, h, 0.0), p(0.0, 0.0, d), 1),
+        (p(w, 0.0, 0.0), p(0.0, 0.0, d), p(0.0, h, 0.0), 2),
+        (p(0.0, 0.0, 0.0), p(w, 0.0, 0.0), p(0.0, h, 0.0), 0),
+        (p(0.0, 0.0, d), p(0.0, h, 0.0), p(w, 0.0, 0.0), 0),
+    ];
+    for (corner, u, v, m) in walls {
+        let nu = ((u.length() / cell).round() as usize).max(1);
+        let nv = ((v.length() / cell).round() as usize).max(1);
+        grid(&mut tris, corner, u, v, nu, nv, m);
+    }
+    // Objects: half the budget to spheres, half to boxes.
+    let sphere_tris = object_budget * 0.5 / 4.0;
+    // A UV sphere of `rings` x `2 rings` quads has 4 rings^2 triangles (poles degenerate
+    // quads give 2 rings triangles fewer; ignored).
+    let rings = ((sphere_tris / 4.0).sqrt().round() as usize).max(3);
+    for (k, c) in [(1.5f32, 2.0f32), (4.5, 2.5), (2.0, 5.5), (4.2, 6.2)]
+        .iter()
+        .enumerate()
+    {
+        let r = 0.4 + 0.1 * k as f32;
+        sphere(&mut tris, p(c.0, r, c.1), r, rings, 3);
+    }
+    let box_tris = object_budget * 0.5 / 4.0;
+    // A box of n x n cells per face has 12 n^2 triangles.
+    let n = ((box_tris / 12.0).sqrt().round() as usize).max(1);
+    for (k, c) in [(3.0f32, 1.2f32), (1.0, 3.8), (5.0, 4.5), (3.0, 7.0)]
+        .iter()
+        .enumerate()
+    {
+        let s = 0.5 + 0.15 * k as f32;
+        cuboid(
+            &mut tris,
+            p(c.0 - s / 2.0, 0.0, c.1 - s / 2.0),
+            p(s, s * 1.5, s),
+            n,
+            4,
+        );
+    }
+    tris.retain(|t| t.area() > 0.0);
+    let grey = |name: &str, a: Vec3| Material {
+        name: name.to_owned(),
+        albedo: a,
+    };
+    Scene {
+        source: CLOSED_ROOM_SOURCE.to_owned(),
+        triangles: tris,
+        materials: vec![
+            grey("white", Vec3::splat(0.7)),
+            grey("red", Vec3::new(0.7, 0.15, 0.1)),
+            grey("green", Vec3::new(0.15, 0.6, 0.15)),
+            grey("sphere", Vec3::new(0.6, 0.6, 0.3)),
+            grey("box", Vec3::new(0.3, 0.4, 0.7)),
+        ],
+        camera: Camera {
+            eye: p(w * 0.5, h * 0.55, 0.3),
+            target: p(w * 0.5, h * 0.35, d),
+            up: Vec3::Y,
+            fov_y_degrees: 60.0,
+            width: 640,
+            height: 480,
+        },
+        lights: vec![Light::Spot(SpotLight {
+            position: p(w * 0.5, h * 0.95, d * 0.5),
+            direction: Vec3::NEG_Y,
+            intensity: Vec3::splat(10.0),
+            beam_angle: 50f32.to_radians(),
+            cutoff_angle: 70f32.to_radians(),
+        })],
+        settings: Settings::default(),
+        skipped_triangles: 0,
+    }
+}
+
+fn flat(a: Vec3, b: Vec3, c: Vec3, material: u32) -> Triangle {
+    let n = (b - a).cross(c - a).normalize_or_zero();
+    Triangle {
+        positions: [a, b, c],
+        normals: [n; 3],
+        material,
+    }
+}
+
+/// The parallelogram `corner + s u + t v`, `(s, t)` in `[0, 1]^2`, as `nu x nv` cells of two
+/// triangles. Vertices are computed from integer grid coordinates so that neighbours share
+/// them exactly.
+fn grid(
+    out: &mut Vec<Triangle>,
+    corner: Vec3,
+    u: Vec3,
+    v: Vec3,
+    nu: usize,
+    nv: usize,
+    material: u32,
+) {
+    let at = |i: usize, j: usize| {
+        // Exactly on the far edge at i = nu (no accumulated rounding).
+        let s = if i == nu { 1.0 } else { i as f32 / nu as f32 };
+        let t = if j == nv { 1.0 } else { j as f32 / nv as f32 };
+        corner + u * s + v * t
+    };
+    for j in 0..nv {
+        for i in 0..nu {
+            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+            out.push(flat(a, b, c, material));
+            out.push(flat(a, c, d, material));
+        }
+    }
+}
+
+/// An axis-aligned box with corner `lo` and size `size`, each face `n x n` cells.
+fn cuboid(out: &mut Vec<Triangle>, lo: Vec3, size: Vec3, n: usize, material: u32) {
+    let (x, y, z) = (Vec3::X * size.x, Vec3::Y * size.y, Vec3::Z * size.z);
+    let hi = lo + size;
+    grid(out, lo, z, x, n, n, material);
+    grid(out, hi, -x, -z, n, n, material);
+    grid(out, lo, x, y, n, n, material);
+    grid(out, hi, -y, -x, n, n, material);
+    grid(out, lo, y, z, n, n, material);
+    grid(out, hi, -z, -y, n, n, material);
+}
+
+/// A UV sphere of `rings` latitude bands and `2 rings` longitude segments, smooth normals.
+fn sphere(out: &mut Vec<Triangle>, center: Vec3, radius: f32, rings: usize, material: u32) {
+    let segments = 2 * rings;
+    let dir = |i: usize, j: usize| {
+        let theta = PI * i as f32 / rings as f32;
+        let phi = 2.0 * PI * (j % segments) as f32 / segments as f32;
+        Vec3::new(
+            theta.sin() * phi.cos(),
+            theta.cos(),
+            theta.sin() * phi.sin(),
+        )
+    };
+    for i in 0..rings {
+        for j in 0..segments {
+            let n = [dir(i, j), dir(i + 1, j), dir(i + 1, j + 1), dir(i, j + 1)];
+            let p = n.map(|d| center + d * radius);
+            for (a, b, c) in [(0, 1, 2), (0, 2, 3)] {
+                let t = Triangle {
+                    positions: [p[a], p[b], p[c]],
+                    normals: [n[a], n[b], n[c]],
+                    material,
+                };
+                if t.area() > 1e-12 {
+                    out.push(t);
+                }
+            }
+        }
+    }
+}

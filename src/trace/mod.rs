@@ -1,0 +1,37 @@
+//! The ray-traced ground truth: a BVH over the scene and the reference integrators.
+//!
+//! Every integrator shades the receivers of the camera's G-buffer
+//! ([`crate::render::camera_gbuffer`]): the same points `x`, normals `n` (facing the camera)
+//! and albedos `rho(x)` as the RSM's images, so that the images differ only by what they
+//! compute. Every image is outgoing radiance [W/m^2/sr] toward the camera, for one light.
+//!
+//! | function | quantity (DESIGN.md) | how |
+//! | --- | --- | --- |
+//! | [`true_one_bounce`] | `T` | camera-side: cosine-sampled bounce, shadow ray at `y` ([`one_bounce`]) |
+//! | [`light_side_one_bounce`] with `visibility = true` | `T`, independently | light-side samples `y`, shadow ray `x`–`y` ([`light_side`]) |
+//! | [`unoccluded_one_bounce`] | `U` | light-side samples `y`, no `x`–`y` visibility ([`light_side`]) |
+//! | [`direct_traced`] | direct light | one exact shadow ray per receiver ([`direct`]) |
+//!
+//! The Monte Carlo ones return an [`Estimate`]: the image, its two independent halves and,
+//! from them, its standard error per pixel and over any region ([`estimate`]). Randomness
+//! is a pure function of `(seed, pixel, sample, dimension)` ([`sampling`]): results are
+//! bit-identical for any number of threads. Rows run in parallel with rayon, report
+//! progress and stop on cancellation.
+//!
+//! The lights are the scene's: a spot light (intensity with its falloff) or a directional
+//! light, which for the ground truth lights the *whole* scene (its map `region` is an RSM
+//! parameter, not part of the light).
+
+pub mod bvh;
+pub mod direct;
+pub mod estimate;
+pub mod light_side;
+pub mod one_bounce;
+pub mod sampling;
+pub mod surface;
+
+pub use bvh::{Hit, SceneBvh};
+pub use direct::{direct_traced, light_visibility};
+pub use estimate::{Estimate, RegionStat};
+pub use light_side::{light_side_one_bounce, unoccluded_one_bounce};
+pub use one_bounce::true_one_bounce;
