@@ -166,6 +166,106 @@ fn sampled_body(
     Vec3::new(reduce(acc_r), reduce(acc_g), reduce(acc_b))
 }
 
+/// The covered texels of a map, compacted and padded to whole blocks, for the exhaustive
+/// sum (contiguous loads, no gathers). Padding texels have zero normal and flux.
+#[derive(Clone, Debug)]
+pub struct CompactTexels {
+    /// Positions: x, y, z planes.
+    pub position: [Vec<f32>; 3],
+    /// Normals: x, y, z planes.
+    pub normal: [Vec<f32>; 3],
+    /// Flux over pi: r, g, b planes.
+    pub flux_over_pi: [Vec<f32>; 3],
+}
+
+impl CompactTexels {
+    /// The covered texels of `planes`, in ascending texel order.
+    pub fn new(planes: &RsmPlanes) -> CompactTexels {
+        let n = planes.covered.len().div_ceil(LANES) * LANES;
+        let pick = |plane: &[f32]| {
+            let mut v: Vec<f32> = planes.covered.iter().map(|&k| plane[k as usize]).collect();
+            v.resize(n, 0.0);
+            v
+        };
+        let three = |p: &[Vec<f32>; 3]| [pick(&p[0]), pick(&p[1]), pick(&p[2])];
+        CompactTexels {
+            position: three(&planes.position),
+            normal: three(&planes.normal),
+            flux_over_pi: three(&planes.flux_over_pi),
+        }
+    }
+}
+
+/// Texels summed in f32 lanes before the partial sums are added into f64.
+pub const EXHAUSTIVE_BLOCK: usize = 1024;
+
+/// `sum_p Phi_p / pi * G(x, n, p)` over every texel of `texels`. Each lane accumulates in
+/// f32 within blocks of [`EXHAUSTIVE_BLOCK`] texels; the block sums are added in f64 in
+/// texel order.
+pub fn exhaustive(isa: Isa, texels: &CompactTexels, x: Vec3, n: Vec3, min_distance_sq: f32) -> Vec3 {
+    match isa {
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                unsafe { exhaustive_avx2(texels, x, n, min_distance_sq) }
+            } else {
+                exhaustive_body(texels, x, n, min_distance_sq)
+            }
+        }
+        Isa::Portable => exhaustive_body(texels, x, n, min_distance_sq),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn exhaustive_avx2(texels: &CompactTexels, x: Vec3, n: Vec3, min_distance_sq: f32) -> Vec3 {
+    exhaustive_body(texels, x, n, min_distance_sq)
+}
+
+#[inline(always)]
+fn exhaustive_body(texels: &CompactTexels, x: Vec3, n: Vec3, min_distance_sq: f32) -> Vec3 {
+    let len = texels.position[0].len();
+    let [px, py, pz] = texels.position.each_ref().map(|v| &v[..len]);
+    let [nx, ny, nz] = texels.normal.each_ref().map(|v| &v[..len]);
+    let [fr, fg, fb] = texels.flux_over_pi.each_ref().map(|v| &v[..len]);
+    let coincident = COINCIDENT_DISTANCE * COINCIDENT_DISTANCE;
+    let mut total = [0f64; 3];
+    let mut start = 0;
+    while start < len {
+        let end = (start + EXHAUSTIVE_BLOCK).min(len);
+        let mut acc_r = [0f32; LANES];
+        let mut acc_g = [0f32; LANES];
+        let mut acc_b = [0f32; LANES];
+        let mut b = start;
+        while b + LANES <= end {
+            for l in 0..LANES {
+                let k = b + l;
+                let dx = x.x - px[k];
+                let dy = x.y - py[k];
+                let dz = x.z - pz[k];
+                let d2 = dx * dx + dy * dy + dz * dz;
+                let c_p = (nx[k] * dx + ny[k] * dy + nz[k] * dz).max(0.0);
+                let c_x = (-(n.x * dx + n.y * dy + n.z * dz)).max(0.0);
+                let den = d2.max(min_distance_sq);
+                let g = c_p * c_x / (den * den);
+                let g = if d2 > coincident { g } else { 0.0 };
+                acc_r[l] += fr[k] * g;
+                acc_g[l] += fg[k] * g;
+                acc_b[l] += fb[k] * g;
+            }
+            b += LANES;
+        }
+        for (t, acc) in total.iter_mut().zip([acc_r, acc_g, acc_b]) {
+            for a in acc {
+                *t += f64::from(a);
+            }
+        }
+        start = end;
+    }
+    Vec3::new(total[0] as f32, total[1] as f32, total[2] as f32)
+}
+
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     //! The same loop with AVX2 intrinsics: one lane per sample, the same IEEE operations
@@ -351,6 +451,27 @@ mod tests {
                     uniform_f32(1, 6, k) * 100.0 - 18.0,
                 );
                 let guard = if k % 2 == 0 { 0.0 } else { 0.01 };
+                if samples == 400 {
+                    let compact = CompactTexels::new(&planes);
+                    let a = exhaustive(Isa::Portable, &compact, x, n, guard);
+                    let b = exhaustive(Isa::detect(), &compact, x, n, guard);
+                    assert_eq!(a.to_array().map(f32::to_bits), b.to_array().map(f32::to_bits));
+                    // The brute-force twin: every texel in f64, in texel order.
+                    let mut twin = [0f64; 3];
+                    for k in 0..planes.covered.len() {
+                        let xp = Vec3::new(planes.position[0][k], planes.position[1][k], planes.position[2][k]);
+                        let np = Vec3::new(planes.normal[0][k], planes.normal[1][k], planes.normal[2][k]);
+                        let g = f64::from(crate::gather::vpl::geometry_term(x, n, xp, np, guard));
+                        for (c, t) in twin.iter_mut().enumerate() {
+                            *t += g * f64::from(planes.flux_over_pi[c][k]);
+                        }
+                    }
+                    for c in 0..3 {
+                        // f32 partial sums of 1024 terms: relative error below 1024 * 2^-24
+                        // of the sum of magnitudes (all terms are non-negative here).
+                        assert!((f64::from(a[c]) - twin[c]).abs() <= 1024.0 * 6e-8 * twin[c].abs() + 1e-30);
+                    }
+                }
                 let a = sampled(Isa::Portable, &planes, &packed, x, n, centre, guard);
                 let b = sampled(Isa::detect(), &planes, &packed, x, n, centre, guard);
                 assert_eq!(

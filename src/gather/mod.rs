@@ -98,6 +98,7 @@ pub struct Gatherer<'a> {
     planes: RsmPlanes,
     pattern: SamplePattern,
     packed: kernel::PackedPattern,
+    compact: Option<kernel::CompactTexels>,
     isa: kernel::Isa,
     settings: GatherSettings,
     min_distance_sq: f32,
@@ -114,9 +115,13 @@ impl<'a> Gatherer<'a> {
             settings.seed,
         );
         let d = settings.guard.min_distance();
+        let planes = RsmPlanes::new(rsm);
+        let compact = (settings.estimator == Estimator::ExhaustiveMap)
+            .then(|| kernel::CompactTexels::new(&planes));
         Gatherer {
             rsm,
-            planes: RsmPlanes::new(rsm),
+            planes,
+            compact,
             packed: kernel::PackedPattern::new(&pattern),
             isa: kernel::Isa::detect(),
             pattern,
@@ -190,6 +195,9 @@ impl<'a> Gatherer<'a> {
     }
 
     fn exhaustive_map(&self, x: Vec3, n: Vec3) -> Vec3 {
+        if let Some(compact) = &self.compact {
+            return kernel::exhaustive(self.isa, compact, x, n, self.min_distance_sq);
+        }
         let mut sum = [0f64; 3];
         for &k in &self.planes.covered {
             let (x_p, n_p, f) = self.planes.texel(k as usize);

@@ -63,12 +63,8 @@ pub const MAX_PRIMS_PER_LEAF: u32 = 3;
 /// The ray offset, as a fraction of the scene's size (see [`SceneBvh::epsilon`]).
 pub const EPSILON_SCALE: f32 = 1e-5;
 
-/// PLOC's search distance (obvhs's `Medium`).
-const SEARCH_DISTANCE: usize = 14;
 /// PLOC levels built with search distance 1 before the full search.
 const SEARCH_DEPTH_THRESHOLD: usize = 3;
-/// Fraction of the nodes the reinsertion optimizer moves per iteration.
-const REINSERTION_BATCH_RATIO: f32 = 0.05;
 
 /// Options of [`SceneBvh::with_options`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -76,12 +72,23 @@ pub struct BuildOptions {
     /// Pad the Morton box (the work-around of the module documentation). Default `true`;
     /// `false` reproduces obvhs 0.4.0's `build_cwbvh_from_tris`, for measurements only.
     pub pad_morton_box: bool,
+    /// PLOC's search distance: 1, 2, 6, 14, 24 or 32 (others round down to one of them).
+    /// Default 14 (obvhs's `medium_build`).
+    pub search_distance: u32,
+    /// Fraction of the nodes the reinsertion optimizer moves per iteration, in [0, 1].
+    /// Default 0.05 (obvhs's `medium_build`).
+    pub reinsertion_batch_ratio: f32,
+    /// The most triangles per CWBVH leaf, 1..=3. Default [`MAX_PRIMS_PER_LEAF`].
+    pub max_prims_per_leaf: u32,
 }
 
 impl Default for BuildOptions {
     fn default() -> Self {
         BuildOptions {
             pad_morton_box: true,
+            search_distance: 14,
+            reinsertion_batch_ratio: 0.05,
+            max_prims_per_leaf: MAX_PRIMS_PER_LEAF,
         }
     }
 }
@@ -219,14 +226,19 @@ impl SceneBvh {
         } else {
             total
         };
-        builder.build_ploc_from_leaves::<SEARCH_DISTANCE, false>(
-            &mut bvh2,
-            morton_box,
-            SortPrecision::U64,
-            SEARCH_DEPTH_THRESHOLD,
-        );
-        ReinsertionOptimizer::default().run(&mut bvh2, REINSERTION_BATCH_RATIO, None);
-        let cwbvh = bvh2_to_cwbvh(&bvh2, MAX_PRIMS_PER_LEAF, true, false);
+        let (bvh, sort, depth) = (&mut bvh2, SortPrecision::U64, SEARCH_DEPTH_THRESHOLD);
+        match options.search_distance {
+            0..=1 => builder.build_ploc_from_leaves::<1, false>(bvh, morton_box, sort, depth),
+            2..=5 => builder.build_ploc_from_leaves::<2, false>(bvh, morton_box, sort, depth),
+            6..=13 => builder.build_ploc_from_leaves::<6, false>(bvh, morton_box, sort, depth),
+            14..=23 => builder.build_ploc_from_leaves::<14, false>(bvh, morton_box, sort, depth),
+            24..=31 => builder.build_ploc_from_leaves::<24, false>(bvh, morton_box, sort, depth),
+            _ => builder.build_ploc_from_leaves::<32, false>(bvh, morton_box, sort, depth),
+        }
+        let ratio = options.reinsertion_batch_ratio.clamp(0.0, 1.0);
+        ReinsertionOptimizer::default().run(&mut bvh2, ratio, None);
+        let leaf = options.max_prims_per_leaf.clamp(1, MAX_PRIMS_PER_LEAF);
+        let cwbvh = bvh2_to_cwbvh(&bvh2, leaf, true, false);
         let original = cwbvh.primitive_indices.clone();
         let ordered = original
             .iter()
