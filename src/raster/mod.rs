@@ -292,9 +292,10 @@ impl Resolver<'_> {
         let [p0, p1, p2] = tri.positions.map(|p| p.as_dvec3());
         let [n0, n1, n2] = tri.normals.map(|n| n.as_dvec3());
         let position = (p0 * b.x + p1 * b.y + p2 * b.z).as_vec3();
+        // Normalised in f32: a unit vector needs no more.
         let shading = (n0 * b.x + n1 * b.y + n2 * b.z)
-            .normalize_or_zero()
-            .as_vec3();
+            .as_vec3()
+            .normalize_or_zero();
         let shading = if shading == Vec3::ZERO {
             tri.geometric_normal()
         } else {

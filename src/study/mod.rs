@@ -2,4 +2,6 @@
 //! difference FLIP ([`flip`]) that `rsm compare` reports, and that the error study uses.
 
 pub mod flip;
+pub mod decomposition;
 pub mod metrics;
+pub mod report;

@@ -1,0 +1,357 @@
+//! The error study: every quantity of DESIGN.md for one camera, and the error split into
+//! its causes.
+//!
+//! | name | quantity | computed by |
+//! | --- | --- | --- |
+//! | `S` | sampled RSM (the scene's estimator, `paper` or `unbiased`) | [`Gatherer`] |
+//! | `I` | `S` plus screen-space interpolation | [`interpolate`] |
+//! | `Dr` | exhaustive RSM over the disc (exact overlap weights) | [`Gatherer`], `exhaustive-disc` |
+//! | `D` | exhaustive RSM over the whole map | [`Gatherer`], `exhaustive-map` |
+//! | `U` | unoccluded one-bounce (no visibility between `y` and `x`) | [`trace::unoccluded_one_bounce`] |
+//! | `T` | true one-bounce | [`trace::true_one_bounce`] |
+//!
+//! and the telescoping split `I - T = (I - S) + (S - Dr) + (Dr - D) + (D - U) + (U - T)`:
+//! interpolation, sampling (noise, plus the `paper` weights' bias), truncation to the disc,
+//! discretization, visibility (light leaks). `S - T` is reported as well. With several
+//! lights every image is the sum over the lights, so the terms still add up.
+//!
+//! `T` and `U` are Monte Carlo estimates: every term that involves them carries a *noise
+//! floor*, the standard error of its mean (from the estimates' independent halves, see
+//! [`trace::Estimate`]), so a reader can tell which differences are real. `U` uses the
+//! gather's singularity guard, so that `D - U` measures discretization alone.
+
+use glam::Vec3;
+use serde::Serialize;
+
+use crate::error::Result;
+use crate::gather::Gatherer;
+use crate::gather::interpolate::{Interpolated, interpolate};
+use crate::image::Image;
+use crate::progress::Progress;
+use crate::raster::{NO_TRIANGLE, SurfaceBuffer};
+use crate::render::camera_gbuffer;
+use crate::rsm::Rsm;
+use crate::scene::Scene;
+use crate::settings::Estimator;
+use crate::study::{flip, metrics};
+use crate::trace::{self, Estimate, SceneBvh};
+
+/// Parameters of the study that are not scene settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StudySettings {
+    /// Samples per pixel of each ground-truth estimate (`T` and `U`). Default 64.
+    pub spp: u32,
+    /// Seed of the ground truth's random numbers (independent of the gather's). Default 1.
+    pub seed: u64,
+    /// `eps` of the relative MSE, (W/m^2/sr)^2. Default [`metrics::DEFAULT_RELATIVE_EPS`].
+    pub relative_eps: f64,
+    /// Whether to show progress bars on stderr. Default false.
+    pub show_progress: bool,
+}
+
+impl Default for StudySettings {
+    fn default() -> Self {
+        StudySettings {
+            spp: 64,
+            seed: 1,
+            relative_eps: metrics::DEFAULT_RELATIVE_EPS,
+            show_progress: false,
+        }
+    }
+}
+
+/// The images of a study, all outgoing radiance [W/m^2/sr] at the camera's pixels.
+pub struct StudyImages {
+    /// The camera's G-buffer.
+    pub gbuffer: SurfaceBuffer,
+    /// Shadow-mapped direct light.
+    pub direct: Image,
+    /// Ray-traced direct light (exact shadow rays).
+    pub direct_traced: Image,
+    /// `S`: the sampled RSM.
+    pub s: Image,
+    /// `I`: the interpolated RSM.
+    pub i: Image,
+    /// Per pixel, whether the interpolation recomputed it.
+    pub recomputed: Vec<bool>,
+    /// The fraction of covered pixels the interpolation recomputed.
+    pub recomputed_fraction: f64,
+    /// `Dr`: the exhaustive sum over the disc.
+    pub dr: Image,
+    /// `D`: the exhaustive sum over the map.
+    pub d: Image,
+    /// `U`: unoccluded one-bounce, with its noise.
+    pub u: Estimate,
+    /// `T`: true one-bounce, with its noise.
+    pub t: Estimate,
+}
+
+/// The metrics of one error term `a - b`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TermMetrics {
+    /// The term's name (`sampling`, `truncation`, ...).
+    pub name: String,
+    /// The expression, e.g. `S - Dr`.
+    pub expression: String,
+    /// `mean(a - b)` per channel, W/m^2/sr.
+    pub mean: [f64; 3],
+    /// `mean(a - b)` over the three channels, as a fraction of `mean(T)` over the three
+    /// channels.
+    pub share_of_t: f64,
+    /// `mean(|a - b|)`, W/m^2/sr.
+    pub mean_abs: f64,
+    /// `sqrt(mean((a - b)^2))`, W/m^2/sr.
+    pub rmse: f64,
+    /// `mean((a - b)^2 / (b^2 + eps))`.
+    pub relative_mse: f64,
+    /// The mean FLIP error of `a` against `b`, both tone mapped with the study's exposure.
+    pub flip: f64,
+    /// The standard error of `mean(a - b)` (channel average) from the Monte Carlo noise of
+    /// `a` and `b`; 0 when both are deterministic.
+    pub noise_floor: f64,
+}
+
+/// A study's numbers.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StudyMetrics {
+    /// The mean of each quantity over the covered pixels, per channel.
+    pub means: Vec<(String, [f64; 3])>,
+    /// The standard error of `mean(T)` and `mean(U)` (channel averages).
+    pub t_standard_error: f64,
+    /// See `t_standard_error`.
+    pub u_standard_error: f64,
+    /// The error terms, in the order of the decomposition, then the totals.
+    pub terms: Vec<TermMetrics>,
+    /// The `eps` of the relative MSE.
+    pub relative_eps: f64,
+    /// The exposure (stops) of the tone mapping used for FLIP and the previews.
+    pub exposure: f32,
+    /// The fraction of covered pixels the interpolation recomputed.
+    pub recomputed_fraction: f64,
+    /// Covered pixels (those that see a surface): the pixels every metric is taken over.
+    pub covered_pixels: usize,
+}
+
+/// Renders every quantity of the study of `scene` (all lights summed).
+pub fn render_study(scene: &Scene, settings: &StudySettings, progress: &Progress) -> Result<StudyImages> {
+    let gbuffer = camera_gbuffer(scene);
+    let (w, h) = (gbuffer.width, gbuffer.height);
+    let bvh = SceneBvh::new(&scene.triangles);
+    let (lo, hi) = scene.bounds();
+    let diagonal = (hi - lo).length().max(1e-6);
+    let mut images = StudyImages {
+        direct: Image::new(w, h),
+        direct_traced: Image::new(w, h),
+        s: Image::new(w, h),
+        i: Image::new(w, h),
+        recomputed: vec![false; gbuffer.triangle.len()],
+        recomputed_fraction: 0.0,
+        dr: Image::new(w, h),
+        d: Image::new(w, h),
+        u: Estimate::exact(Image::new(w, h)),
+        t: Estimate::exact(Image::new(w, h)),
+        gbuffer,
+    };
+    let show = settings.show_progress;
+    let rows = u64::from(h);
+    let mut recomputed_pixels = 0usize;
+    for (index, light) in scene.lights.iter().enumerate() {
+        let gs = &scene.settings.gather;
+        let rsm = Rsm::render(scene, light, scene.settings.rsm.size);
+        let g = &images.gbuffer;
+        let direct = crate::shading::direct::direct_image(g, light, &rsm, &scene.settings.shadow);
+        let bar = progress.stage("direct-rt", rows, show);
+        let direct_traced = trace::direct_traced(scene, &bvh, g, light, &bar);
+        bar.finish();
+        let direct_traced = direct_traced?;
+
+        let mut sampled = gs.clone();
+        if !sampled.estimator.is_sampled() {
+            sampled.estimator = Estimator::Unbiased;
+        }
+        let gather_s = Gatherer::new(&rsm, &sampled);
+        let s = stage(progress, "S", rows, show, |p| gather_s.radiance_image(g, p))?;
+        let bar = progress.stage("I", rows, show);
+        let interpolated: Result<Interpolated> =
+            interpolate(&gather_s, g, &scene.settings.interpolation, diagonal, &bar);
+        bar.finish();
+        let interpolated = interpolated?;
+
+        let mut disc = gs.clone();
+        disc.estimator = Estimator::ExhaustiveDisc;
+        let gather_dr = Gatherer::new(&rsm, &disc);
+        let dr = stage(progress, "Dr", rows, show, |p| gather_dr.radiance_image(g, p))?;
+        let mut map = gs.clone();
+        map.estimator = Estimator::ExhaustiveMap;
+        let gather_d = Gatherer::new(&rsm, &map);
+        let d = stage(progress, "D", rows, show, |p| gather_d.radiance_image(g, p))?;
+
+        // Each light gets its own stream of ground-truth random numbers.
+        let seed = settings.seed.wrapping_add(index as u64 * 0x9E37_79B9);
+        let u = stage(progress, "U", rows, show, |p| {
+            trace::unoccluded_one_bounce(scene, &bvh, g, light, settings.spp, seed, gs.guard, p)
+        })?;
+        let t = stage(progress, "T", rows, show, |p| {
+            trace::true_one_bounce(scene, &bvh, g, light, settings.spp, seed, p)
+        })?;
+
+        add(&mut images.direct, &direct);
+        add(&mut images.direct_traced, &direct_traced);
+        add(&mut images.s, &s);
+        add(&mut images.i, &interpolated.image);
+        add(&mut images.dr, &dr);
+        add(&mut images.d, &d);
+        add_estimate(&mut images.u, &u);
+        add_estimate(&mut images.t, &t);
+        for (r, &x) in images.recomputed.iter_mut().zip(&interpolated.recomputed) {
+            *r |= x;
+        }
+        recomputed_pixels = images.recomputed.iter().filter(|&&r| r).count();
+    }
+    let covered = images.gbuffer.triangle.iter().filter(|&&t| t != NO_TRIANGLE).count();
+    images.recomputed_fraction = if covered == 0 {
+        0.0
+    } else {
+        recomputed_pixels as f64 / covered as f64
+    };
+    Ok(images)
+}
+
+fn stage<T>(
+    progress: &Progress,
+    name: &str,
+    rows: u64,
+    show: bool,
+    f: impl FnOnce(&Progress) -> Result<T>,
+) -> Result<T> {
+    let bar = progress.stage(name, rows, show);
+    let r = f(&bar);
+    bar.finish();
+    r
+}
+
+fn add(acc: &mut Image, x: &Image) {
+    for (a, b) in acc.pixels.iter_mut().zip(&x.pixels) {
+        *a += *b;
+    }
+}
+
+fn add_estimate(acc: &mut Estimate, x: &Estimate) {
+    add(&mut acc.mean, &x.mean);
+    add(&mut acc.half_a, &x.half_a);
+    add(&mut acc.half_b, &x.half_b);
+    acc.n_a = x.n_a;
+    acc.n_b = x.n_b;
+}
+
+impl StudyImages {
+    /// The covered pixels (those that see a surface), row-major.
+    pub fn mask(&self) -> Vec<bool> {
+        self.gbuffer.triangle.iter().map(|&t| t != NO_TRIANGLE).collect()
+    }
+
+    /// The quantities by name, in the order `S, I, Dr, D, U, T`.
+    pub fn quantities(&self) -> [(&'static str, &Image); 6] {
+        [
+            ("S", &self.s),
+            ("I", &self.i),
+            ("Dr", &self.dr),
+            ("D", &self.d),
+            ("U", &self.u.mean),
+            ("T", &self.t.mean),
+        ]
+    }
+
+    /// The error terms `(name, expression, a, b)` in the order of the decomposition, then
+    /// the totals `S - T` and `I - T`.
+    pub fn terms(&self) -> [(&'static str, &'static str, &Image, &Image); 7] {
+        [
+            ("interpolation", "I - S", &self.i, &self.s),
+            ("sampling", "S - Dr", &self.s, &self.dr),
+            ("truncation", "Dr - D", &self.dr, &self.d),
+            ("discretization", "D - U", &self.d, &self.u.mean),
+            ("visibility", "U - T", &self.u.mean, &self.t.mean),
+            ("total_sampled", "S - T", &self.s, &self.t.mean),
+            ("total", "I - T", &self.i, &self.t.mean),
+        ]
+    }
+
+    /// The per-pixel difference `a - b` of a term.
+    pub fn difference(a: &Image, b: &Image) -> Image {
+        Image {
+            width: a.width,
+            height: a.height,
+            pixels: a.pixels.iter().zip(&b.pixels).map(|(x, y)| *x - *y).collect(),
+        }
+    }
+
+    /// Computes the study's metrics over the covered pixels.
+    pub fn metrics(&self, settings: &StudySettings) -> Result<StudyMetrics> {
+        let mask = self.mask();
+        let m = Some(mask.as_slice());
+        let covered = mask.iter().filter(|&&b| b).count();
+        let exposure = flip::auto_exposure(&self.t.mean, m);
+        let mut means = Vec::new();
+        for (name, img) in self.quantities() {
+            means.push((name.to_string(), metrics::mean(img, m)?));
+        }
+        means.push(("direct".into(), metrics::mean(&self.direct, m)?));
+        means.push(("direct_traced".into(), metrics::mean(&self.direct_traced, m)?));
+        let t_mean = channel_mean(metrics::mean(&self.t.mean, m)?);
+        let t_se = noise_of_mean(&self.t, &mask);
+        let u_se = noise_of_mean(&self.u, &mask);
+        let mut terms = Vec::new();
+        for (name, expression, a, b) in self.terms() {
+            let mean = channel_means_of_difference(a, b, m)?;
+            let involves_t = expression.contains('T');
+            let involves_u = expression.contains('U');
+            let noise = (if involves_t { t_se * t_se } else { 0.0 }
+                + if involves_u { u_se * u_se } else { 0.0 })
+            .sqrt();
+            let flip_map = flip::flip_linear(a, b, exposure, flip::DEFAULT_PIXELS_PER_DEGREE)?;
+            terms.push(TermMetrics {
+                name: name.to_string(),
+                expression: expression.to_string(),
+                mean,
+                share_of_t: if t_mean != 0.0 { channel_mean(mean) / t_mean } else { 0.0 },
+                mean_abs: metrics::mean_abs_error(a, b, m)?,
+                rmse: metrics::rmse(a, b, m)?,
+                relative_mse: metrics::relative_mse(a, b, settings.relative_eps, m)?,
+                flip: flip::mean(&flip_map, m),
+                noise_floor: noise,
+            });
+        }
+        Ok(StudyMetrics {
+            means,
+            t_standard_error: t_se,
+            u_standard_error: u_se,
+            terms,
+            relative_eps: settings.relative_eps,
+            exposure,
+            recomputed_fraction: self.recomputed_fraction,
+            covered_pixels: covered,
+        })
+    }
+}
+
+fn channel_mean(v: [f64; 3]) -> f64 {
+    (v[0] + v[1] + v[2]) / 3.0
+}
+
+fn channel_means_of_difference(a: &Image, b: &Image, mask: Option<&[bool]>) -> Result<[f64; 3]> {
+    let ma = metrics::mean(a, mask)?;
+    let mb = metrics::mean(b, mask)?;
+    Ok([ma[0] - mb[0], ma[1] - mb[1], ma[2] - mb[2]])
+}
+
+/// The standard error of the channel-averaged mean of an estimate over the masked pixels.
+fn noise_of_mean(e: &Estimate, mask: &[bool]) -> f64 {
+    let stat = e.region(|i, j| {
+        let k = j as usize * e.mean.width as usize + i as usize;
+        mask.get(k).copied().unwrap_or(false)
+    });
+    let se: Vec3 = stat.standard_error;
+    // Channels are strongly correlated (the same paths carry all three), so the channel
+    // average's error is bounded by the average of the channels' errors.
+    (f64::from(se.x) + f64::from(se.y) + f64::from(se.z)) / 3.0
+}
