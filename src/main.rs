@@ -13,6 +13,8 @@ use rsm_reference::error::{Error, Result};
 use rsm_reference::progress::Progress;
 use rsm_reference::render::{self, output};
 use rsm_reference::scene::{Scene, file};
+use rsm_reference::study::{decomposition, report};
+use rsm_reference::study::decomposition::StudySettings;
 use rsm_reference::settings::{Estimator, SingularityGuard};
 
 /// Reflective Shadow Maps (Dachsbacher and Stamminger 2005), a CPU reference.
@@ -46,7 +48,35 @@ enum Command {
     /// Prints mean absolute error, RMSE, relative MSE, the maximum absolute error and where,
     /// the fraction of pixels over a per-pixel tolerance, FLIP, and NaN/inf pixels of the
     /// candidate (always a failure). The limits (--tolerance, --max-*) decide pass or fail.
-    Compare(CompareArgs),
+    Compare(Box<CompareArgs>),
+    /// Render the path-traced ground truth: T (true one-bounce), U (unoccluded one-bounce)
+    /// and the ray-traced direct light, each with its noise.
+    ///
+    /// Writes reference.exr (layers T, T_a, T_b, T_se, U, U_a, U_b, U_se, direct_traced,
+    /// direct: linear radiance; _a/_b are the independent half-sample images, _se the
+    /// per-pixel standard error) and T.png, U.png, direct_traced.png.
+    Reference(ReferenceArgs),
+    /// The error study: S, I, Dr, D, U and T, and the error split into its causes
+    /// (interpolation, sampling, truncation, discretization, visibility).
+    ///
+    /// Writes study.exr (every quantity and error term), a PNG per quantity, a false-colour
+    /// error map per term, metrics.json and report.html. This is what `rsm` runs with no
+    /// arguments (on the built-in Cornell box, into out/).
+    Study(ReferenceArgs),
+}
+
+/// Options of `rsm reference` and `rsm study`.
+#[derive(Args, Debug, Default)]
+struct ReferenceArgs {
+    #[command(flatten)]
+    render: RenderArgs,
+    /// Ground-truth samples per pixel for T and U (at least 2; split into two independent
+    /// halves for the noise estimate).
+    #[arg(long, default_value_t = 64)]
+    spp: u32,
+    /// Seed of the ground truth's random numbers.
+    #[arg(long, default_value_t = 1)]
+    reference_seed: u64,
 }
 
 /// Options of `rsm render`. Each option given overrides the scene file.
@@ -119,10 +149,16 @@ fn main() -> ExitCode {
             Ok(false) => return ExitCode::from(1),
             Err(e) => Err(e),
         },
-        None => run_render(
-            &RenderArgs {
-                out: PathBuf::from("out"),
-                ..RenderArgs::default()
+        Some(Command::Reference(args)) => run_reference(&args, &progress),
+        Some(Command::Study(args)) => run_study(&args, &progress),
+        None => run_study(
+            &ReferenceArgs {
+                render: RenderArgs {
+                    out: PathBuf::from("out"),
+                    ..RenderArgs::default()
+                },
+                spp: 64,
+                reference_seed: 1,
             },
             &progress,
         ),
@@ -625,4 +661,172 @@ fn run_compare(args: &CompareArgs) -> Result<bool> {
         print!("{}", report.summary());
     }
     Ok(report.passed())
+}
+
+fn study_settings(args: &ReferenceArgs) -> Result<StudySettings> {
+    if args.spp < 2 || args.spp > rsm_reference::trace::estimate::MAX_SPP {
+        return Err(Error::parameter(
+            "--spp",
+            format!(
+                "{} is out of range 2..={}",
+                args.spp,
+                rsm_reference::trace::estimate::MAX_SPP
+            ),
+        ));
+    }
+    Ok(StudySettings {
+        spp: args.spp,
+        seed: args.reference_seed,
+        show_progress: !args.render.json,
+        ..StudySettings::default()
+    })
+}
+
+fn run_study(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
+    let pool = thread_pool(args.render.threads)?;
+    let scene = load(&args.render)?;
+    let settings = study_settings(args)?;
+    let threads = pool.current_num_threads();
+    if !args.render.json {
+        print_parameters(&scene, threads);
+        println!("  reference  {} samples per pixel, seed {}", settings.spp, settings.seed);
+    }
+    let start = Instant::now();
+    let images = pool.install(|| decomposition::render_study(&scene, &settings, progress))?;
+    let metrics = pool.install(|| images.metrics(&settings))?;
+    let seconds = start.elapsed().as_secs_f64();
+    let mut parameters = parameters_json(&scene, threads);
+    parameters["reference"] = json!({ "spp": settings.spp, "seed": settings.seed });
+    let files = report::write_study(&images, &metrics, &settings, &scene.source, &parameters, &args.render.out)?;
+    if args.render.json {
+        let summary = json!({
+            "scene": scene.source,
+            "parameters": parameters,
+            "seconds": seconds,
+            "metrics": metrics,
+            "outputs": {
+                "exr": path_str(&files.exr),
+                "metrics": path_str(&files.metrics),
+                "report": path_str(&files.report),
+            },
+        });
+        println!("{summary}");
+    } else {
+        println!("error split over {} covered pixels (mean radiance, W/m^2/sr; share of mean(T)):", metrics.covered_pixels);
+        for t in &metrics.terms {
+            let mean = (t.mean[0] + t.mean[1] + t.mean[2]) / 3.0;
+            println!(
+                "  {:<15} {:<7} {:>+11.4e}  {:>+8.2}%  (noise floor {:.1e}, rel. MSE {:.3e})",
+                t.name, t.expression, mean, 100.0 * t.share_of_t, t.noise_floor, t.relative_mse
+            );
+        }
+        println!(
+            "  interpolation recomputed {:.2}% of the pixels; study took {seconds:.1} s",
+            100.0 * metrics.recomputed_fraction
+        );
+        println!("wrote:");
+        println!("  {}", files.exr.display());
+        println!("  {}", files.metrics.display());
+        println!("  {}", files.report.display());
+        println!("  {} PNG files in {}", files.pngs.len(), args.render.out.display());
+    }
+    Ok(())
+}
+
+fn run_reference(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
+    use rsm_reference::image::{atomic, exr, png};
+    use rsm_reference::trace::{self, Estimate, SceneBvh};
+    let pool = thread_pool(args.render.threads)?;
+    let scene = load(&args.render)?;
+    let settings = study_settings(args)?;
+    let show = !args.render.json;
+    let threads = pool.current_num_threads();
+    if show {
+        print_parameters(&scene, threads);
+        println!("  reference  {} samples per pixel, seed {}", settings.spp, settings.seed);
+    }
+    let start = Instant::now();
+    let (t, u, traced, direct) = pool.install(|| -> Result<_> {
+        let g = render::camera_gbuffer(&scene);
+        let bvh = SceneBvh::new(&scene.triangles);
+        let (w, h) = (g.width, g.height);
+        let rows = u64::from(h);
+        let mut t = Estimate::exact(rsm_reference::image::Image::new(w, h));
+        let mut u = t.clone();
+        let mut traced = rsm_reference::image::Image::new(w, h);
+        let mut direct = traced.clone();
+        for (index, light) in scene.lights.iter().enumerate() {
+            let seed = settings.seed.wrapping_add(index as u64 * 0x9E37_79B9);
+            let bar = progress.stage("T", rows, show);
+            let ti = trace::true_one_bounce(&scene, &bvh, &g, light, settings.spp, seed, &bar);
+            bar.finish();
+            let bar = progress.stage("U", rows, show);
+            let ui = trace::unoccluded_one_bounce(&scene, &bvh, &g, light, settings.spp, seed, scene.settings.gather.guard, &bar);
+            bar.finish();
+            let bar = progress.stage("direct", rows, show);
+            let di = trace::direct_traced(&scene, &bvh, &g, light, &bar);
+            bar.finish();
+            let rsm = rsm_reference::rsm::Rsm::render(&scene, light, scene.settings.rsm.size);
+            let sm = rsm_reference::shading::direct::direct_image(&g, light, &rsm, &scene.settings.shadow);
+            let (ti, ui, di) = (ti?, ui?, di?);
+            for (a, b) in [(&mut t.mean, &ti.mean), (&mut t.half_a, &ti.half_a), (&mut t.half_b, &ti.half_b),
+                (&mut u.mean, &ui.mean), (&mut u.half_a, &ui.half_a), (&mut u.half_b, &ui.half_b),
+                (&mut traced, &di), (&mut direct, &sm)] {
+                for (x, y) in a.pixels.iter_mut().zip(&b.pixels) {
+                    *x += *y;
+                }
+            }
+            t.n_a = ti.n_a;
+            t.n_b = ti.n_b;
+            u.n_a = ui.n_a;
+            u.n_b = ui.n_b;
+        }
+        Ok((t, u, traced, direct))
+    })?;
+    let seconds = start.elapsed().as_secs_f64();
+    let dir = &args.render.out;
+    atomic::ensure_dir(dir)?;
+    let (w, h) = (t.mean.width, t.mean.height);
+    let (t_se, u_se) = (t.standard_error(), u.standard_error());
+    let path = dir.join("reference.exr");
+    let rgb = |name: &'static str, img: &'static [glam::Vec3]| exr::Layer { name, channels: exr::Channels::Rgb(img) };
+    let _ = rgb;
+    exr::write_layers(&path, w, h, &[
+        exr::Layer { name: "T", channels: exr::Channels::Rgb(&t.mean.pixels) },
+        exr::Layer { name: "T_a", channels: exr::Channels::Rgb(&t.half_a.pixels) },
+        exr::Layer { name: "T_b", channels: exr::Channels::Rgb(&t.half_b.pixels) },
+        exr::Layer { name: "T_se", channels: exr::Channels::Rgb(&t_se.pixels) },
+        exr::Layer { name: "U", channels: exr::Channels::Rgb(&u.mean.pixels) },
+        exr::Layer { name: "U_a", channels: exr::Channels::Rgb(&u.half_a.pixels) },
+        exr::Layer { name: "U_b", channels: exr::Channels::Rgb(&u.half_b.pixels) },
+        exr::Layer { name: "U_se", channels: exr::Channels::Rgb(&u_se.pixels) },
+        exr::Layer { name: "direct_traced", channels: exr::Channels::Rgb(&traced.pixels) },
+        exr::Layer { name: "direct", channels: exr::Channels::Rgb(&direct.pixels) },
+    ])?;
+    let exposure = rsm_reference::study::flip::auto_exposure(&t.mean, None);
+    let mut pngs = Vec::new();
+    for (name, img) in [("T", &t.mean), ("U", &u.mean), ("direct_traced", &traced)] {
+        let p = dir.join(format!("{name}.png"));
+        png::write_preview(&p, img, exposure)?;
+        pngs.push(p);
+    }
+    let (ts, us) = (t.image_stat(), u.image_stat());
+    if args.render.json {
+        println!("{}", json!({
+            "scene": scene.source,
+            "seconds": seconds,
+            "spp": settings.spp,
+            "mean": { "T": ts.mean.to_array(), "U": us.mean.to_array(), "direct_traced": traced.mean().to_array() },
+            "standard_error": { "T": ts.standard_error.to_array(), "U": us.standard_error.to_array() },
+            "outputs": { "exr": path_str(&path), "pngs": pngs.iter().map(|p| path_str(p)).collect::<Vec<_>>() },
+        }));
+    } else {
+        println!("mean radiance over the image (W/m^2/sr) +- standard error:");
+        for (name, st) in [("T", ts), ("U", us)] {
+            println!("  {name:<3} ({:.5}, {:.5}, {:.5}) +- ({:.1e}, {:.1e}, {:.1e})",
+                st.mean.x, st.mean.y, st.mean.z, st.standard_error.x, st.standard_error.y, st.standard_error.z);
+        }
+        println!("  took {seconds:.1} s; wrote {} and {} PNG files", path.display(), pngs.len());
+    }
+    Ok(())
 }

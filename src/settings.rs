@@ -274,10 +274,15 @@ pub struct InterpolationSettings {
     pub normal_threshold_degrees: f32,
     /// A sample is suitable for a pixel when their world positions are at most
     /// `distance_threshold * d` apart, where `d` is the diagonal of the scene's bounding
-    /// box (a fraction, no unit). Default 0.02: for the Cornell box (d = 0.96 m) 1.9 cm,
-    /// several times the world footprint of a 4x4-pixel cell at 640x480 and above on
-    /// surfaces facing the camera, and well below the depth steps at the blocks' silhouettes
-    /// (tens of centimetres). Range [0, infinity).
+    /// box (a fraction, no unit). Default 0.05: for the Cornell box (d = 0.96 m) 4.8 cm,
+    /// more than the world footprint of a 4x4-pixel cell even on the walls the camera sees
+    /// at grazing angles, at 640x360 and above, and well below the depth steps at the
+    /// blocks' silhouettes (tens of centimetres; where faces meet at an angle the normal
+    /// test decides). Measured on the Cornell box with factor 4 and 25 degrees: 0.02
+    /// recomputes 39% of the pixels at 640x360 (the grazing floor, ceiling and side walls)
+    /// and 7.1% at 1280x720; 0.05 recomputes 9.5% and 3.8% (essentially the silhouettes and
+    /// the room's edges), with the error against the full gather within 2% of 0.02's at
+    /// 1280x720. Range [0, infinity).
     pub distance_threshold: f32,
     /// How many of the four surrounding samples must be suitable for a pixel to be
     /// interpolated (from the suitable ones, with renormalised bilinear weights); with fewer
@@ -290,7 +295,7 @@ impl Default for InterpolationSettings {
         InterpolationSettings {
             factor: 4,
             normal_threshold_degrees: 25.0,
-            distance_threshold: 0.02,
+            distance_threshold: 0.05,
             min_suitable: 3,
         }
     }

@@ -228,11 +228,21 @@ fn a_flat_wall_is_interpolated_everywhere_and_matches_the_full_gather() {
         }
     }
     let rel_mse = num / den;
-    eprintln!("flat wall: relative MSE {rel_mse:.3e}, max |I - S| / max S {max_rel:.3e}");
-    // Measured: relative MSE 1.6e-7 and max error 1.0e-3 of max S (bilinear interpolation
-    // of a smooth field over 4-pixel cells: error ~ h^2/8 |f''|). The bounds leave a factor
-    // of about 10 for other platforms' rounding and small changes of the gather.
-    assert!(rel_mse < 2e-6, "relative MSE {rel_mse}");
+    let s_min = s
+        .pixels
+        .iter()
+        .map(|v| v.max_element())
+        .fold(f32::INFINITY, f32::min);
+    eprintln!(
+        "flat wall: S from {s_min:.3e} to {s_max:.3e}; relative MSE sum |I - S|^2 / sum |S|^2 \
+         {rel_mse:.3e}, max |I - S| / max S {max_rel:.3e}"
+    );
+    // S varies over the wall (so the interpolation has work to do) ...
+    assert!(s_min < 0.5 * s_max, "S from {s_min} to {s_max}");
+    // ... smoothly: measured relative MSE 4.5e-7 and max error 1.2e-3 of max S (bilinear
+    // interpolation of a smooth field over 4-pixel cells: error ~ h^2/8 |f''|). The bounds
+    // leave a factor of about 10 for other platforms' rounding and changes of the gather.
+    assert!(rel_mse < 5e-6, "relative MSE {rel_mse}");
     assert!(max_rel < 1e-2, "max relative error {max_rel}");
 }
 
@@ -256,11 +266,7 @@ fn a_depth_edge_is_recomputed_and_flat_regions_are_not() {
     for j in 0..g.height {
         for i in 0..g.width {
             let q = g.index(i, j);
-            assert_eq!(
-                g.triangle[q] == NO_TRIANGLE,
-                false,
-                "the wall fills the view"
-            );
+            assert_ne!(g.triangle[q], NO_TRIANGLE, "the wall fills the view");
             let (c, is_sample) = corners(&g, k, i, j);
             if is_sample {
                 assert!(!out.recomputed[q]);
@@ -368,7 +374,7 @@ fn invalid_settings_are_refused_naming_the_field() {
             d.distance_threshold,
             d.min_suitable
         ),
-        (4, 25.0, 0.02, 3)
+        (4, 25.0, 0.05, 3)
     );
     assert!(d.validate().is_ok());
     let cases = [

@@ -129,7 +129,11 @@ fn hits_name_the_original_triangle_and_its_barycentrics() {
         assert!((on_ray - bary).length() < 1e-5, "{on_ray} vs {bary}");
         assert!((h.point(tri).as_dvec3() - bary).length() < 1e-6);
         let n: DVec3 = (p1 - p0).cross(p2 - p0).normalize();
-        assert!(n.dot(on_ray - p0).abs() < 1e-5, "off the plane of {}", h.triangle);
+        assert!(
+            n.dot(on_ray - p0).abs() < 1e-5,
+            "off the plane of {}",
+            h.triangle
+        );
         assert!(b1 >= 0.0 && b2 >= 0.0 && b1 + b2 <= 1.0);
         checked += 1;
     }
@@ -140,7 +144,10 @@ fn hits_name_the_original_triangle_and_its_barycentrics() {
 fn empty_and_degenerate_inputs_give_no_hits() {
     let bvh = SceneBvh::new(&[]);
     assert!(bvh.is_empty());
-    assert_eq!(bvh.closest_hit(Vec3::ZERO, Vec3::X, 0.0, f32::INFINITY), None);
+    assert_eq!(
+        bvh.closest_hit(Vec3::ZERO, Vec3::X, 0.0, f32::INFINITY),
+        None
+    );
     assert!(!bvh.occluded(Vec3::ZERO, Vec3::X, 0.0, f32::INFINITY));
     let scene = file::builtin_cornell().expect("built-in scene");
     let bvh = SceneBvh::new(&scene.triangles);
@@ -176,7 +183,7 @@ fn nodes_per_camera_ray(scene: &rsm_reference::scene::Scene, bvh: &SceneBvh) -> 
 fn closed_room_camera_rays_visit_few_nodes() {
     // obvhs 0.4.0's Morton codes put the ceiling and the far walls (centroids on the box's
     // maximum faces) beside the opposite faces. Measured on this 100k-triangle room:
-    // about 10 nodes per camera ray with the padded Morton box, about 130 without it;
+    // about 10 nodes per camera ray with the padded Morton box, about 170 without it;
     // the bound sits between with a wide margin on both sides.
     let scene = closed_room(100_000);
     let bvh = SceneBvh::new(&scene.triangles);
@@ -190,5 +197,8 @@ fn closed_room_camera_rays_visit_few_nodes() {
     );
     let unpadded = nodes_per_camera_ray(&scene, &unpadded_bvh);
     println!("nodes per camera ray: padded {padded:.1}, unpadded {unpadded:.1}");
-    assert!(padded < 30.0, "{padded} nodes per camera ray (unpadded: {unpadded})");
+    assert!(
+        padded < 30.0,
+        "{padded} nodes per camera ray (unpadded: {unpadded})"
+    );
 }

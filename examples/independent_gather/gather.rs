@@ -8,6 +8,10 @@
 //! per sample in the pattern's order. [`Variant`] plants the usual GPU bugs, to show that
 //! `rsm compare` catches them.
 
+// Written the way a shader reads: index loops over the three channels, and comparisons
+// negated on purpose so that NaN takes the "contributes nothing" branch.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -39,6 +43,18 @@ impl Variant {
     }
 }
 
+/// The order in which a receiver's samples are summed (f32 addition is not associative, so
+/// the order decides the last bits).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Order {
+    /// One running sum, samples in the pattern's order: the obvious shader loop.
+    Sequential,
+    /// The reference's order (docs/validation.md): eight partial sums, lane `l` taking
+    /// samples `l, l + 8, ...`, added as `((l0 + l1) + (l2 + l3)) + ((l4 + l5) + (l6 + l7))`.
+    /// Reproduces `S` to the bit.
+    Lanes8,
+}
+
 /// The gathered image: linear RGB radiance, row-major, row 0 at the top.
 pub struct Gathered {
     /// Width in pixels.
@@ -50,7 +66,10 @@ pub struct Gathered {
 }
 
 /// Every channel of an EXR file by name.
-fn read_exr(path: &Path) -> Result<(usize, usize, HashMap<String, Vec<f32>>), String> {
+/// Channel name to values, row-major.
+type Channels = HashMap<String, Vec<f32>>;
+
+fn read_exr(path: &Path) -> Result<(usize, usize, Channels), String> {
     let image = exr::prelude::read_all_flat_layers_from_file(path)
         .map_err(|e| format!("{}: {e}", path.display()))?;
     let mut channels = HashMap::new();
@@ -65,22 +84,13 @@ fn read_exr(path: &Path) -> Result<(usize, usize, HashMap<String, Vec<f32>>), St
     Ok((w, h, channels))
 }
 
-fn channel<'a>(
-    set: &'a HashMap<String, Vec<f32>>,
-    name: &str,
-    file: &str,
-) -> Result<&'a [f32], String> {
+fn channel<'a>(set: &'a Channels, name: &str, file: &str) -> Result<&'a [f32], String> {
     set.get(name)
         .map(Vec::as_slice)
         .ok_or_else(|| format!("{file}: no channel {name}"))
 }
 
-fn vec3s(
-    set: &HashMap<String, Vec<f32>>,
-    layer: &str,
-    s: [&str; 3],
-    file: &str,
-) -> Result<Vec<[f32; 3]>, String> {
+fn vec3s(set: &Channels, layer: &str, s: [&str; 3], file: &str) -> Result<Vec<[f32; 3]>, String> {
     let a = channel(set, &format!("{layer}.{}", s[0]), file)?;
     let b = channel(set, &format!("{layer}.{}", s[1]), file)?;
     let c = channel(set, &format!("{layer}.{}", s[2]), file)?;
@@ -128,6 +138,15 @@ struct LightMap {
 /// A message naming the file when one is missing or malformed, or when the export's
 /// estimator is not a sampled one (`paper`, `unbiased`).
 pub fn gather(dir: &Path, variant: Variant) -> Result<Gathered, String> {
+    gather_in_order(dir, variant, Order::Sequential)
+}
+
+/// [`gather`] with the samples summed in `order`.
+///
+/// # Errors
+///
+/// As [`gather`].
+pub fn gather_in_order(dir: &Path, variant: Variant, order: Order) -> Result<Gathered, String> {
     let text = std::fs::read_to_string(dir.join("params.json"))
         .map_err(|e| format!("params.json: {e}"))?;
     let params: Value = serde_json::from_str(&text).map_err(|e| format!("params.json: {e}"))?;
@@ -218,8 +237,12 @@ pub fn gather(dir: &Path, variant: Variant) -> Result<Gathered, String> {
             let s = 0.5 * (clip[0] / clip[3] + 1.0);
             let t = 0.5 * (1.0 - clip[1] / clip[3]);
             let (cs, ct) = (s * n_f, t * n_f);
-            let mut e = [0f32; 3];
-            for &(ox, oy, w) in &pattern {
+            let mut lanes = [[0f32; 3]; 8];
+            for (k, &(ox, oy, w)) in pattern.iter().enumerate() {
+                let e = match order {
+                    Order::Sequential => &mut lanes[0],
+                    Order::Lanes8 => &mut lanes[k % 8],
+                };
                 let fi = (cs + ox + shift).floor();
                 let fj = (ct + oy + shift).floor();
                 if !(fi >= 0.0 && fj >= 0.0 && fi < n_f && fj < n_f) {
@@ -241,6 +264,11 @@ pub fn gather(dir: &Path, variant: Variant) -> Result<Gathered, String> {
                     e[c] += light.flux[p][c] * texel_inv_pi * wg;
                 }
             }
+            let l = &lanes;
+            let e: [f32; 3] = std::array::from_fn(|c| {
+                ((l[0][c] + l[1][c]) + (l[2][c] + l[3][c]))
+                    + ((l[4][c] + l[5][c]) + (l[6][c] + l[7][c]))
+            });
             for c in 0..3 {
                 out[c] += rho[c] * e[c] * inv_pi;
             }

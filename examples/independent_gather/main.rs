@@ -7,10 +7,14 @@
 //!     --pixel-rel 1e-5 --pixel-abs 1e-9 --max-fraction-over 0
 //! ```
 //!
-//! A third argument `--variant NAME` plants a typical bug (`missing-inv-pi`,
+//! `--bit-exact` sums each receiver's samples in the reference's order (eight partial sums;
+//! docs/validation.md), which reproduces `S` to the bit; the default is one running sum.
+//! `--variant NAME` plants a typical bug (`missing-inv-pi`,
 //! `paper-weights`, `half-texel`), which the comparison then reports. See `gather.rs` for
 //! the implementation and docs/validation.md for the conventions it follows.
 
+// `gather::gather` is the entry point `tests/export.rs` uses; this program calls `gather_in_order`.
+#[allow(dead_code)]
 mod gather;
 
 use std::path::PathBuf;
@@ -22,6 +26,7 @@ fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut positional = Vec::new();
     let mut variant = gather::Variant::Correct;
+    let mut order = gather::Order::Sequential;
     let mut k = 0;
     while k < args.len() {
         if args[k] == "--variant" {
@@ -31,19 +36,22 @@ fn main() -> ExitCode {
             };
             variant = v;
             k += 2;
+        } else if args[k] == "--bit-exact" {
+            order = gather::Order::Lanes8;
+            k += 1;
         } else {
             positional.push(args[k].clone());
             k += 1;
         }
     }
     let Some(dir) = positional.first().map(PathBuf::from) else {
-        eprintln!("usage: independent_gather EXPORT_DIR [OUT.exr] [--variant NAME]");
+        eprintln!("usage: independent_gather EXPORT_DIR [OUT.exr] [--variant NAME] [--bit-exact]");
         return ExitCode::from(2);
     };
     let out = positional
         .get(1)
         .map_or_else(|| dir.join("independent.exr"), PathBuf::from);
-    let g = match gather::gather(&dir, variant) {
+    let g = match gather::gather_in_order(&dir, variant, order) {
         Ok(g) => g,
         Err(e) => {
             eprintln!("error: {e}");

@@ -202,7 +202,13 @@ pub const EXHAUSTIVE_BLOCK: usize = 1024;
 /// `sum_p Phi_p / pi * G(x, n, p)` over every texel of `texels`. Each lane accumulates in
 /// f32 within blocks of [`EXHAUSTIVE_BLOCK`] texels; the block sums are added in f64 in
 /// texel order.
-pub fn exhaustive(isa: Isa, texels: &CompactTexels, x: Vec3, n: Vec3, min_distance_sq: f32) -> Vec3 {
+pub fn exhaustive(
+    isa: Isa,
+    texels: &CompactTexels,
+    x: Vec3,
+    n: Vec3,
+    min_distance_sq: f32,
+) -> Vec3 {
     match isa {
         #[cfg(target_arch = "x86_64")]
         Isa::Avx2 => {
@@ -455,12 +461,23 @@ mod tests {
                     let compact = CompactTexels::new(&planes);
                     let a = exhaustive(Isa::Portable, &compact, x, n, guard);
                     let b = exhaustive(Isa::detect(), &compact, x, n, guard);
-                    assert_eq!(a.to_array().map(f32::to_bits), b.to_array().map(f32::to_bits));
+                    assert_eq!(
+                        a.to_array().map(f32::to_bits),
+                        b.to_array().map(f32::to_bits)
+                    );
                     // The brute-force twin: every texel in f64, in texel order.
                     let mut twin = [0f64; 3];
                     for k in 0..planes.covered.len() {
-                        let xp = Vec3::new(planes.position[0][k], planes.position[1][k], planes.position[2][k]);
-                        let np = Vec3::new(planes.normal[0][k], planes.normal[1][k], planes.normal[2][k]);
+                        let xp = Vec3::new(
+                            planes.position[0][k],
+                            planes.position[1][k],
+                            planes.position[2][k],
+                        );
+                        let np = Vec3::new(
+                            planes.normal[0][k],
+                            planes.normal[1][k],
+                            planes.normal[2][k],
+                        );
                         let g = f64::from(crate::gather::vpl::geometry_term(x, n, xp, np, guard));
                         for (c, t) in twin.iter_mut().enumerate() {
                             *t += g * f64::from(planes.flux_over_pi[c][k]);
@@ -469,7 +486,10 @@ mod tests {
                     for c in 0..3 {
                         // f32 partial sums of 1024 terms: relative error below 1024 * 2^-24
                         // of the sum of magnitudes (all terms are non-negative here).
-                        assert!((f64::from(a[c]) - twin[c]).abs() <= 1024.0 * 6e-8 * twin[c].abs() + 1e-30);
+                        assert!(
+                            (f64::from(a[c]) - twin[c]).abs()
+                                <= 1024.0 * 6e-8 * twin[c].abs() + 1e-30
+                        );
                     }
                 }
                 let a = sampled(Isa::Portable, &planes, &packed, x, n, centre, guard);

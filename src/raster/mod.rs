@@ -8,7 +8,7 @@
 //!    `clip = view_projection * (p, 1)` (`f32`, then exact conversion to `f64`); triangles with
 //!    a non-finite coordinate are skipped. The visible volume is `-w <= x, y <= w`,
 //!    `0 <= z <= w` (see [`crate::scene::transform`]).
-//! 2. **Clipping** ([`clip`]): Sutherland–Hodgman in homogeneous coordinates against the
+//! 2. **Clipping** (module `clip`): Sutherland–Hodgman in homogeneous coordinates against the
 //!    near plane `z >= 0` (so triangles crossing it are cut, not dropped), the far plane
 //!    `z <= w`, and a guard band `|x|, |y| <= g w` (`g >= 2`) in place of the screen's side
 //!    planes: the screen edge is handled by clamping bounding boxes, and clipping is needed

@@ -40,8 +40,8 @@ pub const BAND_ROWS: u32 = 16;
 /// and hence everything downstream, do not depend on how many threads run.
 const CHUNK_TRIANGLES: usize = 4096;
 
-/// A triangle ready to scan: snapped, counter-clockwise in the pixel grid (positive
-/// [`edge`] orientation), with its clamped pixel bounding box and its depth plane.
+/// A triangle ready to scan: snapped, oriented so that its three edge functions are
+/// positive inside, with its clamped pixel bounding box and its depth plane.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RasterTriangle {
     /// Snapped vertex `x`, units of 1/256 pixel.

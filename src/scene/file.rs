@@ -63,6 +63,16 @@
 //! normal_offset = 1.0      # the lookup point moves along the normal, texel widths, >= 0;
 //!                          # default 1
 //! pcf_radius = 0           # percentage-closer filter radius, texels, 0..=16; default 0
+//!
+//! [interpolation]          # optional: screen-space interpolation (`rsm study`'s I)
+//! factor = 4               # one low-resolution sample per factor x factor pixels,
+//!                          # 1..=1024; default 4 (1: every pixel is a sample)
+//! normal_threshold = 25.0  # a sample is suitable when its normal is within this angle,
+//!                          # degrees, [0, 180]; default 25
+//! distance_threshold = 0.05 # ... and its position within this fraction of the scene's
+//!                          # diagonal, >= 0; default 0.05
+//! min_suitable = 3         # suitable samples (of 4) needed to interpolate, 1..=4;
+//!                          # default 3
 //! ```
 //!
 //! The scene must hold at least one non-degenerate triangle. Errors are
@@ -151,6 +161,8 @@ struct SceneDoc {
     gather: GatherDoc,
     #[serde(default)]
     shadow: ShadowDoc,
+    #[serde(default)]
+    interpolation: InterpolationDoc,
 }
 
 #[derive(Deserialize)]
@@ -220,6 +232,15 @@ struct ShadowDoc {
     slope_bias: Option<f32>,
     normal_offset: Option<f32>,
     pcf_radius: Option<u32>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct InterpolationDoc {
+    factor: Option<u32>,
+    normal_threshold: Option<f32>,
+    distance_threshold: Option<f32>,
+    min_suitable: Option<u32>,
 }
 
 // ---------------------------------------------------------------------------------------
@@ -339,6 +360,19 @@ pub(crate) fn parse_scene(
     }
     if let Some(r) = s.pcf_radius {
         settings.shadow.pcf_radius = r;
+    }
+    let ip = doc.interpolation;
+    if let Some(k) = ip.factor {
+        settings.interpolation.factor = k;
+    }
+    if let Some(a) = ip.normal_threshold {
+        settings.interpolation.normal_threshold_degrees = a;
+    }
+    if let Some(d) = ip.distance_threshold {
+        settings.interpolation.distance_threshold = d;
+    }
+    if let Some(m) = ip.min_suitable {
+        settings.interpolation.min_suitable = m;
     }
     settings.validate().map_err(in_file)?;
 

@@ -133,7 +133,11 @@ pub struct StudyMetrics {
 }
 
 /// Renders every quantity of the study of `scene` (all lights summed).
-pub fn render_study(scene: &Scene, settings: &StudySettings, progress: &Progress) -> Result<StudyImages> {
+pub fn render_study(
+    scene: &Scene,
+    settings: &StudySettings,
+    progress: &Progress,
+) -> Result<StudyImages> {
     let gbuffer = camera_gbuffer(scene);
     let (w, h) = (gbuffer.width, gbuffer.height);
     let bvh = SceneBvh::new(&scene.triangles);
@@ -180,7 +184,9 @@ pub fn render_study(scene: &Scene, settings: &StudySettings, progress: &Progress
         let mut disc = gs.clone();
         disc.estimator = Estimator::ExhaustiveDisc;
         let gather_dr = Gatherer::new(&rsm, &disc);
-        let dr = stage(progress, "Dr", rows, show, |p| gather_dr.radiance_image(g, p))?;
+        let dr = stage(progress, "Dr", rows, show, |p| {
+            gather_dr.radiance_image(g, p)
+        })?;
         let mut map = gs.clone();
         map.estimator = Estimator::ExhaustiveMap;
         let gather_d = Gatherer::new(&rsm, &map);
@@ -208,7 +214,12 @@ pub fn render_study(scene: &Scene, settings: &StudySettings, progress: &Progress
         }
         recomputed_pixels = images.recomputed.iter().filter(|&&r| r).count();
     }
-    let covered = images.gbuffer.triangle.iter().filter(|&&t| t != NO_TRIANGLE).count();
+    let covered = images
+        .gbuffer
+        .triangle
+        .iter()
+        .filter(|&&t| t != NO_TRIANGLE)
+        .count();
     images.recomputed_fraction = if covered == 0 {
         0.0
     } else {
@@ -247,7 +258,11 @@ fn add_estimate(acc: &mut Estimate, x: &Estimate) {
 impl StudyImages {
     /// The covered pixels (those that see a surface), row-major.
     pub fn mask(&self) -> Vec<bool> {
-        self.gbuffer.triangle.iter().map(|&t| t != NO_TRIANGLE).collect()
+        self.gbuffer
+            .triangle
+            .iter()
+            .map(|&t| t != NO_TRIANGLE)
+            .collect()
     }
 
     /// The quantities by name, in the order `S, I, Dr, D, U, T`.
@@ -281,7 +296,12 @@ impl StudyImages {
         Image {
             width: a.width,
             height: a.height,
-            pixels: a.pixels.iter().zip(&b.pixels).map(|(x, y)| *x - *y).collect(),
+            pixels: a
+                .pixels
+                .iter()
+                .zip(&b.pixels)
+                .map(|(x, y)| *x - *y)
+                .collect(),
         }
     }
 
@@ -296,7 +316,10 @@ impl StudyImages {
             means.push((name.to_string(), metrics::mean(img, m)?));
         }
         means.push(("direct".into(), metrics::mean(&self.direct, m)?));
-        means.push(("direct_traced".into(), metrics::mean(&self.direct_traced, m)?));
+        means.push((
+            "direct_traced".into(),
+            metrics::mean(&self.direct_traced, m)?,
+        ));
         let t_mean = channel_mean(metrics::mean(&self.t.mean, m)?);
         let t_se = noise_of_mean(&self.t, &mask);
         let u_se = noise_of_mean(&self.u, &mask);
@@ -313,7 +336,11 @@ impl StudyImages {
                 name: name.to_string(),
                 expression: expression.to_string(),
                 mean,
-                share_of_t: if t_mean != 0.0 { channel_mean(mean) / t_mean } else { 0.0 },
+                share_of_t: if t_mean != 0.0 {
+                    channel_mean(mean) / t_mean
+                } else {
+                    0.0
+                },
                 mean_abs: metrics::mean_abs_error(a, b, m)?,
                 rmse: metrics::rmse(a, b, m)?,
                 relative_mse: metrics::relative_mse(a, b, settings.relative_eps, m)?,

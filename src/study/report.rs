@@ -28,7 +28,12 @@ pub struct StudyFiles {
 fn percentile_99(values: &[Vec<f32>], mask: &[bool]) -> f32 {
     let mut all: Vec<f32> = values
         .iter()
-        .flat_map(|v| v.iter().zip(mask).filter(|(_, m)| **m).map(|(x, _)| x.abs()))
+        .flat_map(|v| {
+            v.iter()
+                .zip(mask)
+                .filter(|(_, m)| **m)
+                .map(|(x, _)| x.abs())
+        })
         .filter(|x| x.is_finite())
         .collect();
     if all.is_empty() {
@@ -56,7 +61,10 @@ fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
 }
 
 fn error_rgb(values: &[f32], max: f32) -> Vec<u8> {
-    values.iter().flat_map(|&v| png::false_colour(v, max)).collect()
+    values
+        .iter()
+        .flat_map(|&v| png::false_colour(v, max))
+        .collect()
 }
 
 /// Writes the study into `dir`: `study.exr`, a PNG per quantity (shared exposure), an
@@ -82,21 +90,39 @@ pub fn write_study(
         .collect();
 
     // The EXR: every quantity, the noise, and every error term.
-    let layer_names: Vec<String> = differences.iter().map(|(n, _, _)| format!("error_{n}")).collect();
+    let layer_names: Vec<String> = differences
+        .iter()
+        .map(|(n, _, _)| format!("error_{n}"))
+        .collect();
     let mut layers: Vec<exr::Layer> = Vec::new();
     let quantities = images.quantities();
     for (name, img) in &quantities {
-        layers.push(exr::Layer { name, channels: exr::Channels::Rgb(&img.pixels) });
+        layers.push(exr::Layer {
+            name,
+            channels: exr::Channels::Rgb(&img.pixels),
+        });
     }
-    layers.push(exr::Layer { name: "direct", channels: exr::Channels::Rgb(&images.direct.pixels) });
+    layers.push(exr::Layer {
+        name: "direct",
+        channels: exr::Channels::Rgb(&images.direct.pixels),
+    });
     layers.push(exr::Layer {
         name: "direct_traced",
         channels: exr::Channels::Rgb(&images.direct_traced.pixels),
     });
-    layers.push(exr::Layer { name: "T_se", channels: exr::Channels::Rgb(&t_se.pixels) });
-    layers.push(exr::Layer { name: "U_se", channels: exr::Channels::Rgb(&u_se.pixels) });
+    layers.push(exr::Layer {
+        name: "T_se",
+        channels: exr::Channels::Rgb(&t_se.pixels),
+    });
+    layers.push(exr::Layer {
+        name: "U_se",
+        channels: exr::Channels::Rgb(&u_se.pixels),
+    });
     for ((_, _, img), name) in differences.iter().zip(&layer_names) {
-        layers.push(exr::Layer { name, channels: exr::Channels::Rgb(&img.pixels) });
+        layers.push(exr::Layer {
+            name,
+            channels: exr::Channels::Rgb(&img.pixels),
+        });
     }
     let exr_path = dir.join("study.exr");
     exr::write_layers(&exr_path, w, h, &layers)?;
@@ -111,7 +137,11 @@ pub fn write_study(
         let path = dir.join(format!("{name}.png"));
         let bytes = png_bytes(&png::to_srgb8(img, exposure), w, h, &path)?;
         write_bytes(&path, &bytes)?;
-        inline.push((name.to_string(), format!("exposure {exposure:+.2} stops"), b64(&bytes)));
+        inline.push((
+            name.to_string(),
+            format!("exposure {exposure:+.2} stops"),
+            b64(&bytes),
+        ));
         pngs.push(path);
     }
     let signed: Vec<Vec<f32>> = differences
@@ -156,7 +186,14 @@ pub fn write_study(
     write_bytes(&metrics_path, text.as_bytes())?;
 
     let report_path = dir.join("report.html");
-    let html = report_html(scene_name, parameters, metrics, &inline, &error_inline, scale);
+    let html = report_html(
+        scene_name,
+        parameters,
+        metrics,
+        &inline,
+        &error_inline,
+        scale,
+    );
     write_bytes(&report_path, html.as_bytes())?;
     Ok(StudyFiles {
         exr: exr_path,
@@ -171,7 +208,9 @@ fn b64(bytes: &[u8]) -> String {
 }
 
 fn escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }
 
 fn fmt3(v: [f64; 3]) -> String {
@@ -196,7 +235,11 @@ fn report_html(
          figcaption{{font-size:80%}}</style></head><body>",
         escape(scene)
     );
-    let _ = write!(h, "<h1>RSM error study</h1><p>Scene: <code>{}</code></p>", escape(scene));
+    let _ = write!(
+        h,
+        "<h1>RSM error study</h1><p>Scene: <code>{}</code></p>",
+        escape(scene)
+    );
     let _ = write!(
         h,
         "<p>Every image is one-bounce indirect outgoing radiance, W/(m<sup>2</sup> sr), over the \
@@ -262,7 +305,9 @@ fn report_html(
         );
     }
     h.push_str("</table><h2>Parameters</h2><pre>");
-    h.push_str(&escape(&serde_json::to_string_pretty(parameters).unwrap_or_default()));
+    h.push_str(&escape(
+        &serde_json::to_string_pretty(parameters).unwrap_or_default(),
+    ));
     h.push_str("</pre></body></html>\n");
     h
 }

@@ -327,6 +327,41 @@ impl SceneBvh {
         hit
     }
 
+    /// Calls `f` with every hit of the ray for `t` in `[max(t_min, MIN_HIT_DISTANCE),
+    /// t_max]`, in no particular order (each triangle at most once).
+    pub fn for_each_hit(
+        &self,
+        origin: Vec3,
+        direction: Vec3,
+        t_min: f32,
+        t_max: f32,
+        mut f: impl FnMut(Hit),
+    ) {
+        let Some(ray) = make_ray(origin, direction, t_min, t_max) else {
+            return;
+        };
+        let (o, d, t0, t1) = (ray.origin, ray.direction, ray.tmin, ray.tmax);
+        let mut state = self.cwbvh.new_traversal(ray.direction);
+        let mut node;
+        obvhs::traverse!(
+            self.cwbvh,
+            node,
+            state,
+            node.intersect_ray(&ray, state.oct_inv4),
+            {
+                let slot = state.primitive_id as usize;
+                let (t, b1, b2) = self.triangles[slot].intersect(o, d, t0, t1);
+                if t < f32::INFINITY {
+                    f(Hit {
+                        triangle: self.original[slot],
+                        t,
+                        barycentric: Vec2::new(b1, b2),
+                    });
+                }
+            }
+        );
+    }
+
     fn closest<const STATS: bool>(
         &self,
         origin: Vec3,

@@ -10,6 +10,7 @@
 //! | [`true_one_bounce`] | `T` | camera-side: cosine-sampled bounce, shadow ray at `y` ([`one_bounce`]) |
 //! | [`light_side_one_bounce`] with `visibility = true` | `T`, independently | light-side samples `y`, shadow ray `x`–`y` ([`light_side`]) |
 //! | [`unoccluded_one_bounce`] | `U` | light-side samples `y`, no `x`–`y` visibility ([`light_side`]) |
+//! | [`unoccluded_one_bounce_camera_side`] | `U`, independently | cosine-sampled rays from `x`, every lit surface they cross ([`one_bounce`]) |
 //! | [`direct_traced`] | direct light | one exact shadow ray per receiver ([`direct`]) |
 //!
 //! The Monte Carlo ones return an [`Estimate`]: the image, its two independent halves and,
@@ -17,6 +18,12 @@
 //! is a pure function of `(seed, pixel, sample, dimension)` ([`sampling`]): results are
 //! bit-identical for any number of threads. Rows run in parallel with rayon, report
 //! progress and stop on cancellation.
+//!
+//! The light-side estimators' samples are unbounded where a receiver meets a lit surface
+//! (the `1/|x - y|^2` of corners): their noise is heavy-tailed there, and the two-halves
+//! error estimate can miss rare large samples at low sample counts. The camera-side
+//! estimators' samples are bounded; prefer [`unoccluded_one_bounce_camera_side`] for a
+//! low-noise `U` near corners.
 //!
 //! The lights are the scene's: a spot light (intensity with its falloff) or a directional
 //! light, which for the ground truth lights the *whole* scene (its map `region` is an RSM
@@ -34,4 +41,4 @@ pub use bvh::{Hit, SceneBvh};
 pub use direct::{direct_traced, light_visibility};
 pub use estimate::{Estimate, RegionStat};
 pub use light_side::{light_side_one_bounce, unoccluded_one_bounce};
-pub use one_bounce::true_one_bounce;
+pub use one_bounce::{true_one_bounce, unoccluded_one_bounce_camera_side};

@@ -87,3 +87,80 @@ pub fn bounce_sample(
     }
     y.albedo * shadowed_irradiance(bvh, light, &y) * std::f32::consts::FRAC_1_PI
 }
+
+/// The random-number tag of [`unoccluded_one_bounce_camera_side`].
+pub const TAG_UNOCCLUDED: u64 = 0x400;
+
+/// `U` by camera-side sampling: an estimator of the same integral as
+/// [`crate::trace::unoccluded_one_bounce`] whose samples are bounded, so its noise is well
+/// behaved near corners, where the light-side estimator's is heavy-tailed.
+///
+/// From `x` a cosine direction `w` is traced through the whole scene and *every* surface
+/// `y_i` it crosses contributes, occluded from `x` or not: with `n_i` the normal at `y_i`
+/// facing the light (the RSM's `n_p`), a crossing with `x` on the lit side
+/// (`n_i . (x - y_i) > 0`) adds `rho(y_i) / pi * E_d(y_i, n_i)`, `E_d` the light's
+/// irradiance with visibility from the light by a shadow ray. In area form
+/// `dw = cos_i dA / r^2`, so this is the light-side integral
+/// `rho(x)/pi * sum over lit y of Phi_y/pi * G(x, y) ` with no `x`–`y` visibility:
+///
+/// ```text
+/// U(x) ~= rho(x) * (1 / N) * sum_k sum_i rho(y_ik) / pi * E_d(y_ik) * s(r_ik)
+/// s(r) = (r^2 / max(r^2, d_min^2))^2       (1 without a guard)
+/// ```
+///
+/// with the guard's factor `s` (`guard` as in [`crate::trace::unoccluded_one_bounce`]) and
+/// the coincident-point rule (a crossing nearer than
+/// [`crate::gather::vpl::COINCIDENT_DISTANCE`] adds nothing). Directions below `x`'s
+/// geometric surface add nothing. Preconditions, units and errors as
+/// [`true_one_bounce`].
+#[allow(clippy::too_many_arguments)]
+pub fn unoccluded_one_bounce_camera_side(
+    scene: &Scene,
+    bvh: &SceneBvh,
+    gbuffer: &SurfaceBuffer,
+    light: &Light,
+    spp: u32,
+    seed: u64,
+    guard: crate::settings::SingularityGuard,
+    progress: &Progress,
+) -> Result<Estimate> {
+    let d_min = guard.min_distance();
+    let d_min_sq = d_min * d_min;
+    estimate::render(gbuffer.width, gbuffer.height, spp, progress, |k, s| {
+        let x = SurfacePoint::receiver(scene, gbuffer, k)?;
+        let rng = SampleStream::new(seed, TAG_UNOCCLUDED, k, s);
+        let w = cosine_hemisphere(x.normal, rng.get(0), rng.get(1));
+        if w.dot(x.geometric) <= 0.0 {
+            return Some(Vec3::ZERO);
+        }
+        let mut sum = Vec3::ZERO;
+        bvh.for_each_hit(x.spawn(bvh), w, 0.0, f32::INFINITY, |hit| {
+            let Some(tri) = scene.triangles.get(hit.triangle as usize) else {
+                return;
+            };
+            let y_pos = hit.point(tri);
+            let to_light = match light {
+                Light::Spot(spot) => spot.position - y_pos,
+                Light::Directional(d) => -d.direction,
+            };
+            let Some(y) = SurfacePoint::at_hit_facing(scene, &hit, to_light) else {
+                return;
+            };
+            let r2 = (x.position - y.position).length_squared();
+            let coincident = crate::gather::vpl::COINCIDENT_DISTANCE;
+            if r2 <= coincident * coincident || y.normal.dot(x.position - y.position) <= 0.0 {
+                return;
+            }
+            let guard_factor = if d_min_sq > r2 {
+                let f = r2 / d_min_sq;
+                f * f
+            } else {
+                1.0
+            };
+            sum += y.albedo
+                * shadowed_irradiance(bvh, light, &y)
+                * (guard_factor * std::f32::consts::FRAC_1_PI);
+        });
+        Some(x.albedo * sum)
+    })
+}

@@ -66,6 +66,13 @@ impl SurfacePoint {
         })
     }
 
+    /// The point `hit` with its normals turned toward `towards` (a vector from the point,
+    /// for example toward the light). `None` when the hit names a triangle `scene` does not
+    /// have.
+    pub fn at_hit_facing(scene: &Scene, hit: &Hit, towards: Vec3) -> Option<SurfacePoint> {
+        SurfacePoint::at_hit(scene, hit, -towards)
+    }
+
     /// The origin of rays leaving this point on its facing side.
     pub fn spawn(&self, bvh: &SceneBvh) -> Vec3 {
         self.position + self.geometric * bvh.epsilon()

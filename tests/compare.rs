@@ -1,0 +1,562 @@
+//! `compare` as a library call and as `rsm compare`: the metrics, the verdicts, and every
+//! kind of unusable input.
+
+use std::path::Path;
+use std::process::Command;
+
+use glam::Vec3;
+use rsm_reference::compare::{self, CompareOptions, Domain, PixelTolerance, Thresholds};
+use rsm_reference::image::{Image, exr, png};
+
+/// A smooth test image, `w x h`, values up to about `scale`.
+fn ramp(w: u32, h: u32, scale: f32) -> Image {
+    let mut img = Image::new(w, h);
+    for j in 0..h {
+        for i in 0..w {
+            let u = (i as f32 + 0.5) / w as f32;
+            let v = (j as f32 + 0.5) / h as f32;
+            img.set(i, j, Vec3::new(u, v, 0.5 * (u + v)) * scale);
+        }
+    }
+    img
+}
+
+#[test]
+fn identical_images_pass_with_zero_error() {
+    let a = ramp(16, 12, 0.3);
+    let options = CompareOptions {
+        thresholds: Thresholds {
+            max_rel_mse: Some(0.0),
+            max_abs: Some(0.0),
+            max_fraction_over: Some(0.0),
+            max_flip: Some(0.0),
+            ..Thresholds::default()
+        },
+        ..CompareOptions::default()
+    };
+    let r = compare::compare(&a, &a, &options).unwrap();
+    assert!(r.passed(), "{}", r.summary());
+    assert_eq!(r.compared_pixels, 16 * 12);
+    assert_eq!(r.rmse, 0.0);
+    assert_eq!(r.relative_mse, 0.0);
+    assert_eq!(r.max_abs_error.unwrap().value, 0.0);
+    assert_eq!(r.flip.as_ref().unwrap().mean, 0.0);
+    assert_eq!(r.checks.len(), 4);
+    assert_eq!(r.mean_ratio, Some(1.0));
+}
+
+#[test]
+fn hand_computed_report() {
+    // Reference 2x1: (1, 1, 1), (0.5, 0.5, 0.5). Candidate: (1, 1, 1.5), (0.5, 0.5, 0.5).
+    let b = Image {
+        width: 2,
+        height: 1,
+        pixels: vec![Vec3::ONE, Vec3::splat(0.5)],
+    };
+    let mut a = b.clone();
+    a.pixels[0].z = 1.5;
+    let options = CompareOptions {
+        eps: 0.25,
+        pixel_tolerance: PixelTolerance { abs: 0.1, rel: 0.2 },
+        flip: None,
+        ..CompareOptions::default()
+    };
+    let r = compare::compare(&a, &b, &options).unwrap();
+    assert!((r.mean_abs_error - 0.5 / 6.0).abs() < 1e-12);
+    assert!((r.rmse - (0.25f64 / 6.0).sqrt()).abs() < 1e-12);
+    // 0.25 / (1 + 0.25) / 6
+    assert!((r.relative_mse - 0.2 / 6.0).abs() < 1e-12);
+    let m = r.max_abs_error.unwrap();
+    assert_eq!((m.i, m.j, m.channel, m.value), (0, 0, 2, 0.5));
+    // 0.5 > 0.1 + 0.2 * 1: pixel (0, 0) is over; ratio 0.5 / 0.3.
+    assert_eq!(r.pixels_over, 1);
+    assert_eq!(r.first_over, vec![[0, 0]]);
+    assert!((r.fraction_over - 0.5).abs() < 1e-12);
+    assert!((r.max_tolerance_ratio - 0.5 / 0.3).abs() < 1e-9);
+    // Without limits, a finite candidate passes; with one it fails.
+    assert!(r.passed());
+    let strict = CompareOptions {
+        thresholds: Thresholds {
+            max_abs: Some(0.4),
+            ..Thresholds::default()
+        },
+        ..options
+    };
+    let r = compare::compare(&a, &b, &strict).unwrap();
+    assert!(!r.passed());
+    assert!(r.failures[0].contains("max_abs_error"), "{:?}", r.failures);
+    let json: serde_json::Value = serde_json::from_str(&r.to_json()).unwrap();
+    assert_eq!(json["passed"], false);
+    assert_eq!(json["max_abs_error"]["i"], 0);
+    assert_eq!(json["checks"][0]["metric"], "max_abs_error");
+}
+
+#[test]
+fn different_sizes_are_an_error_naming_both() {
+    let e = compare::compare(
+        &ramp(4, 3, 1.0),
+        &ramp(3, 4, 1.0),
+        &CompareOptions::default(),
+    )
+    .unwrap_err();
+    let msg = e.to_string();
+    assert!(msg.contains("4x3") && msg.contains("3x4"), "{msg}");
+    assert_eq!(e.exit_code(), 2);
+}
+
+#[test]
+fn nan_and_inf_in_the_candidate_are_counted_located_and_fail() {
+    let b = ramp(8, 6, 1.0);
+    let mut a = b.clone();
+    a.set(3, 1, Vec3::new(f32::NAN, 0.0, 0.0));
+    a.set(5, 4, Vec3::new(0.0, f32::INFINITY, 0.0));
+    let r = compare::compare(&a, &b, &CompareOptions::default()).unwrap();
+    assert!(!r.passed());
+    assert_eq!(r.candidate_nonfinite.count, 2);
+    assert_eq!(r.candidate_nonfinite.first, vec![[3, 1], [5, 4]]);
+    assert_eq!(r.compared_pixels, 46);
+    // The other pixels still compare equal.
+    assert_eq!(r.rmse, 0.0);
+    assert!(r.failures[0].contains("NaN"), "{:?}", r.failures);
+    assert!(r.summary().contains("(3, 1)"));
+    // Masked out, the NaN pixels do not count.
+    let mut mask = vec![true; 48];
+    mask[8 + 3] = false;
+    mask[4 * 8 + 5] = false;
+    let r = compare::compare(
+        &a,
+        &b,
+        &CompareOptions {
+            mask: Some(mask),
+            ..CompareOptions::default()
+        },
+    )
+    .unwrap();
+    assert!(r.passed(), "{}", r.summary());
+    assert_eq!(r.masked_out, 2);
+}
+
+#[test]
+fn the_mask_limits_the_comparison() {
+    let b = ramp(8, 6, 1.0);
+    let mut a = b.clone();
+    for i in 0..8 {
+        a.set(i, 0, Vec3::splat(9.0));
+    }
+    let mask: Vec<bool> = (0..48).map(|k| k >= 8).collect();
+    let options = CompareOptions {
+        mask: Some(mask),
+        thresholds: Thresholds {
+            max_abs: Some(0.0),
+            ..Thresholds::default()
+        },
+        ..CompareOptions::default()
+    };
+    let r = compare::compare(&a, &b, &options).unwrap();
+    assert!(r.passed(), "{}", r.summary());
+    assert_eq!(r.compared_pixels, 40);
+    let bad = CompareOptions {
+        mask: Some(vec![false; 48]),
+        ..CompareOptions::default()
+    };
+    assert!(compare::compare(&a, &b, &bad).is_err());
+    let short = CompareOptions {
+        mask: Some(vec![true; 5]),
+        ..CompareOptions::default()
+    };
+    assert!(compare::compare(&a, &b, &short).is_err());
+}
+
+#[test]
+fn the_error_map_is_red_where_too_bright_blue_where_too_dark() {
+    let b = ramp(4, 2, 1.0);
+    let mut a = b.clone();
+    a.set(0, 0, b.get(0, 0) + Vec3::splat(0.5));
+    a.set(1, 0, b.get(1, 0) - Vec3::splat(0.5));
+    a.set(2, 0, Vec3::splat(f32::NAN));
+    let mut mask = vec![true; 8];
+    mask[7] = false;
+    let r = compare::compare(
+        &a,
+        &b,
+        &CompareOptions {
+            mask: Some(mask),
+            ..CompareOptions::default()
+        },
+    )
+    .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("err.png");
+    let max = compare::write_error_map(&r, &path, None).unwrap();
+    assert!((max - 0.5).abs() < 1e-6);
+    let (w, h, px) = png::read_srgb8(&path).unwrap();
+    assert_eq!((w, h), (4, 2));
+    assert_eq!(&px[0..3], &[255, 0, 0]);
+    assert_eq!(&px[3..6], &[0, 0, 255]);
+    assert_eq!(&px[6..9], &[0, 0, 0]);
+    assert_eq!(&px[9..12], &[255, 255, 255]);
+    assert_eq!(&px[21..24], &[128, 128, 128]);
+}
+
+fn rsm(args: &[&str], dir: &Path) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_rsm"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// A directory with `ref.exr` (plain RGB), `same.exr`, `off.exr` (1% brighter),
+/// `small.exr` (another size), `layers.exr` (layers `a` and `b`), `nan.exr`.
+fn files() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let r = ramp(16, 12, 0.5);
+    exr::write_rgb(&d.join("ref.exr"), &r, "").unwrap();
+    exr::write_rgb(&d.join("same.exr"), &r, "").unwrap();
+    let mut off = r.clone();
+    for p in &mut off.pixels {
+        *p *= 1.01;
+    }
+    exr::write_rgb(&d.join("off.exr"), &off, "").unwrap();
+    exr::write_rgb(&d.join("small.exr"), &ramp(8, 6, 0.5), "").unwrap();
+    exr::write_layers(
+        &d.join("layers.exr"),
+        16,
+        12,
+        &[
+            exr::Layer {
+                name: "a",
+                channels: exr::Channels::Rgb(&r.pixels),
+            },
+            exr::Layer {
+                name: "b",
+                channels: exr::Channels::Rgb(&off.pixels),
+            },
+        ],
+    )
+    .unwrap();
+    let mut nan = r.clone();
+    nan.set(2, 3, Vec3::splat(f32::NAN));
+    exr::write_rgb(&d.join("nan.exr"), &nan, "").unwrap();
+    dir
+}
+
+#[test]
+fn exit_status_0_on_pass_1_on_fail() {
+    let dir = files();
+    let d = dir.path();
+    let (code, stdout, stderr) = rsm(
+        &["compare", "same.exr", "ref.exr", "--tolerance", "1e-9"],
+        d,
+    );
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    assert!(stdout.contains("PASS"));
+    let (code, stdout, _) = rsm(
+        &[
+            "compare",
+            "off.exr",
+            "ref.exr",
+            "--tolerance",
+            "1e-9",
+            "--json",
+            "r.json",
+            "--error-map",
+            "e.png",
+        ],
+        d,
+    );
+    assert_eq!(code, 1, "{stdout}");
+    assert!(
+        stdout.contains("FAIL") && stdout.contains("relative_mse"),
+        "{stdout}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("r.json")).unwrap()).unwrap();
+    assert_eq!(v["passed"], false);
+    assert_eq!(v["candidate"], "off.exr");
+    assert!((v["mean_ratio"].as_f64().unwrap() - 1.01).abs() < 1e-5);
+    assert!(v["flip"]["mean"].as_f64().unwrap() > 0.0);
+    assert!(d.join("e.png").is_file());
+    // Within a 2% per-pixel tolerance the same files pass.
+    let (code, stdout, _) = rsm(
+        &[
+            "compare",
+            "off.exr",
+            "ref.exr",
+            "--pixel-rel",
+            "0.02",
+            "--max-fraction-over",
+            "0",
+        ],
+        d,
+    );
+    assert_eq!(code, 0, "{stdout}");
+    // A NaN candidate fails even without limits; `--json -` prints only JSON.
+    let (code, stdout, _) = rsm(&["compare", "nan.exr", "ref.exr", "--json", "-"], d);
+    assert_eq!(code, 1);
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["candidate_nonfinite"]["count"], 1);
+    assert_eq!(
+        v["candidate_nonfinite"]["first"][0],
+        serde_json::json!([2, 3])
+    );
+}
+
+#[test]
+fn layers_are_chosen_per_file() {
+    let dir = files();
+    let d = dir.path();
+    let (code, out, err) = rsm(
+        &[
+            "compare",
+            "layers.exr",
+            "ref.exr",
+            "--candidate-layer",
+            "a",
+            "--max-abs",
+            "0",
+        ],
+        d,
+    );
+    assert_eq!(code, 0, "{out}{err}");
+    let (code, out, _) = rsm(
+        &[
+            "compare",
+            "layers.exr",
+            "layers.exr",
+            "--candidate-layer",
+            "b",
+            "--reference-layer",
+            "a",
+            "--max-abs",
+            "0",
+        ],
+        d,
+    );
+    assert_eq!(code, 1, "{out}");
+    // Two RGB layers and none named: unusable, listing them.
+    let (code, _, err) = rsm(&["compare", "layers.exr", "ref.exr"], d);
+    assert_eq!(code, 2);
+    assert!(err.contains("a, b"), "{err}");
+}
+
+#[test]
+fn unusable_input_exits_2_and_writes_nothing() {
+    let dir = files();
+    let d = dir.path();
+    let outputs = ["--json", "r.json", "--error-map", "e.png"];
+    let check_nothing_written = || {
+        assert!(!d.join("r.json").exists());
+        assert!(!d.join("e.png").exists());
+    };
+    // Sizes differ: both named.
+    let mut args = vec!["compare", "small.exr", "ref.exr"];
+    args.extend(outputs);
+    let (code, _, err) = rsm(&args, d);
+    assert_eq!(code, 2);
+    assert!(err.contains("8x6") && err.contains("16x12"), "{err}");
+    check_nothing_written();
+    // A missing layer: the channels present are listed.
+    let mut args = vec!["compare", "ref.exr", "ref.exr", "--layer", "indirect"];
+    args.extend(outputs);
+    let (code, _, err) = rsm(&args, d);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("indirect.R") && err.contains("B, G, R"),
+        "{err}"
+    );
+    check_nothing_written();
+    // A missing file, and a file that is no image.
+    let mut args = vec!["compare", "missing.exr", "ref.exr"];
+    args.extend(outputs);
+    let (code, _, err) = rsm(&args, d);
+    assert_eq!(code, 2);
+    assert!(err.contains("missing.exr"), "{err}");
+    std::fs::write(d.join("junk.png"), b"not an image").unwrap();
+    let mut args = vec!["compare", "junk.png", "ref.exr"];
+    args.extend(outputs);
+    let (code, _, err) = rsm(&args, d);
+    assert_eq!(code, 2);
+    assert!(err.contains("junk.png"), "{err}");
+    check_nothing_written();
+    // A bad option value.
+    let (code, _, err) = rsm(&["compare", "ref.exr", "ref.exr", "--transfer", "gamma"], d);
+    assert_eq!(code, 2);
+    assert!(err.contains("--transfer"), "{err}");
+    // A mask of another size, and a mask that selects nothing.
+    exr::write_rgb(&d.join("m.exr"), &Image::new(8, 6), "").unwrap();
+    let (code, _, err) = rsm(&["compare", "ref.exr", "ref.exr", "--mask", "m.exr"], d);
+    assert_eq!(code, 2);
+    assert!(err.contains("8x6") && err.contains("16x12"), "{err}");
+    exr::write_rgb(&d.join("m0.exr"), &Image::new(16, 12), "").unwrap();
+    let (code, _, err) = rsm(&["compare", "ref.exr", "ref.exr", "--mask", "m0.exr"], d);
+    assert_eq!(code, 2);
+    assert!(err.contains("no pixel"), "{err}");
+    check_nothing_written();
+}
+
+#[test]
+fn a_coverage_mask_from_an_exr_limits_the_comparison() {
+    let dir = files();
+    let d = dir.path();
+    let r = ramp(16, 12, 0.5);
+    let mut a = r.clone();
+    let mut coverage = vec![1.0f32; 16 * 12];
+    for i in 0..16 {
+        a.set(i, 11, Vec3::splat(5.0));
+        coverage[(11 * 16 + i) as usize] = 0.0;
+    }
+    exr::write_rgb(&d.join("a.exr"), &a, "").unwrap();
+    exr::write_layers(
+        &d.join("g.exr"),
+        16,
+        12,
+        &[
+            exr::Layer {
+                name: "albedo",
+                channels: exr::Channels::Rgb(&r.pixels),
+            },
+            exr::Layer {
+                name: "coverage",
+                channels: exr::Channels::Depth(&coverage),
+            },
+        ],
+    )
+    .unwrap();
+    let (code, out, _) = rsm(&["compare", "a.exr", "ref.exr", "--max-abs", "0"], d);
+    assert_eq!(code, 1, "{out}");
+    let (code, out, err) = rsm(
+        &[
+            "compare",
+            "a.exr",
+            "ref.exr",
+            "--max-abs",
+            "0",
+            "--mask",
+            "g.exr",
+        ],
+        d,
+    );
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("16 masked out"), "{out}");
+    // A named channel that is missing lists those present.
+    let (code, _, err) = rsm(
+        &[
+            "compare",
+            "a.exr",
+            "ref.exr",
+            "--mask",
+            "g.exr",
+            "--mask-channel",
+            "cov.Y",
+        ],
+        d,
+    );
+    assert_eq!(code, 2);
+    assert!(err.contains("coverage.Z"), "{err}");
+}
+
+#[test]
+fn pngs_compare_against_the_reference_tone_mapped_the_same_way() {
+    let dir = files();
+    let d = dir.path();
+    let r = ramp(16, 12, 0.5);
+    // An sRGB PNG at +1 stop, as `rsm render` writes its previews.
+    png::write_preview(&d.join("srgb.png"), &r, 1.0).unwrap();
+    let (code, out, err) = rsm(
+        &[
+            "compare",
+            "srgb.png",
+            "ref.exr",
+            "--exposure",
+            "1",
+            "--max-abs",
+            "0",
+        ],
+        d,
+    );
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("display values"), "{out}");
+    // Stating the wrong exposure fails.
+    let (code, out, _) = rsm(
+        &[
+            "compare",
+            "srgb.png",
+            "ref.exr",
+            "--exposure",
+            "0",
+            "--max-abs",
+            "0.01",
+        ],
+        d,
+    );
+    assert_eq!(code, 1, "{out}");
+    // A PNG made without the sRGB curve: round(255 clamp(L 2^e)).
+    let disp = compare::to_display(&r, 1.0, compare::Transfer::Linear);
+    let bytes: Vec<u8> = disp
+        .pixels
+        .iter()
+        .flat_map(|p| p.to_array())
+        .map(|v| (v * 255.0).round() as u8)
+        .collect();
+    image::save_buffer(d.join("lin.png"), &bytes, 16, 12, image::ColorType::Rgb8).unwrap();
+    let (code, out, err) = rsm(
+        &[
+            "compare",
+            "lin.png",
+            "ref.exr",
+            "--exposure",
+            "1",
+            "--transfer",
+            "linear",
+            "--max-abs",
+            "0",
+        ],
+        d,
+    );
+    assert_eq!(code, 0, "{out}{err}");
+    let (code, out, _) = rsm(
+        &[
+            "compare",
+            "lin.png",
+            "ref.exr",
+            "--exposure",
+            "1",
+            "--max-abs",
+            "0.01",
+        ],
+        d,
+    );
+    assert_eq!(code, 1, "{out}");
+    // Two PNGs compare directly, in code values.
+    let (code, out, err) = rsm(
+        &[
+            "compare",
+            "srgb.png",
+            "srgb.png",
+            "--max-abs",
+            "0",
+            "--max-flip",
+            "0",
+        ],
+        d,
+    );
+    assert_eq!(code, 0, "{out}{err}");
+    let (code, out, _) = rsm(&["compare", "lin.png", "srgb.png", "--json", "-"], d);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["domain"], "display");
+    assert!(v["max_abs_error"]["value"].as_f64().unwrap() > 0.01);
+    // --layer makes no sense for a PNG.
+    let (code, _, err) = rsm(&["compare", "srgb.png", "ref.exr", "--layer", "a"], d);
+    assert_eq!(code, 2, "{err}");
+    // The library: display domain for a loaded PNG.
+    let loaded = compare::load_image(&d.join("srgb.png"), None).unwrap();
+    assert_eq!(loaded.domain, Domain::Display);
+}
