@@ -13,9 +13,9 @@ use rsm_reference::error::{Error, Result};
 use rsm_reference::progress::Progress;
 use rsm_reference::render::{self, output};
 use rsm_reference::scene::{Scene, file};
-use rsm_reference::study::{decomposition, report};
-use rsm_reference::study::decomposition::StudySettings;
 use rsm_reference::settings::{Estimator, SingularityGuard};
+use rsm_reference::study::decomposition::StudySettings;
+use rsm_reference::study::{decomposition, report};
 
 /// Reflective Shadow Maps (Dachsbacher and Stamminger 2005), a CPU reference.
 ///
@@ -214,6 +214,8 @@ fn load(args: &RenderArgs) -> Result<Scene> {
     }
     scene.camera.validate()?;
     scene.settings.validate()?;
+    // An output directory that can never be written fails now, not after the work.
+    rsm_reference::image::atomic::check_dir(&args.out)?;
     Ok(scene)
 }
 
@@ -689,7 +691,10 @@ fn run_study(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     let threads = pool.current_num_threads();
     if !args.render.json {
         print_parameters(&scene, threads);
-        println!("  reference  {} samples per pixel, seed {}", settings.spp, settings.seed);
+        println!(
+            "  reference  {} samples per pixel, seed {}",
+            settings.spp, settings.seed
+        );
     }
     let start = Instant::now();
     let images = pool.install(|| decomposition::render_study(&scene, &settings, progress))?;
@@ -697,7 +702,14 @@ fn run_study(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     let seconds = start.elapsed().as_secs_f64();
     let mut parameters = parameters_json(&scene, threads);
     parameters["reference"] = json!({ "spp": settings.spp, "seed": settings.seed });
-    let files = report::write_study(&images, &metrics, &settings, &scene.source, &parameters, &args.render.out)?;
+    let files = report::write_study(
+        &images,
+        &metrics,
+        &settings,
+        &scene.source,
+        &parameters,
+        &args.render.out,
+    )?;
     if args.render.json {
         let summary = json!({
             "scene": scene.source,
@@ -712,12 +724,20 @@ fn run_study(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
         });
         println!("{summary}");
     } else {
-        println!("error split over {} covered pixels (mean radiance, W/m^2/sr; share of mean(T)):", metrics.covered_pixels);
+        println!(
+            "error split over {} covered pixels (mean radiance, W/m^2/sr; share of mean(T)):",
+            metrics.covered_pixels
+        );
         for t in &metrics.terms {
             let mean = (t.mean[0] + t.mean[1] + t.mean[2]) / 3.0;
             println!(
                 "  {:<15} {:<7} {:>+11.4e}  {:>+8.2}%  (noise floor {:.1e}, rel. MSE {:.3e})",
-                t.name, t.expression, mean, 100.0 * t.share_of_t, t.noise_floor, t.relative_mse
+                t.name,
+                t.expression,
+                mean,
+                100.0 * t.share_of_t,
+                t.noise_floor,
+                t.relative_mse
             );
         }
         println!(
@@ -728,7 +748,11 @@ fn run_study(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
         println!("  {}", files.exr.display());
         println!("  {}", files.metrics.display());
         println!("  {}", files.report.display());
-        println!("  {} PNG files in {}", files.pngs.len(), args.render.out.display());
+        println!(
+            "  {} PNG files in {}",
+            files.pngs.len(),
+            args.render.out.display()
+        );
     }
     Ok(())
 }
@@ -743,7 +767,10 @@ fn run_reference(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     let threads = pool.current_num_threads();
     if show {
         print_parameters(&scene, threads);
-        println!("  reference  {} samples per pixel, seed {}", settings.spp, settings.seed);
+        println!(
+            "  reference  {} samples per pixel, seed {}",
+            settings.spp, settings.seed
+        );
     }
     let start = Instant::now();
     let (t, u, traced, direct) = pool.install(|| -> Result<_> {
@@ -761,17 +788,38 @@ fn run_reference(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
             let ti = trace::true_one_bounce(&scene, &bvh, &g, light, settings.spp, seed, &bar);
             bar.finish();
             let bar = progress.stage("U", rows, show);
-            let ui = trace::unoccluded_one_bounce(&scene, &bvh, &g, light, settings.spp, seed, scene.settings.gather.guard, &bar);
+            let ui = trace::unoccluded_one_bounce_camera_side(
+                &scene,
+                &bvh,
+                &g,
+                light,
+                settings.spp,
+                seed,
+                scene.settings.gather.guard,
+                &bar,
+            );
             bar.finish();
             let bar = progress.stage("direct", rows, show);
             let di = trace::direct_traced(&scene, &bvh, &g, light, &bar);
             bar.finish();
             let rsm = rsm_reference::rsm::Rsm::render(&scene, light, scene.settings.rsm.size);
-            let sm = rsm_reference::shading::direct::direct_image(&g, light, &rsm, &scene.settings.shadow);
+            let sm = rsm_reference::shading::direct::direct_image(
+                &g,
+                light,
+                &rsm,
+                &scene.settings.shadow,
+            );
             let (ti, ui, di) = (ti?, ui?, di?);
-            for (a, b) in [(&mut t.mean, &ti.mean), (&mut t.half_a, &ti.half_a), (&mut t.half_b, &ti.half_b),
-                (&mut u.mean, &ui.mean), (&mut u.half_a, &ui.half_a), (&mut u.half_b, &ui.half_b),
-                (&mut traced, &di), (&mut direct, &sm)] {
+            for (a, b) in [
+                (&mut t.mean, &ti.mean),
+                (&mut t.half_a, &ti.half_a),
+                (&mut t.half_b, &ti.half_b),
+                (&mut u.mean, &ui.mean),
+                (&mut u.half_a, &ui.half_a),
+                (&mut u.half_b, &ui.half_b),
+                (&mut traced, &di),
+                (&mut direct, &sm),
+            ] {
                 for (x, y) in a.pixels.iter_mut().zip(&b.pixels) {
                     *x += *y;
                 }
@@ -789,20 +837,58 @@ fn run_reference(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     let (w, h) = (t.mean.width, t.mean.height);
     let (t_se, u_se) = (t.standard_error(), u.standard_error());
     let path = dir.join("reference.exr");
-    let rgb = |name: &'static str, img: &'static [glam::Vec3]| exr::Layer { name, channels: exr::Channels::Rgb(img) };
+    let rgb = |name: &'static str, img: &'static [glam::Vec3]| exr::Layer {
+        name,
+        channels: exr::Channels::Rgb(img),
+    };
     let _ = rgb;
-    exr::write_layers(&path, w, h, &[
-        exr::Layer { name: "T", channels: exr::Channels::Rgb(&t.mean.pixels) },
-        exr::Layer { name: "T_a", channels: exr::Channels::Rgb(&t.half_a.pixels) },
-        exr::Layer { name: "T_b", channels: exr::Channels::Rgb(&t.half_b.pixels) },
-        exr::Layer { name: "T_se", channels: exr::Channels::Rgb(&t_se.pixels) },
-        exr::Layer { name: "U", channels: exr::Channels::Rgb(&u.mean.pixels) },
-        exr::Layer { name: "U_a", channels: exr::Channels::Rgb(&u.half_a.pixels) },
-        exr::Layer { name: "U_b", channels: exr::Channels::Rgb(&u.half_b.pixels) },
-        exr::Layer { name: "U_se", channels: exr::Channels::Rgb(&u_se.pixels) },
-        exr::Layer { name: "direct_traced", channels: exr::Channels::Rgb(&traced.pixels) },
-        exr::Layer { name: "direct", channels: exr::Channels::Rgb(&direct.pixels) },
-    ])?;
+    exr::write_layers(
+        &path,
+        w,
+        h,
+        &[
+            exr::Layer {
+                name: "T",
+                channels: exr::Channels::Rgb(&t.mean.pixels),
+            },
+            exr::Layer {
+                name: "T_a",
+                channels: exr::Channels::Rgb(&t.half_a.pixels),
+            },
+            exr::Layer {
+                name: "T_b",
+                channels: exr::Channels::Rgb(&t.half_b.pixels),
+            },
+            exr::Layer {
+                name: "T_se",
+                channels: exr::Channels::Rgb(&t_se.pixels),
+            },
+            exr::Layer {
+                name: "U",
+                channels: exr::Channels::Rgb(&u.mean.pixels),
+            },
+            exr::Layer {
+                name: "U_a",
+                channels: exr::Channels::Rgb(&u.half_a.pixels),
+            },
+            exr::Layer {
+                name: "U_b",
+                channels: exr::Channels::Rgb(&u.half_b.pixels),
+            },
+            exr::Layer {
+                name: "U_se",
+                channels: exr::Channels::Rgb(&u_se.pixels),
+            },
+            exr::Layer {
+                name: "direct_traced",
+                channels: exr::Channels::Rgb(&traced.pixels),
+            },
+            exr::Layer {
+                name: "direct",
+                channels: exr::Channels::Rgb(&direct.pixels),
+            },
+        ],
+    )?;
     let exposure = rsm_reference::study::flip::auto_exposure(&t.mean, None);
     let mut pngs = Vec::new();
     for (name, img) in [("T", &t.mean), ("U", &u.mean), ("direct_traced", &traced)] {
@@ -812,21 +898,35 @@ fn run_reference(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     }
     let (ts, us) = (t.image_stat(), u.image_stat());
     if args.render.json {
-        println!("{}", json!({
-            "scene": scene.source,
-            "seconds": seconds,
-            "spp": settings.spp,
-            "mean": { "T": ts.mean.to_array(), "U": us.mean.to_array(), "direct_traced": traced.mean().to_array() },
-            "standard_error": { "T": ts.standard_error.to_array(), "U": us.standard_error.to_array() },
-            "outputs": { "exr": path_str(&path), "pngs": pngs.iter().map(|p| path_str(p)).collect::<Vec<_>>() },
-        }));
+        println!(
+            "{}",
+            json!({
+                "scene": scene.source,
+                "seconds": seconds,
+                "spp": settings.spp,
+                "mean": { "T": ts.mean.to_array(), "U": us.mean.to_array(), "direct_traced": traced.mean().to_array() },
+                "standard_error": { "T": ts.standard_error.to_array(), "U": us.standard_error.to_array() },
+                "outputs": { "exr": path_str(&path), "pngs": pngs.iter().map(|p| path_str(p)).collect::<Vec<_>>() },
+            })
+        );
     } else {
         println!("mean radiance over the image (W/m^2/sr) +- standard error:");
         for (name, st) in [("T", ts), ("U", us)] {
-            println!("  {name:<3} ({:.5}, {:.5}, {:.5}) +- ({:.1e}, {:.1e}, {:.1e})",
-                st.mean.x, st.mean.y, st.mean.z, st.standard_error.x, st.standard_error.y, st.standard_error.z);
+            println!(
+                "  {name:<3} ({:.5}, {:.5}, {:.5}) +- ({:.1e}, {:.1e}, {:.1e})",
+                st.mean.x,
+                st.mean.y,
+                st.mean.z,
+                st.standard_error.x,
+                st.standard_error.y,
+                st.standard_error.z
+            );
         }
-        println!("  took {seconds:.1} s; wrote {} and {} PNG files", path.display(), pngs.len());
+        println!(
+            "  took {seconds:.1} s; wrote {} and {} PNG files",
+            path.display(),
+            pngs.len()
+        );
     }
     Ok(())
 }

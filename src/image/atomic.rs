@@ -84,6 +84,37 @@ pub fn ensure_dir(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::write(dir, e))
 }
 
+/// Checks, without creating anything, that [`ensure_dir`] can make `dir` a directory:
+/// `dir` is a directory, or does not exist and its nearest existing ancestor is a
+/// directory. Commands call it before their work starts, so that a long run does not fail
+/// at its end on an output path that can never be written.
+///
+/// # Errors
+///
+/// [`Error::Write`] naming `dir` when it, or one of its ancestors, exists and is not a
+/// directory.
+pub fn check_dir(dir: &Path) -> Result<()> {
+    let mut current = Some(dir);
+    while let Some(d) = current {
+        if d.as_os_str().is_empty() {
+            return Ok(());
+        }
+        match std::fs::metadata(d) {
+            Ok(meta) if meta.is_dir() => return Ok(()),
+            Ok(_) => {
+                let what = if d == dir {
+                    "the path exists and is not a directory".to_owned()
+                } else {
+                    format!("{} is not a directory", d.display())
+                };
+                return Err(Error::write(dir, io::Error::new(io::ErrorKind::NotADirectory, what)));
+            }
+            Err(_) => current = d.parent(),
+        }
+    }
+    Ok(())
+}
+
 /// The directory holding `path` (`.` for a bare file name).
 fn parent_dir(path: &Path) -> &Path {
     match path.parent() {

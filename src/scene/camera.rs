@@ -12,6 +12,15 @@ use crate::scene::transform;
 /// The largest image side accepted, in pixels.
 pub const MAX_IMAGE_SIDE: u32 = 16384;
 
+/// The largest image accepted, in pixels (`width * height`): 8192 x 8192. Larger images
+/// are refused before any work starts, with the memory they would need.
+pub const MAX_IMAGE_PIXELS: u64 = 1 << 26;
+
+/// An upper estimate of the bytes one image pixel occupies while the heaviest command
+/// (`rsm study`: G-buffer, every quantity, its halves and error terms) runs; used only to
+/// tell the user how much memory a refused image would need.
+pub const BYTES_PER_PIXEL: u64 = 512;
+
 /// A pinhole camera.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Camera {
@@ -80,6 +89,19 @@ impl Camera {
                     format!("{v} is out of range 1..={MAX_IMAGE_SIDE} pixels"),
                 ));
             }
+        }
+        let pixels = u64::from(self.width) * u64::from(self.height);
+        if pixels > MAX_IMAGE_PIXELS {
+            return Err(Error::parameter(
+                "camera.width x camera.height",
+                format!(
+                    "{}x{} = {pixels} pixels is more than the {MAX_IMAGE_PIXELS} (8192x8192) \
+                     accepted; it would need about {:.0} GiB",
+                    self.width,
+                    self.height,
+                    (pixels * BYTES_PER_PIXEL) as f64 / (1u64 << 30) as f64
+                ),
+            ));
         }
         Ok(())
     }

@@ -21,6 +21,7 @@
 //! fov = 39.3               # vertical field of view, degrees, in (0, 180); default 45
 //! width = 640              # image width, pixels, 1..=16384; default 640
 //! height = 480             # image height, pixels, 1..=16384; default 480
+//!                          # (width x height at most 8192 x 8192 pixels)
 //!
 //! [[mesh]]                 # one or more
 //! file = "cornell.obj"     # an OBJ file (see `scene::mesh`), relative to the scene file
@@ -75,7 +76,10 @@
 //!                          # default 3
 //! ```
 //!
-//! The scene must hold at least one non-degenerate triangle. Errors are
+//! The scene must hold at least one non-degenerate triangle, and no spot light may lie on
+//! a surface (within [`LIGHT_ON_SURFACE_TOLERANCE`] of the scene's diagonal of a
+//! triangle): such a light sits inside a wall, lighting both of its two-sided faces from
+//! distance zero, which is almost always a mistake in the file. Errors are
 //! [`Error::Scene`] naming the scene file (with the line and column for syntax and type
 //! errors, the field for range errors), or the errors of `scene::mesh` naming the mesh
 //! file and line.
@@ -253,6 +257,20 @@ fn line_column(text: &str, offset: usize) -> (usize, usize) {
     (line, column)
 }
 
+/// Parses a scene file held in memory, exactly as [`load_scene`] does after reading it:
+/// `source` names it in messages and becomes [`Scene::source`]; `load_mesh` resolves each
+/// `[[mesh]]` table's `file` (for example with [`mesh::load_obj_text`] over in-memory
+/// text). The entry point of the scene-file fuzz target.
+///
+/// Errors: as [`load_scene`], plus whatever `load_mesh` returns.
+pub fn parse_scene_text(
+    text: &str,
+    source: &str,
+    load_mesh: &dyn Fn(&str) -> Result<LoadedMesh>,
+) -> Result<Scene> {
+    parse_scene(text, source, load_mesh)
+}
+
 /// Parses a scene document. `source` names it in messages and becomes [`Scene::source`];
 /// `load_mesh` loads the mesh named by a `[[mesh]]` table's `file`.
 pub(crate) fn parse_scene(
@@ -391,6 +409,7 @@ pub(crate) fn parse_scene(
             geometry.skipped
         )));
     }
+    check_lights_off_surfaces(&lights, &geometry.triangles).map_err(scene_error)?;
 
     Ok(Scene {
         source: source.to_owned(),
@@ -401,6 +420,82 @@ pub(crate) fn parse_scene(
         settings,
         skipped_triangles: geometry.skipped,
     })
+}
+
+/// A spot light closer to a triangle than this fraction of the scene's bounding-box
+/// diagonal lies on that surface, and is refused (see the module docs).
+pub const LIGHT_ON_SURFACE_TOLERANCE: f64 = 1e-6;
+
+/// Refuses a spot light that lies on a triangle; the error is `light[i].position: ...`.
+fn check_lights_off_surfaces(
+    lights: &[Light],
+    triangles: &[crate::scene::Triangle],
+) -> std::result::Result<(), String> {
+    let (mut lo, mut hi) = (glam::DVec3::splat(f64::INFINITY), glam::DVec3::splat(f64::NEG_INFINITY));
+    for t in triangles {
+        for p in t.positions {
+            lo = lo.min(p.as_dvec3());
+            hi = hi.max(p.as_dvec3());
+        }
+    }
+    let tolerance = LIGHT_ON_SURFACE_TOLERANCE * (hi - lo).length().max(1e-30);
+    for (i, light) in lights.iter().enumerate() {
+        let Light::Spot(spot) = light else { continue };
+        let x = spot.position.as_dvec3();
+        for (k, t) in triangles.iter().enumerate() {
+            let d = point_triangle_distance(x, t.positions.map(|p| p.as_dvec3()));
+            if d <= tolerance {
+                return Err(format!(
+                    "light[{i}].position: {} lies on the surface of triangle {k} \
+                     (distance {d:.1e} m): the light would sit inside a wall; move it off \
+                     the surface",
+                    spot.position
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The distance from `x` to the triangle `t` (Ericson, Real-Time Collision Detection 5.1.5).
+fn point_triangle_distance(x: glam::DVec3, t: [glam::DVec3; 3]) -> f64 {
+    let [a, b, c] = t;
+    let (ab, ac, ap) = (b - a, c - a, x - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return (x - a).length();
+    }
+    let bp = x - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return (x - b).length();
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        let v = d1 / (d1 - d3);
+        return (x - (a + v * ab)).length();
+    }
+    let cp = x - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return (x - c).length();
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        let w = d2 / (d2 - d6);
+        return (x - (a + w * ac)).length();
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return (x - (b + w * (c - b))).length();
+    }
+    let denom = va + vb + vc;
+    if denom.abs() < 1e-300 || !denom.is_finite() {
+        return (x - a).length().min((x - b).length()).min((x - c).length());
+    }
+    let (v, w) = (vb / denom, vc / denom);
+    (x - (a + ab * v + ac * w)).length()
 }
 
 /// A finite, non-zero vector normalised; the error is `<key>: ...` for the caller to
@@ -473,6 +568,17 @@ fn convert_light(doc: LightDoc) -> std::result::Result<Light, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn point_triangle_distance_is_exact_in_each_region() {
+        use glam::DVec3;
+        let t = [DVec3::ZERO, DVec3::X, DVec3::Y];
+        assert_eq!(point_triangle_distance(DVec3::new(0.25, 0.25, 0.0), t), 0.0);
+        assert_eq!(point_triangle_distance(DVec3::new(0.25, 0.25, 2.0), t), 2.0);
+        assert_eq!(point_triangle_distance(DVec3::new(-3.0, -4.0, 0.0), t), 5.0);
+        assert_eq!(point_triangle_distance(DVec3::new(0.5, -1.0, 0.0), t), 1.0);
+        assert!((point_triangle_distance(DVec3::new(1.0, 1.0, 0.0), t) - 0.5f64.sqrt()).abs() < 1e-15);
+    }
 
     #[test]
     fn line_column_counts_from_one() {

@@ -28,8 +28,10 @@
 //! | `Kd r g b` | the diffuse albedo `rho`, linear RGB | exactly 3 finite numbers, each in [0, 1] |
 //! | `Ka`, `Ks`, `Ke` | ambient, specular, emitted colour | exactly 3 finite numbers; checked, then ignored (surfaces are Lambertian) |
 //!
-//! Everything else (`Ns`, `illum`, `map_*`, ...) is ignored. A material without `Kd` has
-//! albedo [`DEFAULT_ALBEDO`].
+//! | `map_Kd file` | a diffuse texture | not supported: an error (ignoring it would give the wrong albedo) |
+//!
+//! Everything else (`Ns`, `illum`, the other `map_*`, ...) is ignored. A material without
+//! `Kd` has albedo [`DEFAULT_ALBEDO`].
 //!
 //! Every malformed line is an [`Error::Mesh`] naming the file and the 1-based line, checked
 //! before the text reaches [`tobj`] (which panics on some malformed input; a panic there
@@ -621,6 +623,17 @@ fn check_mtl(file: &str, text: &str) -> Result<MtlCheck> {
                     String::new()
                 }
             }
+            Some("map_Kd") => {
+                let of = out
+                    .materials
+                    .last()
+                    .map(|m| format!(" of material `{}`", m.name))
+                    .unwrap_or_default();
+                return Err(fail(format!(
+                    "`map_Kd`{of}: diffuse textures are not supported (the albedo would be \
+                     wrong); remove the line and give the material's albedo with `Kd`"
+                )));
+            }
             _ => String::new(),
         };
         out.sanitised.push_str(&canonical);
@@ -753,7 +766,7 @@ mod tests {
     fn mtl_lines() {
         let ok = check_mtl(
             "t.mtl",
-            "newmtl a\nKd 0 0.5 1\nKa 1 1 1\nKs 2 2 2\nNs 10\nillum 2\nmap_Kd x.png\nnewmtl b c\n",
+            "newmtl a\nKd 0 0.5 1\nKa 1 1 1\nKs 2 2 2\nNs 10\nillum 2\nmap_Ks x.png\nnewmtl b c\n",
         );
         let ok = match ok {
             Ok(ok) => ok,
@@ -775,6 +788,7 @@ mod tests {
             "Ke 1",
             "newmtl",
             "newmtl m",
+            "map_Kd wood.png",
         ] {
             let e = mtl_error(&format!("newmtl m\n{bad}\n"));
             assert_eq!(line_of(&e), Some(2), "{bad}: {e}");

@@ -7,7 +7,7 @@
 //! | `I` | `S` plus screen-space interpolation | [`interpolate`] |
 //! | `Dr` | exhaustive RSM over the disc (exact overlap weights) | [`Gatherer`], `exhaustive-disc` |
 //! | `D` | exhaustive RSM over the whole map | [`Gatherer`], `exhaustive-map` |
-//! | `U` | unoccluded one-bounce (no visibility between `y` and `x`) | [`trace::unoccluded_one_bounce`] |
+//! | `U` | unoccluded one-bounce (no visibility between `y` and `x`) | [`trace::unoccluded_one_bounce_camera_side`] (cosine rays from `x`, every lit surface crossed, no visibility: bounded samples, unlike the light-side estimator near corners) |
 //! | `T` | true one-bounce | [`trace::true_one_bounce`] |
 //!
 //! and the telescoping split `I - T = (I - S) + (S - Dr) + (Dr - D) + (D - U) + (U - T)`:
@@ -20,19 +20,21 @@
 //! [`trace::Estimate`]), so a reader can tell which differences are real. `U` uses the
 //! gather's singularity guard, so that `D - U` measures discretization alone.
 
+use std::time::Instant;
+
 use glam::Vec3;
 use serde::Serialize;
 
 use crate::error::Result;
 use crate::gather::Gatherer;
-use crate::gather::interpolate::{Interpolated, interpolate};
+use crate::gather::interpolate::interpolate;
 use crate::image::Image;
 use crate::progress::Progress;
 use crate::raster::{NO_TRIANGLE, SurfaceBuffer};
 use crate::render::camera_gbuffer;
 use crate::rsm::Rsm;
 use crate::scene::Scene;
-use crate::settings::Estimator;
+use crate::settings::{Estimator, GatherSettings, InterpolationSettings, Settings};
 use crate::study::{flip, metrics};
 use crate::trace::{self, Estimate, SceneBvh};
 
@@ -133,99 +135,260 @@ pub struct StudyMetrics {
 }
 
 /// Renders every quantity of the study of `scene` (all lights summed).
+///
+/// The same as [`references`], then [`RsmStage::render`], [`RsmStage::disc`],
+/// [`RsmStage::sampled`] and [`RsmStage::interpolated`] with the scene's settings, put
+/// together by [`StudyImages::assemble`]; a sweep ([`crate::study::sweep`]) calls these
+/// pieces itself to reuse what does not change between its configurations.
 pub fn render_study(
     scene: &Scene,
     settings: &StudySettings,
     progress: &Progress,
 ) -> Result<StudyImages> {
+    let show = settings.show_progress;
+    let refs = references(scene, settings, progress)?;
+    let s = &scene.settings;
+    let rsm = RsmStage::render(scene, &refs.gbuffer, s, show, progress)?;
+    let dr = rsm.disc(&refs.gbuffer, &s.gather, show, progress)?;
+    let sampled = rsm.sampled(&refs.gbuffer, &s.gather, show, progress)?;
+    let interpolated = rsm.interpolated(
+        scene,
+        &refs.gbuffer,
+        &s.gather,
+        &s.interpolation,
+        show,
+        progress,
+    )?;
+    Ok(StudyImages::assemble(&refs, &rsm, dr, sampled, interpolated))
+}
+
+/// The ground truth of a study: everything that depends on the scene, its camera, its
+/// lights and the singularity guard, but on no gather, RSM or interpolation parameter.
+#[derive(Clone)]
+pub struct References {
+    /// The camera's G-buffer.
+    pub gbuffer: SurfaceBuffer,
+    /// Ray-traced direct light (exact shadow rays), W/m^2/sr.
+    pub direct_traced: Image,
+    /// `U`: unoccluded one-bounce with its noise, W/m^2/sr (uses the scene's
+    /// [`crate::settings::GatherSettings::guard`]).
+    pub u: Estimate,
+    /// `T`: true one-bounce with its noise, W/m^2/sr.
+    pub t: Estimate,
+    /// Wall-clock seconds of the ray-traced direct light, `U` and `T`, all lights.
+    pub seconds: [f64; 3],
+}
+
+/// Renders the references `T`, `U` and the ray-traced direct light of `scene` (all lights
+/// summed) with `settings.spp` samples per pixel from `settings.seed`.
+pub fn references(
+    scene: &Scene,
+    settings: &StudySettings,
+    progress: &Progress,
+) -> Result<References> {
     let gbuffer = camera_gbuffer(scene);
     let (w, h) = (gbuffer.width, gbuffer.height);
     let bvh = SceneBvh::new(&scene.triangles);
-    let (lo, hi) = scene.bounds();
-    let diagonal = (hi - lo).length().max(1e-6);
-    let mut images = StudyImages {
-        direct: Image::new(w, h),
+    let show = settings.show_progress;
+    let rows = u64::from(h);
+    let guard = scene.settings.gather.guard;
+    let mut refs = References {
         direct_traced: Image::new(w, h),
-        s: Image::new(w, h),
-        i: Image::new(w, h),
-        recomputed: vec![false; gbuffer.triangle.len()],
-        recomputed_fraction: 0.0,
-        dr: Image::new(w, h),
-        d: Image::new(w, h),
         u: Estimate::exact(Image::new(w, h)),
         t: Estimate::exact(Image::new(w, h)),
         gbuffer,
+        seconds: [0.0; 3],
     };
-    let show = settings.show_progress;
-    let rows = u64::from(h);
-    let mut recomputed_pixels = 0usize;
     for (index, light) in scene.lights.iter().enumerate() {
-        let gs = &scene.settings.gather;
-        let rsm = Rsm::render(scene, light, scene.settings.rsm.size);
-        let g = &images.gbuffer;
-        let direct = crate::shading::direct::direct_image(g, light, &rsm, &scene.settings.shadow);
+        let g = &refs.gbuffer;
+        let clock = Instant::now();
         let bar = progress.stage("direct-rt", rows, show);
         let direct_traced = trace::direct_traced(scene, &bvh, g, light, &bar);
         bar.finish();
         let direct_traced = direct_traced?;
-
-        let mut sampled = gs.clone();
-        if !sampled.estimator.is_sampled() {
-            sampled.estimator = Estimator::Unbiased;
-        }
-        let gather_s = Gatherer::new(&rsm, &sampled);
-        let s = stage(progress, "S", rows, show, |p| gather_s.radiance_image(g, p))?;
-        let bar = progress.stage("I", rows, show);
-        let interpolated: Result<Interpolated> =
-            interpolate(&gather_s, g, &scene.settings.interpolation, diagonal, &bar);
-        bar.finish();
-        let interpolated = interpolated?;
-
-        let mut disc = gs.clone();
-        disc.estimator = Estimator::ExhaustiveDisc;
-        let gather_dr = Gatherer::new(&rsm, &disc);
-        let dr = stage(progress, "Dr", rows, show, |p| {
-            gather_dr.radiance_image(g, p)
-        })?;
-        let mut map = gs.clone();
-        map.estimator = Estimator::ExhaustiveMap;
-        let gather_d = Gatherer::new(&rsm, &map);
-        let d = stage(progress, "D", rows, show, |p| gather_d.radiance_image(g, p))?;
-
+        refs.seconds[0] += clock.elapsed().as_secs_f64();
         // Each light gets its own stream of ground-truth random numbers.
         let seed = settings.seed.wrapping_add(index as u64 * 0x9E37_79B9);
+        let clock = Instant::now();
         let u = stage(progress, "U", rows, show, |p| {
-            trace::unoccluded_one_bounce(scene, &bvh, g, light, settings.spp, seed, gs.guard, p)
+            trace::unoccluded_one_bounce_camera_side(scene, &bvh, g, light, settings.spp, seed, guard, p)
         })?;
+        refs.seconds[1] += clock.elapsed().as_secs_f64();
+        let clock = Instant::now();
         let t = stage(progress, "T", rows, show, |p| {
             trace::true_one_bounce(scene, &bvh, g, light, settings.spp, seed, p)
         })?;
-
-        add(&mut images.direct, &direct);
-        add(&mut images.direct_traced, &direct_traced);
-        add(&mut images.s, &s);
-        add(&mut images.i, &interpolated.image);
-        add(&mut images.dr, &dr);
-        add(&mut images.d, &d);
-        add_estimate(&mut images.u, &u);
-        add_estimate(&mut images.t, &t);
-        for (r, &x) in images.recomputed.iter_mut().zip(&interpolated.recomputed) {
-            *r |= x;
-        }
-        recomputed_pixels = images.recomputed.iter().filter(|&&r| r).count();
+        refs.seconds[2] += clock.elapsed().as_secs_f64();
+        add(&mut refs.direct_traced, &direct_traced);
+        add_estimate(&mut refs.u, &u);
+        add_estimate(&mut refs.t, &t);
     }
-    let covered = images
-        .gbuffer
-        .triangle
-        .iter()
-        .filter(|&&t| t != NO_TRIANGLE)
-        .count();
-    images.recomputed_fraction = if covered == 0 {
-        0.0
-    } else {
-        recomputed_pixels as f64 / covered as f64
-    };
-    Ok(images)
+    Ok(refs)
+}
+
+/// The RSMs of every light, with what depends on them and the singularity guard alone:
+/// the shadow-mapped direct light and `D`.
+pub struct RsmStage {
+    /// One RSM per light, in the scene's order.
+    pub rsms: Vec<Rsm>,
+    /// Shadow-mapped direct light, W/m^2/sr.
+    pub direct: Image,
+    /// `D`: the exhaustive sum over the map, W/m^2/sr.
+    pub d: Image,
+    /// Wall-clock seconds of rendering the RSMs, the direct light and `D`.
+    pub seconds: [f64; 3],
+}
+
+/// An image with the wall-clock seconds it took.
+#[derive(Clone)]
+pub struct Timed<T> {
+    /// The result.
+    pub value: T,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+}
+
+impl RsmStage {
+    /// Renders an RSM of side `settings.rsm.size` per light, the direct light with
+    /// `settings.shadow` and `D` with `settings.gather.guard` over `gbuffer`.
+    pub fn render(
+        scene: &Scene,
+        gbuffer: &SurfaceBuffer,
+        settings: &Settings,
+        show: bool,
+        progress: &Progress,
+    ) -> Result<RsmStage> {
+        let (w, h) = (gbuffer.width, gbuffer.height);
+        let rows = u64::from(h);
+        let mut out = RsmStage {
+            rsms: Vec::with_capacity(scene.lights.len()),
+            direct: Image::new(w, h),
+            d: Image::new(w, h),
+            seconds: [0.0; 3],
+        };
+        for light in &scene.lights {
+            progress.check()?;
+            let clock = Instant::now();
+            let rsm = Rsm::render(scene, light, settings.rsm.size);
+            out.seconds[0] += clock.elapsed().as_secs_f64();
+            let clock = Instant::now();
+            let direct =
+                crate::shading::direct::direct_image(gbuffer, light, &rsm, &settings.shadow);
+            out.seconds[1] += clock.elapsed().as_secs_f64();
+            let clock = Instant::now();
+            let mut map = settings.gather.clone();
+            map.estimator = Estimator::ExhaustiveMap;
+            let gather_d = Gatherer::new(&rsm, &map);
+            let d = stage(progress, "D", rows, show, |p| {
+                gather_d.radiance_image(gbuffer, p)
+            })?;
+            out.seconds[2] += clock.elapsed().as_secs_f64();
+            add(&mut out.direct, &direct);
+            add(&mut out.d, &d);
+            out.rsms.push(rsm);
+        }
+        Ok(out)
+    }
+
+    /// `Dr`: the exhaustive sum over the disc of `gather.r_max` (with `gather.guard`).
+    pub fn disc(
+        &self,
+        gbuffer: &SurfaceBuffer,
+        gather: &GatherSettings,
+        show: bool,
+        progress: &Progress,
+    ) -> Result<Timed<Image>> {
+        let mut disc = gather.clone();
+        disc.estimator = Estimator::ExhaustiveDisc;
+        self.sum_over_lights("Dr", gbuffer, &disc, show, progress)
+    }
+
+    /// `S`: the sampled RSM with `gather` (an estimator that is not sampled is replaced
+    /// by [`Estimator::Unbiased`]).
+    pub fn sampled(
+        &self,
+        gbuffer: &SurfaceBuffer,
+        gather: &GatherSettings,
+        show: bool,
+        progress: &Progress,
+    ) -> Result<Timed<Image>> {
+        self.sum_over_lights("S", gbuffer, &sampled_settings(gather), show, progress)
+    }
+
+    /// `I`: the sampled RSM with `gather` (as [`RsmStage::sampled`]) interpolated in screen
+    /// space with `interpolation`; also the pixels recomputed.
+    pub fn interpolated(
+        &self,
+        scene: &Scene,
+        gbuffer: &SurfaceBuffer,
+        gather: &GatherSettings,
+        interpolation: &InterpolationSettings,
+        show: bool,
+        progress: &Progress,
+    ) -> Result<Timed<InterpolatedSum>> {
+        let (lo, hi) = scene.bounds();
+        let diagonal = (hi - lo).length().max(1e-6);
+        let sampled = sampled_settings(gather);
+        let clock = Instant::now();
+        let mut image = Image::new(gbuffer.width, gbuffer.height);
+        let mut recomputed = vec![false; gbuffer.triangle.len()];
+        for rsm in &self.rsms {
+            let gather_s = Gatherer::new(rsm, &sampled);
+            let bar = progress.stage("I", u64::from(gbuffer.height), show);
+            let interpolated = interpolate(&gather_s, gbuffer, interpolation, diagonal, &bar);
+            bar.finish();
+            let interpolated = interpolated?;
+            add(&mut image, &interpolated.image);
+            for (r, &x) in recomputed.iter_mut().zip(&interpolated.recomputed) {
+                *r |= x;
+            }
+        }
+        Ok(Timed {
+            value: InterpolatedSum { image, recomputed },
+            seconds: clock.elapsed().as_secs_f64(),
+        })
+    }
+
+    fn sum_over_lights(
+        &self,
+        name: &str,
+        gbuffer: &SurfaceBuffer,
+        gather: &GatherSettings,
+        show: bool,
+        progress: &Progress,
+    ) -> Result<Timed<Image>> {
+        let clock = Instant::now();
+        let rows = u64::from(gbuffer.height);
+        let mut sum = Image::new(gbuffer.width, gbuffer.height);
+        for rsm in &self.rsms {
+            let gatherer = Gatherer::new(rsm, gather);
+            let image = stage(progress, name, rows, show, |p| {
+                gatherer.radiance_image(gbuffer, p)
+            })?;
+            add(&mut sum, &image);
+        }
+        Ok(Timed {
+            value: sum,
+            seconds: clock.elapsed().as_secs_f64(),
+        })
+    }
+}
+
+/// `I` summed over the lights, with the pixels the interpolation recomputed for any light.
+#[derive(Clone)]
+pub struct InterpolatedSum {
+    /// `I`, W/m^2/sr.
+    pub image: Image,
+    /// Per pixel, row-major: whether it was recomputed (gathered fully) for some light.
+    pub recomputed: Vec<bool>,
+}
+
+fn sampled_settings(gather: &GatherSettings) -> GatherSettings {
+    let mut sampled = gather.clone();
+    if !sampled.estimator.is_sampled() {
+        sampled.estimator = Estimator::Unbiased;
+    }
+    sampled
 }
 
 fn stage<T>(
@@ -256,6 +419,41 @@ fn add_estimate(acc: &mut Estimate, x: &Estimate) {
 }
 
 impl StudyImages {
+    /// Puts a study's images together from its pieces (cloning the references and the
+    /// RSM stage's images).
+    pub fn assemble(
+        refs: &References,
+        rsm: &RsmStage,
+        dr: Timed<Image>,
+        s: Timed<Image>,
+        i: Timed<InterpolatedSum>,
+    ) -> StudyImages {
+        let covered = refs
+            .gbuffer
+            .triangle
+            .iter()
+            .filter(|&&t| t != NO_TRIANGLE)
+            .count();
+        let recomputed_pixels = i.value.recomputed.iter().filter(|&&r| r).count();
+        StudyImages {
+            gbuffer: refs.gbuffer.clone(),
+            direct: rsm.direct.clone(),
+            direct_traced: refs.direct_traced.clone(),
+            s: s.value,
+            i: i.value.image,
+            recomputed: i.value.recomputed,
+            recomputed_fraction: if covered == 0 {
+                0.0
+            } else {
+                recomputed_pixels as f64 / covered as f64
+            },
+            dr: dr.value,
+            d: rsm.d.clone(),
+            u: refs.u.clone(),
+            t: refs.t.clone(),
+        }
+    }
+
     /// The covered pixels (those that see a surface), row-major.
     pub fn mask(&self) -> Vec<bool> {
         self.gbuffer

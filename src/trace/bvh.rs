@@ -38,6 +38,7 @@
 //! [`SceneBvh::closest_hit_brute_force`] and [`SceneBvh::occluded_brute_force`] loop over
 //! all triangles with the same intersection test: the slow twins the tests compare with.
 
+// `UVec2` is named by the `obvhs::traverse!` macro's expansion.
 use glam::{UVec2, Vec2, Vec3, Vec3A};
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
@@ -495,6 +496,3 @@ fn scene_epsilon(triangles: &[Triangle]) -> f32 {
     let size = (hi - lo).length() + lo.abs().max(hi.abs()).max_element();
     EPSILON_SCALE * size.max(1e-3)
 }
-
-// `UVec2` is used by the `obvhs::traverse!` macro.
-const _: UVec2 = UVec2::ZERO;

@@ -1,0 +1,144 @@
+//! Determinism: every command writes bit-identical files with 1, 2 and 8 worker threads,
+//! and on a repeated run. The test hashes every output file with FNV-1a (64-bit) and
+//! compares the hashes file by file.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::Command;
+
+/// FNV-1a, 64 bits, over the bytes.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// The files of `dir` (recursively) with their hashes, by relative path.
+fn hashes(dir: &Path) -> BTreeMap<String, u64> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).expect("read_dir") {
+            let p = e.expect("entry").path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let rel = p.strip_prefix(dir).expect("prefix").display().to_string();
+                out.insert(rel, fnv1a(&std::fs::read(&p).expect("read")));
+            }
+        }
+    }
+    out
+}
+
+const SCENE: &str = r#"
+[camera]
+eye = [0.278, 0.273, -0.8]
+target = [0.278, 0.273, 0.0]
+fov = 39.3
+width = 24
+height = 18
+
+[[mesh]]
+file = "box.obj"
+
+[[light]]
+type = "spot"
+position = [0.278, 0.538, 0.2796]
+direction = [0.0, -1.0, 0.0]
+intensity = [1.2, 1.2, 1.2]
+beam_angle = 55.0
+cutoff_angle = 70.0
+
+[[light]]
+type = "directional"
+direction = [0.3, -1.0, 0.2]
+irradiance = [0.5, 0.4, 0.3]
+
+[rsm]
+size = 24
+
+[gather]
+samples = 16
+"#;
+
+/// Runs `rsm ARGS --threads T --out o` in a fresh directory holding the scene (the
+/// built-in Cornell box's OBJ and MTL); returns the hashes of everything under `o`.
+fn run(args: &[&str], threads: &str) -> BTreeMap<String, u64> {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let root = dir.path();
+    std::fs::write(root.join("scene.toml"), SCENE).expect("write");
+    let obj = include_str!("../scenes/cornell/cornell.obj").replace("cornell.mtl", "box.mtl");
+    std::fs::write(root.join("box.obj"), obj).expect("write");
+    std::fs::write(root.join("box.mtl"), include_str!("../scenes/cornell/cornell.mtl")).expect("write");
+    let out = Command::new(env!("CARGO_BIN_EXE_rsm"))
+        .args(args)
+        .args(["scene.toml", "--out", "o", "--json", "--threads", threads])
+        .current_dir(root)
+        .output()
+        .expect("run rsm");
+    assert!(
+        out.status.success(),
+        "rsm {args:?} --threads {threads}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let h = hashes(&root.join("o"));
+    assert!(!h.is_empty(), "rsm {args:?} wrote nothing");
+    h
+}
+
+/// Checks one command: 1, 2 and 8 threads, and 1 thread again, give the same files.
+fn check(args: &[&str]) {
+    let first = run(args, "1");
+    for threads in ["2", "8", "1"] {
+        let other = run(args, threads);
+        assert_eq!(
+            first.keys().collect::<Vec<_>>(),
+            other.keys().collect::<Vec<_>>(),
+            "rsm {args:?}: different files with {threads} threads"
+        );
+        let differ: Vec<&String> = first
+            .iter()
+            .filter(|(k, v)| other.get(*k) != Some(v))
+            .map(|(k, _)| k)
+            .collect();
+        assert!(
+            differ.is_empty(),
+            "rsm {args:?}: {differ:?} differ between 1 and {threads} threads"
+        );
+    }
+    eprintln!("rsm {args:?}: {} files identical with 1, 2, 8 threads and on a rerun", first.len());
+}
+
+#[test]
+fn render_is_bit_identical_for_any_thread_count() {
+    check(&["render"]);
+    check(&["render", "--estimator", "paper"]);
+    check(&["render", "--estimator", "exhaustive-disc", "--min-distance", "0.01"]);
+    check(&["render", "--estimator", "exhaustive-map"]);
+}
+
+#[test]
+fn export_is_bit_identical_for_any_thread_count() {
+    check(&["export"]);
+}
+
+#[test]
+fn reference_is_bit_identical_for_any_thread_count() {
+    check(&["reference", "--spp", "4"]);
+}
+
+#[test]
+fn study_is_bit_identical_for_any_thread_count() {
+    check(&["study", "--spp", "4"]);
+}
+
+#[test]
+fn fnv1a_matches_the_published_vectors() {
+    assert_eq!(fnv1a(b""), 0xcbf2_9ce4_8422_2325);
+    assert_eq!(fnv1a(b"a"), 0xaf63_dc4c_8601_ec8c);
+    assert_eq!(fnv1a(b"foobar"), 0x8594_4171_f739_67e8);
+}
