@@ -20,6 +20,24 @@ use crate::gather::{RsmPlanes, SamplePattern};
 /// Samples per block.
 pub const LANES: usize = 8;
 
+/// One texel's data interleaved in one 64-byte cache line: a sample's random read touches
+/// one line instead of nine (one per plane).
+#[repr(C, align(64))]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PackedTexel {
+    /// `x_p`, metres.
+    pub position: [f32; 3],
+    /// `n_p`.
+    pub normal: [f32; 3],
+    /// `Phi_p / pi`, watts.
+    pub flux_over_pi: [f32; 3],
+    /// Unused.
+    pub padding: [f32; 7],
+}
+
+/// f32 values per [`PackedTexel`].
+const TEXEL_FLOATS: usize = 16;
+
 /// The sample pattern padded to whole blocks (padding samples have weight zero).
 #[derive(Clone, Debug)]
 pub struct PackedPattern {
@@ -113,15 +131,9 @@ fn sampled_body(
         return Vec3::ZERO;
     }
     let last = texels - 1;
-    let px = &planes.position[0][..texels];
-    let py = &planes.position[1][..texels];
-    let pz = &planes.position[2][..texels];
-    let nx = &planes.normal[0][..texels];
-    let ny = &planes.normal[1][..texels];
-    let nz = &planes.normal[2][..texels];
-    let fr = &planes.flux_over_pi[0][..texels];
-    let fg = &planes.flux_over_pi[1][..texels];
-    let fb = &planes.flux_over_pi[2][..texels];
+    let Some(packed) = planes.packed.get(..texels) else {
+        return Vec3::ZERO;
+    };
     let side = size as f32;
     let coincident = COINCIDENT_DISTANCE * COINCIDENT_DISTANCE;
     let mut acc_r = [0f32; LANES];
@@ -145,20 +157,23 @@ fn sampled_body(
             weight[l] = if inside { w[l] } else { 0.0 };
         }
         for l in 0..LANES {
-            let k = index[l];
-            let dx = x.x - px[k];
-            let dy = x.y - py[k];
-            let dz = x.z - pz[k];
+            let t = &packed[index[l]];
+            let [px, py, pz] = t.position;
+            let [nx, ny, nz] = t.normal;
+            let [fr, fg, fb] = t.flux_over_pi;
+            let dx = x.x - px;
+            let dy = x.y - py;
+            let dz = x.z - pz;
             let d2 = dx * dx + dy * dy + dz * dz;
-            let c_p = (nx[k] * dx + ny[k] * dy + nz[k] * dz).max(0.0);
+            let c_p = (nx * dx + ny * dy + nz * dz).max(0.0);
             let c_x = (-(n.x * dx + n.y * dy + n.z * dz)).max(0.0);
             let den = d2.max(min_distance_sq);
             let g = c_p * c_x / (den * den);
             let g = if d2 > coincident { g } else { 0.0 };
             let wg = weight[l] * g;
-            acc_r[l] += fr[k] * wg;
-            acc_g[l] += fg[k] * wg;
-            acc_b[l] += fb[k] * wg;
+            acc_r[l] += fr * wg;
+            acc_g[l] += fg * wg;
+            acc_b[l] += fb * wg;
         }
     }
     let reduce =
@@ -281,7 +296,7 @@ mod avx2 {
 
     use glam::{Vec2, Vec3};
 
-    use super::{LANES, PackedPattern};
+    use super::{LANES, PackedPattern, TEXEL_FLOATS};
     use crate::gather::RsmPlanes;
     use crate::gather::vpl::COINCIDENT_DISTANCE;
 
@@ -300,21 +315,10 @@ mod avx2 {
     ) -> Vec3 {
         let size = planes.size;
         let texels = (size as usize) * (size as usize);
-        if texels == 0 || texels > i32::MAX as usize {
+        if texels == 0 || texels > (i32::MAX as usize) / TEXEL_FLOATS {
             return super::sampled_body(planes, pattern, x, n, centre, min_distance_sq);
         }
-        let all = [
-            &planes.position[0],
-            &planes.position[1],
-            &planes.position[2],
-            &planes.normal[0],
-            &planes.normal[1],
-            &planes.normal[2],
-            &planes.flux_over_pi[0],
-            &planes.flux_over_pi[1],
-            &planes.flux_over_pi[2],
-        ];
-        if all.iter().any(|p| p.len() < texels)
+        if planes.packed.len() < texels
             || pattern.oy.len() != pattern.ox.len()
             || pattern.w.len() != pattern.ox.len()
         {
@@ -370,10 +374,15 @@ mod avx2 {
             );
             let k = _mm256_and_si256(k, _mm256_castps_si256(inside));
             let weight = _mm256_and_ps(w, inside);
+            // Float offsets of the texels: k * 16 (texels <= 2^26, so no overflow).
+            let f = _mm256_slli_epi32::<4>(k);
+            let base = planes.packed.as_ptr().cast::<f32>();
             // SAFETY: every lane of `k` is 0 or `floor(t) * size + floor(s)` with
-            // `0 <= s, t < size`, so `0 <= k < texels <= len` of every plane.
-            let [px, py, pz, nx, ny, nz, fr, fg, fb] =
-                all.map(|p| unsafe { _mm256_i32gather_ps::<4>(p.as_ptr(), k) });
+            // `0 <= s, t < size`, so `0 <= k < texels <= packed.len()`, and every read is
+            // of float `c < 9` of texel `k`, inside the allocation.
+            let [px, py, pz, nx, ny, nz, fr, fg, fb] = std::array::from_fn::<_, 9, _>(|c| unsafe {
+                _mm256_i32gather_ps::<4>(base.add(c), f)
+            });
             let dx = _mm256_sub_ps(xx, px);
             let dy = _mm256_sub_ps(xy, py);
             let dz = _mm256_sub_ps(xz, pz);
@@ -427,6 +436,7 @@ mod tests {
             normal: [plane(3, 1.0), plane(4, 1.0), plane(5, 1.0)],
             flux_over_pi: [plane(6, 1e-3), plane(7, 1e-3), plane(8, 1e-3)],
             covered: (0..n as u32).collect(),
+            packed: Vec::new(),
         };
         for k in (0..n).step_by(7) {
             for c in 0..3 {
@@ -435,6 +445,7 @@ mod tests {
                 p.flux_over_pi[c][k] = 0.0;
             }
         }
+        p.pack();
         p
     }
 

@@ -50,6 +50,9 @@ pub struct RsmPlanes {
     pub flux_over_pi: [Vec<f32>; 3],
     /// Indices of the texels that see a surface, ascending.
     pub covered: Vec<u32>,
+    /// The same texels interleaved, one cache line each, for the sampled loop's random
+    /// reads (see [`kernel::PackedTexel`]); filled by [`RsmPlanes::pack`].
+    pub packed: Vec<kernel::PackedTexel>,
 }
 
 impl RsmPlanes {
@@ -62,7 +65,7 @@ impl RsmPlanes {
                 v.iter().map(|p| p.z * scale).collect(),
             ]
         };
-        RsmPlanes {
+        let mut planes = RsmPlanes {
             size: rsm.size(),
             position: split(&rsm.position, 1.0),
             normal: split(&rsm.normal, 1.0),
@@ -70,7 +73,27 @@ impl RsmPlanes {
             covered: (0..rsm.triangle.len() as u32)
                 .filter(|&k| rsm.triangle[k as usize] != NO_TRIANGLE)
                 .collect(),
-        }
+            packed: Vec::new(),
+        };
+        planes.pack();
+        planes
+    }
+
+    /// Fills [`RsmPlanes::packed`] from the planes.
+    pub fn pack(&mut self) {
+        let n = self.position[0].len();
+        self.packed = (0..n)
+            .map(|k| kernel::PackedTexel {
+                position: [self.position[0][k], self.position[1][k], self.position[2][k]],
+                normal: [self.normal[0][k], self.normal[1][k], self.normal[2][k]],
+                flux_over_pi: [
+                    self.flux_over_pi[0][k],
+                    self.flux_over_pi[1][k],
+                    self.flux_over_pi[2][k],
+                ],
+                padding: [0.0; 7],
+            })
+            .collect();
     }
 
     #[inline]
