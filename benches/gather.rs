@@ -4,6 +4,11 @@
 //! its RSM at 512x512 once, then times the full `unbiased` gather with 400 samples per
 //! pixel (the configuration of the speed issues). Throughput in evaluations per second is
 //! `pixels * samples / time` (criterion reports it as elements per second).
+//!
+//! The same gather on a generated closed room of 1M triangles
+//! ([`rsm_reference::scene::generate::closed_room`]) shows the paper's central claim: the
+//! gather's cost does not depend on the scene's complexity. The `rsm_1m` group times pass
+//! 1 (the RSM, 1024x1024) for that room.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 
@@ -11,11 +16,10 @@ use rsm_reference::gather::Gatherer;
 use rsm_reference::progress::Progress;
 use rsm_reference::render::camera_gbuffer;
 use rsm_reference::rsm::Rsm;
-use rsm_reference::scene::file;
+use rsm_reference::scene::{Scene, file, generate};
 use rsm_reference::settings::Estimator;
 
-fn gather(c: &mut Criterion) {
-    let mut scene = file::builtin_cornell().expect("built-in scene");
+fn frame(c: &mut Criterion, name: &str, mut scene: Scene) {
     scene.camera.width = 1280;
     scene.camera.height = 720;
     let gbuffer = camera_gbuffer(&scene);
@@ -25,10 +29,24 @@ fn gather(c: &mut Criterion) {
     settings.estimator = Estimator::Unbiased;
     let gatherer = Gatherer::new(&rsm, &settings);
     let evaluations = u64::from(scene.camera.width) * u64::from(scene.camera.height) * 400;
+    // Pixels that see a surface with a projection into the map are the ones gathered.
+    let gathered = (0..gbuffer.triangle.len())
+        .filter(|&k| {
+            gbuffer.triangle[k] != rsm_reference::raster::NO_TRIANGLE
+                && rsm.frame.project(gbuffer.position[k]).is_some()
+        })
+        .count();
+    eprintln!(
+        "{name}: {} triangles, {gathered} of {} pixels gathered ({:.1}%), {} evaluations",
+        scene.triangles.len(),
+        gbuffer.triangle.len(),
+        100.0 * gathered as f64 / gbuffer.triangle.len() as f64,
+        gathered as u64 * 400
+    );
     let mut group = c.benchmark_group("gather");
     group.sample_size(10);
     group.throughput(Throughput::Elements(evaluations));
-    group.bench_function("cornell_1280x720_rsm512_unbiased_400", |b| {
+    group.bench_function(name, |b| {
         b.iter(|| {
             gatherer
                 .radiance_image(&gbuffer, &Progress::none())
@@ -38,5 +56,28 @@ fn gather(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, gather);
+fn gather(c: &mut Criterion) {
+    frame(
+        c,
+        "cornell_1280x720_rsm512_unbiased_400",
+        file::builtin_cornell().expect("built-in scene"),
+    );
+    frame(
+        c,
+        "closed_room_1m_1280x720_rsm512_unbiased_400",
+        generate::closed_room(1_002_000),
+    );
+}
+
+fn rsm_1m(c: &mut Criterion) {
+    let scene = generate::closed_room(1_002_000);
+    let mut group = c.benchmark_group("rsm_1m");
+    group.sample_size(10);
+    group.bench_function("closed_room_1m_rsm1024", |b| {
+        b.iter(|| Rsm::render(&scene, &scene.lights[0], 1024))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, gather, rsm_1m);
 criterion_main!(benches);
