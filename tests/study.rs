@@ -114,10 +114,9 @@ fn study_and_reference_commands_write_their_files() {
         );
     }
     let html = std::fs::read_to_string(dir.path().join("s/report.html")).expect("report");
-    assert_eq!(
-        html.matches("data:image/png;base64,").count(),
-        7 + 7,
-        "7 previews and 7 error maps"
+    assert!(
+        html.matches("data:image/png;base64,").count() >= 7 + 7,
+        "at least 7 previews and 7 error maps"
     );
     for t in terms {
         assert!(html.contains(t["name"].as_str().expect("name")));

@@ -151,9 +151,15 @@ fn sampled_body(
             let s = centre.x + ox[l];
             let t = centre.y + oy[l];
             let inside = s >= 0.0 && t >= 0.0 && s < side && t < side;
-            // For non-negative values `as` truncates, which is `floor`.
-            let k = (t as usize) * (size as usize) + (s as usize);
-            index[l] = if inside { k.min(last) } else { 0 };
+            // For non-negative values `as` truncates, which is `floor`; outside the map the
+            // coordinates are replaced by 0 first, so the index arithmetic cannot overflow.
+            let (si, ti) = if inside {
+                (s as usize, t as usize)
+            } else {
+                (0, 0)
+            };
+            let k = ti * (size as usize) + si;
+            index[l] = k.min(last);
             weight[l] = if inside { w[l] } else { 0.0 };
         }
         for l in 0..LANES {
@@ -467,6 +473,14 @@ mod tests {
                     uniform_f32(1, 5, k) * 100.0 - 18.0,
                     uniform_f32(1, 6, k) * 100.0 - 18.0,
                 );
+                // Far outside the map (a receiver whose projection has a tiny w): every
+                // sample is outside, and the index arithmetic must not overflow.
+                let centre = match k {
+                    0 => Vec2::new(f32::INFINITY, 3.0),
+                    1 => Vec2::new(5.0, 1e30),
+                    2 => Vec2::new(-1e30, f32::MAX),
+                    _ => centre,
+                };
                 let guard = if k % 2 == 0 { 0.0 } else { 0.01 };
                 if samples == 400 {
                     let compact = CompactTexels::new(&planes);
