@@ -381,9 +381,10 @@ fn params_document(scene: &Scene, frame: &Frame, pattern: &SamplePattern) -> Val
             "behind_light": "a receiver with clip.w <= 0 (or a non-finite clip) has no projection and receives nothing",
             "sample_texel": "sample k reads texel (floor(s N + o_k.x), floor(t N + o_k.y)), nearest, no filtering; \
                              outside [0, N)^2 it contributes nothing",
-            "estimator": "L = albedo * (1/pi) * sum_k w_k * (Phi_p * (1/pi)) * G, \
+            "estimator": "E = sum_k (Phi_p * (1/pi)) * (w_k * G); L = (albedo * E) * (1/pi); \
                           G = max(0, n_p.(x - x_p)) * max(0, n.(x_p - x)) / max(d^2, d_min^2)^2, \
-                          G = 0 when d = |x - x_p| <= coincident_distance",
+                          G = 0 when d = |x - x_p| <= coincident_distance; \
+                          docs/validation.md gives the summation order that matches to the bit",
             "pixels": "pixel (i, j), j = 0 at the top; pixel centres at +0.5",
             "units": "metres, watts; radiance in W/m^2/sr, linear RGB",
         },
@@ -427,7 +428,7 @@ fn params_document(scene: &Scene, frame: &Frame, pattern: &SamplePattern) -> Val
             "quantity": "indirect outgoing radiance S, W/m^2/sr, summed over the lights",
             "width": frame.indirect.width,
             "height": frame.indirect.height,
-            "mean": mean.to_array(),
+            "mean_over_all_pixels": mean.to_array(),
         },
     })
 }

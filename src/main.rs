@@ -63,6 +63,13 @@ enum Command {
     /// error map per term, metrics.json and report.html. This is what `rsm` runs with no
     /// arguments (on the built-in Cornell box, into out/).
     Study(ReferenceArgs),
+    /// A parameter sweep of the error study: the study at every point of the cartesian
+    /// product of the --vary lists, the references T and U computed once.
+    ///
+    /// Writes sweep.csv (one row per point: every parameter, every term's metrics, seconds
+    /// per stage), a plot per term and swept parameter (NAME_vs_PARAM.svg and .png, log-log
+    /// with the fitted slope), cost.svg/.png (error against time) and report.html.
+    Sweep(SweepArgs),
 }
 
 /// Options of `rsm reference` and `rsm study`.
@@ -118,8 +125,10 @@ struct RenderArgs {
     #[arg(long)]
     threads: Option<usize>,
     /// Exposure of the PNG previews in stops (radiance times 2^exposure, then clamped).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    exposure: f32,
+    /// Default: 0 for `render`; for `study` and `reference`, the exposure that maps the
+    /// mean luminance of T to 0.18 (also used for FLIP).
+    #[arg(long, allow_negative_numbers = true)]
+    exposure: Option<f32>,
     /// Print one JSON summary on stdout instead of the human-readable report.
     #[arg(long)]
     json: bool,
@@ -151,6 +160,7 @@ fn main() -> ExitCode {
         },
         Some(Command::Reference(args)) => run_reference(&args, &progress),
         Some(Command::Study(args)) => run_study(&args, &progress),
+        Some(Command::Sweep(args)) => run_sweep(&args, &progress),
         None => run_study(
             &ReferenceArgs {
                 render: RenderArgs {
@@ -233,7 +243,7 @@ fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
 }
 
 fn run_render(args: &RenderArgs, progress: &Progress) -> Result<()> {
-    if !args.exposure.is_finite() {
+    if args.exposure.is_some_and(|e| !e.is_finite()) {
         return Err(Error::parameter("--exposure", "must be finite"));
     }
     let pool = thread_pool(args.threads)?;
@@ -246,7 +256,7 @@ fn run_render(args: &RenderArgs, progress: &Progress) -> Result<()> {
     }
     let frame = pool.install(|| render::render(&scene, progress, show))?;
     let t = Instant::now();
-    let files = output::write_frame(&frame, &args.out, args.exposure)?;
+    let files = output::write_frame(&frame, &args.out, args.exposure.unwrap_or(0.0))?;
     let write_seconds = t.elapsed().as_secs_f64();
     let mut timings: Vec<(String, f64)> = vec![("load".into(), load_seconds)];
     timings.extend(frame.timings.iter().map(|t| (t.stage.clone(), t.seconds)));
@@ -291,6 +301,16 @@ fn run_render(args: &RenderArgs, progress: &Progress) -> Result<()> {
     Ok(())
 }
 
+/// The parameters as written into output files: without the thread count, which does not
+/// change any result, so that the files are bit-identical for any `--threads`.
+fn without_threads(parameters: &serde_json::Value) -> serde_json::Value {
+    let mut p = parameters.clone();
+    if let Some(map) = p.as_object_mut() {
+        map.remove("threads");
+    }
+    p
+}
+
 fn path_str(p: &Path) -> String {
     p.display().to_string()
 }
@@ -313,6 +333,7 @@ fn parameters_json(scene: &Scene, threads: usize) -> serde_json::Value {
         },
         "shadow": {
             "constant_bias": s.shadow.constant_bias, "slope_bias": s.shadow.slope_bias,
+            "normal_offset": s.shadow.normal_offset,
             "pcf_radius": s.shadow.pcf_radius,
         },
         "threads": threads,
@@ -676,10 +697,14 @@ fn study_settings(args: &ReferenceArgs) -> Result<StudySettings> {
             ),
         ));
     }
+    if args.render.exposure.is_some_and(|e| !e.is_finite()) {
+        return Err(Error::parameter("--exposure", "must be finite"));
+    }
     Ok(StudySettings {
         spp: args.spp,
         seed: args.reference_seed,
         show_progress: !args.render.json,
+        exposure: args.render.exposure,
         ..StudySettings::default()
     })
 }
@@ -707,7 +732,7 @@ fn run_study(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
         &metrics,
         &settings,
         &scene.source,
-        &parameters,
+        &without_threads(&parameters),
         &args.render.out,
     )?;
     if args.render.json {
@@ -889,7 +914,9 @@ fn run_reference(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
             },
         ],
     )?;
-    let exposure = rsm_reference::study::flip::auto_exposure(&t.mean, None);
+    let exposure = settings
+        .exposure
+        .unwrap_or_else(|| rsm_reference::study::flip::auto_exposure(&t.mean, None));
     let mut pngs = Vec::new();
     for (name, img) in [("T", &t.mean), ("U", &u.mean), ("direct_traced", &traced)] {
         let p = dir.join(format!("{name}.png"));
@@ -927,6 +954,155 @@ fn run_reference(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
             path.display(),
             pngs.len()
         );
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------------------
+// `rsm sweep` (issue 7). Self-contained: the work is in `rsm_reference::study::sweep`.
+
+/// Options of `rsm sweep`. Each option given overrides the scene file.
+#[derive(Args, Debug, Default)]
+struct SweepArgs {
+    /// The scene file (TOML). Default: the built-in Cornell box.
+    scene: Option<PathBuf>,
+    /// Output directory, created if needed.
+    #[arg(long, default_value = "out/sweep")]
+    out: PathBuf,
+    /// A parameter to vary and its values, NAME=V1,V2,... (repeatable; the sweep is the
+    /// cartesian product). NAME is one of samples, rsm-size, r-max, estimator (paper,
+    /// unbiased), seed, interp-factor, interp-normal (degrees), interp-distance (fraction
+    /// of the scene's diagonal), interp-min. Default: samples=16,64,256,1024.
+    #[arg(long = "vary", value_name = "NAME=V1,V2,...")]
+    vary: Vec<String>,
+    /// Image width in pixels. Default: 320, with the height keeping the camera's aspect.
+    #[arg(long)]
+    width: Option<u32>,
+    /// Image height in pixels (see --width).
+    #[arg(long)]
+    height: Option<u32>,
+    /// RSM side in texels for the points that do not vary it (overrides rsm.size).
+    #[arg(long)]
+    rsm_size: Option<u32>,
+    /// Gather samples per pixel for the points that do not vary it.
+    #[arg(long)]
+    samples: Option<u32>,
+    /// Sampling disc radius, a fraction of the map's side, where not varied.
+    #[arg(long)]
+    r_max: Option<f32>,
+    /// Estimator (paper or unbiased) where not varied.
+    #[arg(long)]
+    estimator: Option<String>,
+    /// Seed of the sample pattern where not varied.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Singularity guard: minimum distance in metres (not varied: T and U depend on it).
+    #[arg(long)]
+    min_distance: Option<f32>,
+    /// Ground-truth samples per pixel for T and U (at least 2).
+    #[arg(long, default_value_t = 32)]
+    spp: u32,
+    /// Seed of the ground truth's random numbers.
+    #[arg(long, default_value_t = 1)]
+    reference_seed: u64,
+    /// Worker threads (default: one per core). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Print one JSON summary on stdout instead of the human-readable report.
+    #[arg(long)]
+    json: bool,
+}
+
+fn run_sweep(args: &SweepArgs, progress: &Progress) -> Result<()> {
+    use rsm_reference::study::sweep::{self, SweepSettings, Vary};
+    let pool = thread_pool(args.threads)?;
+    let render_args = RenderArgs {
+        scene: args.scene.clone(),
+        out: args.out.clone(),
+        width: args.width,
+        height: args.height,
+        rsm_size: args.rsm_size,
+        samples: args.samples,
+        r_max: args.r_max,
+        estimator: args.estimator.clone(),
+        seed: args.seed,
+        min_distance: args.min_distance,
+        threads: args.threads,
+        json: args.json,
+        ..RenderArgs::default()
+    };
+    let mut scene = load(&render_args)?;
+    if args.width.is_none() && args.height.is_none() {
+        let c = &mut scene.camera;
+        let aspect = f64::from(c.height) / f64::from(c.width.max(1));
+        c.width = 320;
+        c.height = ((320.0 * aspect).round() as u32).max(1);
+        c.validate()?;
+    }
+    let varies = if args.vary.is_empty() {
+        vec![Vary::parse("samples=16,64,256,1024")?]
+    } else {
+        args.vary.iter().map(|v| Vary::parse(v)).collect::<Result<Vec<_>>>()?
+    };
+    let study = study_settings(&ReferenceArgs {
+        render: render_args,
+        spp: args.spp,
+        reference_seed: args.reference_seed,
+    })?;
+    let points = sweep::configurations(&scene.settings, &varies)?.len();
+    let threads = pool.current_num_threads();
+    if !args.json {
+        print_parameters(&scene, threads);
+        println!("  reference  {} samples per pixel, seed {}", study.spp, study.seed);
+        for v in &varies {
+            let values: Vec<String> = v.values.iter().map(|x| x.to_string()).collect();
+            println!("  vary       {} = {}", v.parameter.name(), values.join(", "));
+        }
+        println!("  points     {points}");
+    }
+    let settings = SweepSettings { study, varies };
+    let start = Instant::now();
+    let result = pool.install(|| sweep::run_sweep(&scene, &settings, progress))?;
+    let seconds = start.elapsed().as_secs_f64();
+    let mut parameters = parameters_json(&scene, threads);
+    parameters["reference"] = json!({ "spp": settings.study.spp, "seed": settings.study.seed });
+    parameters["vary"] = json!(settings
+        .varies
+        .iter()
+        .map(|v| (v.parameter.name().to_string(), json!(v.values.iter().map(|x| x.to_string()).collect::<Vec<_>>())))
+        .collect::<serde_json::Map<_, _>>());
+    let files = report::write_sweep(&result, &scene.source, &without_threads(&parameters), &args.out)?;
+    if args.json {
+        println!("{}", json!({
+            "scene": scene.source,
+            "parameters": parameters,
+            "points": result.rows.len(),
+            "seconds": seconds,
+            "outputs": {
+                "csv": path_str(&files.csv),
+                "report": path_str(&files.report),
+                "plots": files.plots.iter().map(|p| path_str(p)).collect::<Vec<_>>(),
+            },
+        }));
+    } else {
+        println!("relative MSE per point:");
+        for row in &result.rows {
+            let params: Vec<String> = settings
+                .varies
+                .iter()
+                .filter_map(|v| row.value(v.parameter).map(|x| format!("{}={x}", v.parameter.name())))
+                .collect();
+            let terms: Vec<String> = row
+                .terms
+                .iter()
+                .map(|t| format!("{} {:.3e}", t.metrics.name, t.metrics.relative_mse))
+                .collect();
+            println!("  {:<28} {}", params.join(" "), terms.join("  "));
+        }
+        println!("sweep took {seconds:.1} s; wrote:");
+        println!("  {}", files.csv.display());
+        println!("  {}", files.report.display());
+        println!("  {} plot files in {}", files.plots.len(), args.out.display());
     }
     Ok(())
 }

@@ -47,7 +47,14 @@ const MTL: &str = "newmtl white\nKd 0.7 0.7 0.7\n";
 
 /// Render options that keep every run tiny.
 const TINY: &[&str] = &[
-    "--width", "16", "--height", "12", "--rsm-size", "16", "--samples", "4",
+    "--width",
+    "16",
+    "--height",
+    "12",
+    "--rsm-size",
+    "16",
+    "--samples",
+    "4",
 ];
 
 /// The bytes of binary garbage (invalid UTF-8, NULs, random-looking bytes).
@@ -75,8 +82,16 @@ fn exr_bytes(w: u32, h: u32) -> Vec<u8> {
     let dir = tempfile::tempdir().expect("tempdir");
     let p = dir.path().join("a.exr");
     let img = small_image(w, h);
-    exr::write_layers(&p, w, h, &[exr::Layer { name: "", channels: exr::Channels::Rgb(&img.pixels) }])
-        .expect("write exr");
+    exr::write_layers(
+        &p,
+        w,
+        h,
+        &[exr::Layer {
+            name: "",
+            channels: exr::Channels::Rgb(&img.pixels),
+        }],
+    )
+    .expect("write exr");
     std::fs::read(p).expect("read")
 }
 
@@ -84,8 +99,16 @@ fn depth_only_exr_bytes() -> Vec<u8> {
     let dir = tempfile::tempdir().expect("tempdir");
     let p = dir.path().join("z.exr");
     let z = vec![1.0f32; 16 * 12];
-    exr::write_layers(&p, 16, 12, &[exr::Layer { name: "depth", channels: exr::Channels::Depth(&z) }])
-        .expect("write exr");
+    exr::write_layers(
+        &p,
+        16,
+        12,
+        &[exr::Layer {
+            name: "depth",
+            channels: exr::Channels::Depth(&z),
+        }],
+    )
+    .expect("write exr");
     std::fs::read(p).expect("read")
 }
 
@@ -150,8 +173,16 @@ fn mtl_case(name: &'static str, mtl: impl Into<Vec<u8>>, expect: &[&'static str]
 }
 
 fn render_args(extra: &[&str]) -> Vec<String> {
-    let mut a: Vec<String> = ["render", "scene.toml", "--out", "o"].iter().map(|s| s.to_string()).collect();
-    a.extend(TINY.iter().map(|s| s.to_string()));
+    let mut a: Vec<String> = ["render", "scene.toml", "--out", "o"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    // The tiny options, except those the case sets itself.
+    for pair in TINY.chunks(2) {
+        if !extra.iter().any(|e| e.split('=').next() == Some(pair[0])) {
+            a.extend(pair.iter().map(|s| s.to_string()));
+        }
+    }
     a.extend(extra.iter().map(|s| s.to_string()));
     a
 }
@@ -166,11 +197,26 @@ fn cli_case(name: &'static str, args: &[&str], expect: &[&'static str]) -> Case 
     }
 }
 
-fn compare_case(name: &'static str, entries: Vec<Entry>, args: &[&str], expect: &[&'static str]) -> Case {
+fn compare_case(
+    name: &'static str,
+    entries: Vec<Entry>,
+    args: &[&str],
+    expect: &[&'static str],
+) -> Case {
     let mut a: Vec<String> = vec!["compare".into()];
     a.extend(args.iter().map(|s| s.to_string()));
-    a.extend(["--json", "report.json", "--error-map", "map.png"].iter().map(|s| s.to_string()));
-    Case { name, entries, args: a, code: 2, expect: expect.to_vec() }
+    a.extend(
+        ["--json", "report.json", "--error-map", "map.png"]
+            .iter()
+            .map(|s| s.to_string()),
+    );
+    Case {
+        name,
+        entries,
+        args: a,
+        code: 2,
+        expect: expect.to_vec(),
+    }
 }
 
 fn with(scene: &str, from: &str, to: &str) -> String {
@@ -185,36 +231,154 @@ fn cases() -> Vec<Case> {
         // ---- scene files ----
         scene_case("empty scene file", "", &["scene.toml", "camera"]),
         scene_case("binary garbage scene file", garbage(), &["scene.toml"]),
-        scene_case("truncated scene file", &s[..s.find("target").unwrap() + 12], &["scene.toml", "line"]),
-        scene_case("NaN camera eye", with(s, "eye = [0.5, 0.5, -1.5]", "eye = [nan, 0.5, -1.5]"), &["scene.toml", "camera.eye"]),
-        scene_case("infinite light intensity", with(s, "intensity = [1.0, 1.0, 1.0]", "intensity = [inf, 1.0, 1.0]"), &["scene.toml", "light[0].intensity"]),
-        scene_case("1e39 (overflows f32) in the camera", with(s, "eye = [0.5, 0.5, -1.5]", "eye = [1e39, 0.5, -1.5]"), &["scene.toml", "camera.eye"]),
-        scene_case("negative width", with(s, "width = 16", "width = -16"), &["scene.toml", "line 6"]),
-        scene_case("zero RSM size", with(s, "size = 16", "size = 0"), &["scene.toml", "rsm.size"]),
-        scene_case("absurd RSM size in the file", with(s, "size = 16", "size = 100000"), &["scene.toml", "rsm.size", "GiB"]),
-        scene_case("zero samples in the file", with(s, "samples = 4", "samples = 0"), &["scene.toml", "gather.samples"]),
-        scene_case("negative r_max", with(s, "samples = 4", "samples = 4\nr_max = -0.1"), &["scene.toml", "gather.r_max"]),
-        scene_case("duplicate key", with(s, "fov = 45.0", "fov = 45.0\nfov = 30.0"), &["scene.toml", "line", "duplicate"]),
-        scene_case("unknown key", with(s, "fov = 45.0", "fov = 45.0\nfocal = 30.0"), &["scene.toml", "focal"]),
-        scene_case("unknown table", format!("{s}\n[tonemap]\nexposure = 1\n"), &["scene.toml", "tonemap"]),
-        scene_case("unknown light type", with(s, "type = \"spot\"", "type = \"area\""), &["scene.toml", "area"]),
-        scene_case("camera up parallel to the view", with(s, "fov = 45.0", "fov = 45.0\nup = [0.0, 0.0, 2.0]"), &["scene.toml", "camera.up", "parallel"]),
-        scene_case("camera target at the eye", with(s, "target = [0.5, 0.5, 0.5]", "target = [0.5, 0.5, -1.5]"), &["scene.toml", "camera.target"]),
-        scene_case("field of view of 180 degrees", with(s, "fov = 45.0", "fov = 180.0"), &["scene.toml", "camera.fov"]),
-        scene_case("spot cutoff of 90 degrees", with(s, "cutoff_angle = 60.0", "cutoff_angle = 90.0"), &["scene.toml", "light[0].cutoff_angle"]),
-        scene_case("beam wider than the cutoff", with(s, "beam_angle = 50.0", "beam_angle = 70.0"), &["scene.toml", "light[0].beam_angle"]),
-        scene_case("zero spot direction", with(s, "direction = [0.0, -1.0, 0.0]", "direction = [0.0, 0.0, 0.0]"), &["scene.toml", "light[0].direction"]),
+        scene_case(
+            "truncated scene file",
+            &s[..s.find("target").unwrap() + 12],
+            &["scene.toml", "line"],
+        ),
+        scene_case(
+            "NaN camera eye",
+            with(s, "eye = [0.5, 0.5, -1.5]", "eye = [nan, 0.5, -1.5]"),
+            &["scene.toml", "camera.eye"],
+        ),
+        scene_case(
+            "infinite light intensity",
+            with(
+                s,
+                "intensity = [1.0, 1.0, 1.0]",
+                "intensity = [inf, 1.0, 1.0]",
+            ),
+            &["scene.toml", "light[0].intensity"],
+        ),
+        scene_case(
+            "1e39 (overflows f32) in the camera",
+            with(s, "eye = [0.5, 0.5, -1.5]", "eye = [1e39, 0.5, -1.5]"),
+            &["scene.toml", "camera.eye"],
+        ),
+        scene_case(
+            "negative width",
+            with(s, "width = 16", "width = -16"),
+            &["scene.toml", "line 6"],
+        ),
+        scene_case(
+            "zero RSM size",
+            with(s, "size = 16", "size = 0"),
+            &["scene.toml", "rsm.size"],
+        ),
+        scene_case(
+            "absurd RSM size in the file",
+            with(s, "size = 16", "size = 100000"),
+            &["scene.toml", "rsm.size", "GiB"],
+        ),
+        scene_case(
+            "zero samples in the file",
+            with(s, "samples = 4", "samples = 0"),
+            &["scene.toml", "gather.samples"],
+        ),
+        scene_case(
+            "negative r_max",
+            with(s, "samples = 4", "samples = 4\nr_max = -0.1"),
+            &["scene.toml", "gather.r_max"],
+        ),
+        scene_case(
+            "duplicate key",
+            with(s, "fov = 45.0", "fov = 45.0\nfov = 30.0"),
+            &["scene.toml", "line", "duplicate"],
+        ),
+        scene_case(
+            "unknown key",
+            with(s, "fov = 45.0", "fov = 45.0\nfocal = 30.0"),
+            &["scene.toml", "focal"],
+        ),
+        scene_case(
+            "unknown table",
+            format!("{s}\n[tonemap]\nexposure = 1\n"),
+            &["scene.toml", "tonemap"],
+        ),
+        scene_case(
+            "unknown light type",
+            with(s, "type = \"spot\"", "type = \"area\""),
+            &["scene.toml", "area"],
+        ),
+        scene_case(
+            "camera up parallel to the view",
+            with(s, "fov = 45.0", "fov = 45.0\nup = [0.0, 0.0, 2.0]"),
+            &["scene.toml", "camera.up", "parallel"],
+        ),
+        scene_case(
+            "camera target at the eye",
+            with(s, "target = [0.5, 0.5, 0.5]", "target = [0.5, 0.5, -1.5]"),
+            &["scene.toml", "camera.target"],
+        ),
+        scene_case(
+            "field of view of 180 degrees",
+            with(s, "fov = 45.0", "fov = 180.0"),
+            &["scene.toml", "camera.fov"],
+        ),
+        scene_case(
+            "spot cutoff of 90 degrees",
+            with(s, "cutoff_angle = 60.0", "cutoff_angle = 90.0"),
+            &["scene.toml", "light[0].cutoff_angle"],
+        ),
+        scene_case(
+            "beam wider than the cutoff",
+            with(s, "beam_angle = 50.0", "beam_angle = 70.0"),
+            &["scene.toml", "light[0].beam_angle"],
+        ),
+        scene_case(
+            "zero spot direction",
+            with(
+                s,
+                "direction = [0.0, -1.0, 0.0]",
+                "direction = [0.0, 0.0, 0.0]",
+            ),
+            &["scene.toml", "light[0].direction"],
+        ),
         scene_case(
             "directional light with a zero-size region",
-            format!("{s}\n[[light]]\ntype = \"directional\"\ndirection = [0, -1, 0]\nirradiance = [1, 1, 1]\nregion = {{ center = [0.5, 0, 0.5], size = 0.0 }}\n"),
+            format!(
+                "{s}\n[[light]]\ntype = \"directional\"\ndirection = [0, -1, 0]\nirradiance = [1, 1, 1]\nregion = {{ center = [0.5, 0, 0.5], size = 0.0 }}\n"
+            ),
             &["scene.toml", "light[1].region.size"],
         ),
-        scene_case("no mesh", with(s, "[[mesh]]\nfile = \"box.obj\"", ""), &["scene.toml", "[[mesh]]"]),
-        scene_case("empty mesh file name", with(s, "file = \"box.obj\"", "file = \" \""), &["scene.toml", "mesh[0].file"]),
-        scene_case("unknown estimator in the file", with(s, "samples = 4", "samples = 4\nestimator = \"magic\""), &["scene.toml", "gather.estimator", "magic"]),
-        scene_case("zero min_distance", with(s, "samples = 4", "samples = 4\nmin_distance = 0.0"), &["scene.toml", "gather.min_distance"]),
-        scene_case("spot light on the floor (inside a wall)", with(s, "position = [0.5, 0.9, 0.5]", "position = [0.5, 0.0, 0.5]"), &["scene.toml", "light[0].position", "surface"]),
-        scene_case("spot light on the back wall's plane", with(s, "position = [0.5, 0.9, 0.5]", "position = [0.3, 0.4, 1.0]"), &["light[0].position", "inside a wall"]),
+        scene_case(
+            "no mesh",
+            with(s, "[[mesh]]\nfile = \"box.obj\"", ""),
+            &["scene.toml", "[[mesh]]"],
+        ),
+        scene_case(
+            "empty mesh file name",
+            with(s, "file = \"box.obj\"", "file = \" \""),
+            &["scene.toml", "mesh[0].file"],
+        ),
+        scene_case(
+            "unknown estimator in the file",
+            with(s, "samples = 4", "samples = 4\nestimator = \"magic\""),
+            &["scene.toml", "gather.estimator", "magic"],
+        ),
+        scene_case(
+            "zero min_distance",
+            with(s, "samples = 4", "samples = 4\nmin_distance = 0.0"),
+            &["scene.toml", "gather.min_distance"],
+        ),
+        scene_case(
+            "spot light on the floor (inside a wall)",
+            with(
+                s,
+                "position = [0.5, 0.9, 0.5]",
+                "position = [0.5, 0.0, 0.5]",
+            ),
+            &["scene.toml", "light[0].position", "surface"],
+        ),
+        scene_case(
+            "spot light on the back wall's plane",
+            with(
+                s,
+                "position = [0.5, 0.9, 0.5]",
+                "position = [0.3, 0.4, 1.0]",
+            ),
+            &["light[0].position", "inside a wall"],
+        ),
         Case {
             name: "mesh path is a directory",
             entries: vec![Entry::Dir("meshes")],
@@ -229,64 +393,250 @@ fn cases() -> Vec<Case> {
             code: 2,
             expect: vec!["adir", "directory"],
         },
-        cli_case("missing scene file", &["render", "nothere.toml", "--out", "o"], &["nothere.toml"]),
+        cli_case(
+            "missing scene file",
+            &["render", "nothere.toml", "--out", "o"],
+            &["nothere.toml"],
+        ),
         // ---- OBJ ----
-        obj_case("empty OBJ", "", &["scene.toml", "no non-degenerate triangle"]),
+        obj_case(
+            "empty OBJ",
+            "",
+            &["scene.toml", "no non-degenerate triangle"],
+        ),
         obj_case("binary garbage OBJ", garbage(), &["box.obj"]),
-        obj_case("truncated OBJ (a face cut short)", &OBJ[..OBJ.len() - 6], &["box.obj:10", "face"]),
-        obj_case("only degenerate triangles", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\nf 1 1 2\n", &["no non-degenerate triangle", "2 degenerate skipped"]),
-        obj_case("NaN vertex", "v 0 0 0\nv nan 0 0\nv 0 0 1\nf 1 2 3\n", &["box.obj:2", "finite"]),
-        obj_case("1e39 vertex", "v 0 0 0\nv 1e39 0 0\nv 0 0 1\nf 1 2 3\n", &["box.obj:2", "finite"]),
-        obj_case("face index out of range", "v 0 0 0\nv 1 0 0\nv 0 0 1\nf 1 2 4\n", &["box.obj:4", "out of range"]),
-        obj_case("face index zero", "v 0 0 0\nv 1 0 0\nv 0 0 1\nf 0 1 2\n", &["box.obj:4", "index 0"]),
-        obj_case("huge face index", "v 0 0 0\nv 1 0 0\nv 0 0 1\nf 1 2 99999999999999999999999\n", &["box.obj:4"]),
-        obj_case("usemtl of an unknown material", "mtllib box.mtl\nusemtl black\nv 0 0 0\nv 1 0 0\nv 0 0 1\nf 1 2 3\n", &["box.obj:2", "black"]),
-        obj_case("missing material library", "mtllib gone.mtl\nv 0 0 0\nv 1 0 0\nv 0 0 1\nf 1 2 3\n", &["box.obj:1", "gone.mtl"]),
-        obj_case("line continuation", "v 0 0 \\\n0\n", &["box.obj:1", "continuation"]),
+        obj_case(
+            "truncated OBJ (a face cut short)",
+            &OBJ[..OBJ.len() - 6],
+            &["box.obj:10", "face"],
+        ),
+        obj_case(
+            "only degenerate triangles",
+            "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\nf 1 1 2\n",
+            &["no non-degenerate triangle", "2 degenerate skipped"],
+        ),
+        obj_case(
+            "NaN vertex",
+            "v 0 0 0\nv nan 0 0\nv 0 0 1\nf 1 2 3\n",
+            &["box.obj:2", "finite"],
+        ),
+        obj_case(
+            "1e39 vertex",
+            "v 0 0 0\nv 1e39 0 0\nv 0 0 1\nf 1 2 3\n",
+            &["box.obj:2", "finite"],
+        ),
+        obj_case(
+            "face index out of range",
+            "v 0 0 0\nv 1 0 0\nv 0 0 1\nf 1 2 4\n",
+            &["box.obj:4", "out of range"],
+        ),
+        obj_case(
+            "face index zero",
+            "v 0 0 0\nv 1 0 0\nv 0 0 1\nf 0 1 2\n",
+            &["box.obj:4", "index 0"],
+        ),
+        obj_case(
+            "huge face index",
+            "v 0 0 0\nv 1 0 0\nv 0 0 1\nf 1 2 99999999999999999999999\n",
+            &["box.obj:4"],
+        ),
+        obj_case(
+            "usemtl of an unknown material",
+            "mtllib box.mtl\nusemtl black\nv 0 0 0\nv 1 0 0\nv 0 0 1\nf 1 2 3\n",
+            &["box.obj:2", "black"],
+        ),
+        obj_case(
+            "missing material library",
+            "mtllib gone.mtl\nv 0 0 0\nv 1 0 0\nv 0 0 1\nf 1 2 3\n",
+            &["box.obj:1", "gone.mtl"],
+        ),
+        obj_case(
+            "line continuation",
+            "v 0 0 \\\n0\n",
+            &["box.obj:1", "continuation"],
+        ),
         // ---- MTL ----
-        mtl_case("empty MTL (material not defined)", "", &["box.obj:2", "white"]),
+        mtl_case(
+            "empty MTL (material not defined)",
+            "",
+            &["box.obj:2", "white"],
+        ),
         mtl_case("binary garbage MTL", garbage(), &["box.mtl"]),
-        mtl_case("Kd above one", "newmtl white\nKd 1.5 0.7 0.7\n", &["box.mtl:2", "Kd"]),
-        mtl_case("one-value Kd (tobj panics on it)", "newmtl white\nKd 0.5\n", &["box.mtl:2", "Kd"]),
-        mtl_case("NaN Kd", "newmtl white\nKd nan 0.5 0.5\n", &["box.mtl:2", "finite"]),
-        mtl_case("duplicate material", "newmtl white\nKd 0.5 0.5 0.5\nnewmtl white\n", &["box.mtl:3", "already defined"]),
+        mtl_case(
+            "Kd above one",
+            "newmtl white\nKd 1.5 0.7 0.7\n",
+            &["box.mtl:2", "Kd"],
+        ),
+        mtl_case(
+            "one-value Kd (tobj panics on it)",
+            "newmtl white\nKd 0.5\n",
+            &["box.mtl:2", "Kd"],
+        ),
+        mtl_case(
+            "NaN Kd",
+            "newmtl white\nKd nan 0.5 0.5\n",
+            &["box.mtl:2", "finite"],
+        ),
+        mtl_case(
+            "duplicate material",
+            "newmtl white\nKd 0.5 0.5 0.5\nnewmtl white\n",
+            &["box.mtl:3", "already defined"],
+        ),
         // ---- textures ----
-        mtl_case("diffuse texture (map_Kd is not supported)", "newmtl white\nKd 0.7 0.7 0.7\nmap_Kd wood.png\n", &["box.mtl:3", "map_Kd", "not supported"]),
+        mtl_case(
+            "diffuse texture (map_Kd is not supported)",
+            "newmtl white\nKd 0.7 0.7 0.7\nmap_Kd wood.png\n",
+            &["box.mtl:3", "map_Kd", "not supported"],
+        ),
         // ---- command-line values ----
-        Case { name: "absurd RSM size (100000^2) is refused before allocating", entries: vec![], args: render_args(&["--rsm-size", "100000"]), code: 2, expect: vec!["rsm.size", "GiB"] },
-        Case { name: "absurd image size", entries: vec![], args: render_args(&["--width", "100000"]), code: 2, expect: vec!["camera.width"] },
-        Case { name: "absurd pixel count and RSM (16384^2, 8192^2)", entries: vec![], args: render_args(&["--width", "16384", "--height", "16384", "--rsm-size", "8192"]), code: 2, expect: vec!["pixels", "GiB"] },
-        Case { name: "zero height", entries: vec![], args: render_args(&["--height", "0"]), code: 2, expect: vec!["camera.height"] },
-        Case { name: "negative width", entries: vec![], args: render_args(&["--width=-3"]), code: 2, expect: vec!["--width"] },
-        Case { name: "zero samples", entries: vec![], args: render_args(&["--samples", "0"]), code: 2, expect: vec!["gather.samples"] },
-        Case { name: "absurd samples", entries: vec![], args: render_args(&["--samples", "4000000000"]), code: 2, expect: vec!["gather.samples"] },
-        Case { name: "infinite r_max", entries: vec![], args: render_args(&["--r-max", "inf"]), code: 2, expect: vec!["r_max"] },
-        Case { name: "negative r_max", entries: vec![], args: render_args(&["--r-max=-0.1"]), code: 2, expect: vec!["r_max"] },
-        Case { name: "1e39 r_max", entries: vec![], args: render_args(&["--r-max", "1e39"]), code: 2, expect: vec!["r_max"] },
-        Case { name: "NaN min distance", entries: vec![], args: render_args(&["--min-distance", "NaN"]), code: 2, expect: vec!["min_distance"] },
-        Case { name: "unknown estimator", entries: vec![], args: render_args(&["--estimator", "magic"]), code: 2, expect: vec!["magic", "unbiased"] },
-        Case { name: "zero threads", entries: vec![], args: render_args(&["--threads", "0"]), code: 2, expect: vec!["--threads"] },
-        Case { name: "absurd threads", entries: vec![], args: render_args(&["--threads", "100000"]), code: 2, expect: vec!["--threads"] },
-        Case { name: "NaN exposure", entries: vec![], args: render_args(&["--exposure", "NaN"]), code: 2, expect: vec!["--exposure"] },
-        Case { name: "not a number", entries: vec![], args: render_args(&["--samples", "many"]), code: 2, expect: vec!["--samples"] },
+        Case {
+            name: "absurd RSM size (100000^2) is refused before allocating",
+            entries: vec![],
+            args: render_args(&["--rsm-size", "100000"]),
+            code: 2,
+            expect: vec!["rsm.size", "GiB"],
+        },
+        Case {
+            name: "absurd image size",
+            entries: vec![],
+            args: render_args(&["--width", "100000"]),
+            code: 2,
+            expect: vec!["camera.width"],
+        },
+        Case {
+            name: "absurd pixel count and RSM (16384^2, 8192^2)",
+            entries: vec![],
+            args: render_args(&[
+                "--width",
+                "16384",
+                "--height",
+                "16384",
+                "--rsm-size",
+                "8192",
+            ]),
+            code: 2,
+            expect: vec!["pixels", "GiB"],
+        },
+        Case {
+            name: "zero height",
+            entries: vec![],
+            args: render_args(&["--height", "0"]),
+            code: 2,
+            expect: vec!["camera.height"],
+        },
+        Case {
+            name: "negative width",
+            entries: vec![],
+            args: render_args(&["--width=-3"]),
+            code: 2,
+            expect: vec!["--width"],
+        },
+        Case {
+            name: "zero samples",
+            entries: vec![],
+            args: render_args(&["--samples", "0"]),
+            code: 2,
+            expect: vec!["gather.samples"],
+        },
+        Case {
+            name: "absurd samples",
+            entries: vec![],
+            args: render_args(&["--samples", "4000000000"]),
+            code: 2,
+            expect: vec!["gather.samples"],
+        },
+        Case {
+            name: "infinite r_max",
+            entries: vec![],
+            args: render_args(&["--r-max", "inf"]),
+            code: 2,
+            expect: vec!["r_max"],
+        },
+        Case {
+            name: "negative r_max",
+            entries: vec![],
+            args: render_args(&["--r-max=-0.1"]),
+            code: 2,
+            expect: vec!["r_max"],
+        },
+        Case {
+            name: "1e39 r_max",
+            entries: vec![],
+            args: render_args(&["--r-max", "1e39"]),
+            code: 2,
+            expect: vec!["r_max"],
+        },
+        Case {
+            name: "NaN min distance",
+            entries: vec![],
+            args: render_args(&["--min-distance", "NaN"]),
+            code: 2,
+            expect: vec!["min_distance"],
+        },
+        Case {
+            name: "unknown estimator",
+            entries: vec![],
+            args: render_args(&["--estimator", "magic"]),
+            code: 2,
+            expect: vec!["magic", "unbiased"],
+        },
+        Case {
+            name: "zero threads",
+            entries: vec![],
+            args: render_args(&["--threads", "0"]),
+            code: 2,
+            expect: vec!["--threads"],
+        },
+        Case {
+            name: "absurd threads",
+            entries: vec![],
+            args: render_args(&["--threads", "100000"]),
+            code: 2,
+            expect: vec!["--threads"],
+        },
+        Case {
+            name: "NaN exposure",
+            entries: vec![],
+            args: render_args(&["--exposure", "NaN"]),
+            code: 2,
+            expect: vec!["--exposure"],
+        },
+        Case {
+            name: "not a number",
+            entries: vec![],
+            args: render_args(&["--samples", "many"]),
+            code: 2,
+            expect: vec!["--samples"],
+        },
         Case {
             name: "one reference sample per pixel",
             entries: vec![],
-            args: ["reference", "scene.toml", "--out", "o", "--spp", "1"].iter().map(|s| s.to_string()).chain(TINY.iter().map(|s| s.to_string())).collect(),
+            args: ["reference", "scene.toml", "--out", "o", "--spp", "1"]
+                .iter()
+                .map(|s| s.to_string())
+                .chain(TINY.iter().map(|s| s.to_string()))
+                .collect(),
             code: 2,
             expect: vec!["--spp"],
         },
         Case {
             name: "absurd reference samples for the study",
             entries: vec![],
-            args: ["study", "scene.toml", "--out", "o", "--spp", "4000000000"].iter().map(|s| s.to_string()).chain(TINY.iter().map(|s| s.to_string())).collect(),
+            args: ["study", "scene.toml", "--out", "o", "--spp", "4000000000"]
+                .iter()
+                .map(|s| s.to_string())
+                .chain(TINY.iter().map(|s| s.to_string()))
+                .collect(),
             code: 2,
             expect: vec!["--spp"],
         },
         Case {
             name: "export with zero RSM size",
             entries: vec![],
-            args: ["export", "scene.toml", "--out", "o", "--rsm-size", "0"].iter().map(|s| s.to_string()).collect(),
+            args: ["export", "scene.toml", "--out", "o", "--rsm-size", "0"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
             code: 2,
             expect: vec!["rsm.size"],
         },
@@ -295,47 +645,159 @@ fn cases() -> Vec<Case> {
         Case {
             name: "output directory below a regular file",
             entries: vec![file("blocker", "x")],
-            args: ["render", "scene.toml", "--out", "blocker/o"].iter().map(|s| s.to_string()).chain(TINY.iter().map(|s| s.to_string())).collect(),
+            args: ["render", "scene.toml", "--out", "blocker/o"]
+                .iter()
+                .map(|s| s.to_string())
+                .chain(TINY.iter().map(|s| s.to_string()))
+                .collect(),
             code: 1,
             expect: vec!["cannot write", "blocker/o"],
         },
         Case {
             name: "output directory is a regular file",
             entries: vec![file("taken", "x")],
-            args: ["study", "scene.toml", "--out", "taken", "--spp", "2"].iter().map(|s| s.to_string()).chain(TINY.iter().map(|s| s.to_string())).collect(),
+            args: ["study", "scene.toml", "--out", "taken", "--spp", "2"]
+                .iter()
+                .map(|s| s.to_string())
+                .chain(TINY.iter().map(|s| s.to_string()))
+                .collect(),
             code: 1,
             expect: vec!["cannot write", "taken"],
         },
         Case {
             name: "export output below a regular file",
             entries: vec![file("blocker", "x")],
-            args: ["export", "scene.toml", "--out", "blocker/e"].iter().map(|s| s.to_string()).chain(TINY.iter().map(|s| s.to_string())).collect(),
+            args: ["export", "scene.toml", "--out", "blocker/e"]
+                .iter()
+                .map(|s| s.to_string())
+                .chain(TINY.iter().map(|s| s.to_string()))
+                .collect(),
             code: 1,
             expect: vec!["cannot write", "blocker/e"],
         },
         Case {
             name: "reference output below a regular file",
             entries: vec![file("blocker", "x")],
-            args: ["reference", "scene.toml", "--out", "blocker/r", "--spp", "2"].iter().map(|s| s.to_string()).chain(TINY.iter().map(|s| s.to_string())).collect(),
+            args: [
+                "reference",
+                "scene.toml",
+                "--out",
+                "blocker/r",
+                "--spp",
+                "2",
+            ]
+            .iter()
+            .map(|s| s.to_string())
+            .chain(TINY.iter().map(|s| s.to_string()))
+            .collect(),
             code: 1,
             expect: vec!["cannot write", "blocker/r"],
         },
     ];
     // ---- images given to `compare` ----
     v.extend([
-        compare_case("empty candidate", vec![file("a.exr", ""), file("b.exr", cornell_exr.clone())], &["a.exr", "b.exr"], &["a.exr"]),
-        compare_case("binary garbage EXR", vec![file("a.exr", garbage()), file("b.exr", cornell_exr.clone())], &["a.exr", "b.exr"], &["a.exr"]),
-        compare_case("truncated EXR", vec![file("a.exr", cornell_exr[..cornell_exr.len() / 2].to_vec()), file("b.exr", cornell_exr.clone())], &["a.exr", "b.exr"], &["a.exr"]),
-        compare_case("EXR with no RGB channels", vec![file("z.exr", depth_only_exr_bytes()), file("b.exr", cornell_exr.clone())], &["z.exr", "b.exr"], &["z.exr", "depth.Z"]),
-        compare_case("mismatched sizes", vec![file("a.exr", exr_bytes(8, 6)), file("b.exr", cornell_exr.clone())], &["a.exr", "b.exr"], &["8x6", "16x12"]),
-        compare_case("missing EXR layer", vec![file("a.exr", cornell_exr.clone()), file("b.exr", cornell_exr.clone())], &["a.exr", "b.exr", "--layer", "indirect"], &["indirect"]),
-        compare_case("truncated PNG", vec![file("a.png", png_bytes(16, 12)[..40].to_vec()), file("b.png", png_bytes(16, 12))], &["a.png", "b.png"], &["a.png"]),
-        compare_case("garbage PNG", vec![file("a.png", garbage()), file("b.png", png_bytes(16, 12))], &["a.png", "b.png"], &["a.png"]),
-        compare_case("PNG against EXR of another size", vec![file("a.png", png_bytes(4, 4)), file("b.exr", cornell_exr.clone())], &["a.png", "b.exr"], &["4x4", "16x12"]),
-        compare_case("missing reference", vec![file("a.exr", cornell_exr.clone())], &["a.exr", "nothere.exr"], &["nothere.exr"]),
-        compare_case("reference is a directory", vec![file("a.exr", cornell_exr.clone()), Entry::Dir("d.exr")], &["a.exr", "d.exr"], &["d.exr"]),
-        compare_case("unknown transfer", vec![file("a.png", png_bytes(16, 12)), file("b.png", png_bytes(16, 12))], &["a.png", "b.png", "--transfer", "gamma"], &["--transfer", "gamma"]),
-        compare_case("infinite exposure", vec![file("a.exr", cornell_exr.clone()), file("b.exr", cornell_exr.clone())], &["a.exr", "b.exr", "--exposure", "inf"], &["--exposure"]),
+        compare_case(
+            "empty candidate",
+            vec![file("a.exr", ""), file("b.exr", cornell_exr.clone())],
+            &["a.exr", "b.exr"],
+            &["a.exr"],
+        ),
+        compare_case(
+            "binary garbage EXR",
+            vec![file("a.exr", garbage()), file("b.exr", cornell_exr.clone())],
+            &["a.exr", "b.exr"],
+            &["a.exr"],
+        ),
+        compare_case(
+            "truncated EXR",
+            vec![
+                file("a.exr", cornell_exr[..cornell_exr.len() / 2].to_vec()),
+                file("b.exr", cornell_exr.clone()),
+            ],
+            &["a.exr", "b.exr"],
+            &["a.exr"],
+        ),
+        compare_case(
+            "EXR with no RGB channels",
+            vec![
+                file("z.exr", depth_only_exr_bytes()),
+                file("b.exr", cornell_exr.clone()),
+            ],
+            &["z.exr", "b.exr"],
+            &["z.exr", "depth.Z"],
+        ),
+        compare_case(
+            "mismatched sizes",
+            vec![
+                file("a.exr", exr_bytes(8, 6)),
+                file("b.exr", cornell_exr.clone()),
+            ],
+            &["a.exr", "b.exr"],
+            &["8x6", "16x12"],
+        ),
+        compare_case(
+            "missing EXR layer",
+            vec![
+                file("a.exr", cornell_exr.clone()),
+                file("b.exr", cornell_exr.clone()),
+            ],
+            &["a.exr", "b.exr", "--layer", "indirect"],
+            &["indirect"],
+        ),
+        compare_case(
+            "truncated PNG",
+            vec![
+                file("a.png", png_bytes(16, 12)[..40].to_vec()),
+                file("b.png", png_bytes(16, 12)),
+            ],
+            &["a.png", "b.png"],
+            &["a.png"],
+        ),
+        compare_case(
+            "garbage PNG",
+            vec![file("a.png", garbage()), file("b.png", png_bytes(16, 12))],
+            &["a.png", "b.png"],
+            &["a.png"],
+        ),
+        compare_case(
+            "PNG against EXR of another size",
+            vec![
+                file("a.png", png_bytes(4, 4)),
+                file("b.exr", cornell_exr.clone()),
+            ],
+            &["a.png", "b.exr"],
+            &["4x4", "16x12"],
+        ),
+        compare_case(
+            "missing reference",
+            vec![file("a.exr", cornell_exr.clone())],
+            &["a.exr", "nothere.exr"],
+            &["nothere.exr"],
+        ),
+        compare_case(
+            "reference is a directory",
+            vec![file("a.exr", cornell_exr.clone()), Entry::Dir("d.exr")],
+            &["a.exr", "d.exr"],
+            &["d.exr"],
+        ),
+        compare_case(
+            "unknown transfer",
+            vec![
+                file("a.png", png_bytes(16, 12)),
+                file("b.png", png_bytes(16, 12)),
+            ],
+            &["a.png", "b.png", "--transfer", "gamma"],
+            &["--transfer", "gamma"],
+        ),
+        compare_case(
+            "infinite exposure",
+            vec![
+                file("a.exr", cornell_exr.clone()),
+                file("b.exr", cornell_exr.clone()),
+            ],
+            &["a.exr", "b.exr", "--exposure", "inf"],
+            &["--exposure"],
+        ),
     ]);
     v
 }
@@ -374,7 +836,8 @@ fn bad_inputs_are_refused_cleanly_and_nothing_is_written() {
             }
         }
         if case.name == "mesh path is a directory" {
-            std::fs::write(root.join("scene.toml"), SCENE.replace("box.obj", "meshes")).expect("write");
+            std::fs::write(root.join("scene.toml"), SCENE.replace("box.obj", "meshes"))
+                .expect("write");
         }
         let before = listing(root);
         let out = Command::new(env!("CARGO_BIN_EXE_rsm"))
@@ -402,11 +865,23 @@ fn bad_inputs_are_refused_cleanly_and_nothing_is_written() {
             problems.push(format!("created {created:?}"));
         }
         if !problems.is_empty() {
-            failures.push(format!("{}: {}\n  args {:?}\n  stderr: {}", case.name, problems.join("; "), case.args, stderr.trim()));
+            failures.push(format!(
+                "{}: {}\n  args {:?}\n  stderr: {}",
+                case.name,
+                problems.join("; "),
+                case.args,
+                stderr.trim()
+            ));
         }
     }
     eprintln!("{} bad-input cases run", cases.len());
-    assert!(failures.is_empty(), "{} of {} cases failed:\n{}", failures.len(), cases.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} of {} cases failed:\n{}",
+        failures.len(),
+        cases.len(),
+        failures.join("\n")
+    );
 }
 
 /// Degenerate and zero-area triangles are skipped and counted, not fatal.
@@ -420,8 +895,17 @@ fn degenerate_triangles_are_skipped_and_counted() {
     std::fs::write(root.join("box.mtl"), MTL).expect("write");
     let mut args = render_args(&["--json"]);
     args.extend(["--threads".into(), "1".into()]);
-    let out = Command::new(env!("CARGO_BIN_EXE_rsm")).args(&args).current_dir(root).output().expect("run");
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(env!("CARGO_BIN_EXE_rsm"))
+        .args(&args)
+        .current_dir(root)
+        .output()
+        .expect("run");
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     assert_eq!(v["skipped_triangles"], 3);
     assert_eq!(v["parameters"]["triangles"], 4);

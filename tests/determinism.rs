@@ -73,7 +73,11 @@ fn run(args: &[&str], threads: &str) -> BTreeMap<String, u64> {
     std::fs::write(root.join("scene.toml"), SCENE).expect("write");
     let obj = include_str!("../scenes/cornell/cornell.obj").replace("cornell.mtl", "box.mtl");
     std::fs::write(root.join("box.obj"), obj).expect("write");
-    std::fs::write(root.join("box.mtl"), include_str!("../scenes/cornell/cornell.mtl")).expect("write");
+    std::fs::write(
+        root.join("box.mtl"),
+        include_str!("../scenes/cornell/cornell.mtl"),
+    )
+    .expect("write");
     let out = Command::new(env!("CARGO_BIN_EXE_rsm"))
         .args(args)
         .args(["scene.toml", "--out", "o", "--json", "--threads", threads])
@@ -110,14 +114,23 @@ fn check(args: &[&str]) {
             "rsm {args:?}: {differ:?} differ between 1 and {threads} threads"
         );
     }
-    eprintln!("rsm {args:?}: {} files identical with 1, 2, 8 threads and on a rerun", first.len());
+    eprintln!(
+        "rsm {args:?}: {} files identical with 1, 2, 8 threads and on a rerun",
+        first.len()
+    );
 }
 
 #[test]
 fn render_is_bit_identical_for_any_thread_count() {
     check(&["render"]);
     check(&["render", "--estimator", "paper"]);
-    check(&["render", "--estimator", "exhaustive-disc", "--min-distance", "0.01"]);
+    check(&[
+        "render",
+        "--estimator",
+        "exhaustive-disc",
+        "--min-distance",
+        "0.01",
+    ]);
     check(&["render", "--estimator", "exhaustive-map"]);
 }
 
@@ -134,6 +147,38 @@ fn reference_is_bit_identical_for_any_thread_count() {
 #[test]
 fn study_is_bit_identical_for_any_thread_count() {
     check(&["study", "--spp", "4"]);
+}
+
+/// `rsm sweep`: sweep.csv, cost.svg/.png and report.html hold wall-clock timings (seconds
+/// per stage, error against time), so only the plots of error against a parameter are
+/// compared (the numbers in them are the same as the CSV's non-timing columns).
+#[test]
+fn sweep_plots_are_bit_identical_for_any_thread_count() {
+    let args = [
+        "sweep",
+        "--vary",
+        "samples=4,8",
+        "--width",
+        "16",
+        "--height",
+        "12",
+        "--rsm-size",
+        "16",
+        "--spp",
+        "2",
+    ];
+    let keep = |h: BTreeMap<String, u64>| -> BTreeMap<String, u64> {
+        h.into_iter().filter(|(k, _)| k.contains("_vs_")).collect()
+    };
+    let first = keep(run(&args, "1"));
+    assert!(!first.is_empty(), "no plot written");
+    for threads in ["2", "8", "1"] {
+        assert_eq!(
+            first,
+            keep(run(&args, threads)),
+            "sweep plots differ with {threads} threads"
+        );
+    }
 }
 
 #[test]

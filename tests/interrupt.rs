@@ -20,7 +20,9 @@ fn files(dir: &Path) -> Vec<String> {
     let mut out = Vec::new();
     let mut stack = vec![dir.to_path_buf()];
     while let Some(d) = stack.pop() {
-        let Ok(entries) = std::fs::read_dir(&d) else { continue };
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
         for e in entries {
             let p = e.expect("entry").path();
             if p.is_dir() {
@@ -92,7 +94,9 @@ fn interrupt(args: &[&str], after: Duration) {
 #[test]
 fn sigint_stops_a_long_study_without_writing() {
     interrupt(
-        &["study", "--out", "o", "--width", "640", "--height", "480", "--spp", "256"],
+        &[
+            "study", "--out", "o", "--width", "640", "--height", "480", "--spp", "256",
+        ],
         Duration::from_millis(1500),
     );
 }
@@ -101,8 +105,17 @@ fn sigint_stops_a_long_study_without_writing() {
 fn sigint_stops_a_long_exhaustive_render_without_writing() {
     interrupt(
         &[
-            "render", "--out", "o", "--width", "640", "--height", "480", "--rsm-size", "512",
-            "--estimator", "exhaustive-map",
+            "render",
+            "--out",
+            "o",
+            "--width",
+            "640",
+            "--height",
+            "480",
+            "--rsm-size",
+            "512",
+            "--estimator",
+            "exhaustive-map",
         ],
         Duration::from_millis(1500),
     );
@@ -111,7 +124,17 @@ fn sigint_stops_a_long_exhaustive_render_without_writing() {
 #[test]
 fn sigint_stops_a_long_reference_without_writing() {
     interrupt(
-        &["reference", "--out", "o", "--width", "640", "--height", "480", "--spp", "1024"],
+        &[
+            "reference",
+            "--out",
+            "o",
+            "--width",
+            "640",
+            "--height",
+            "480",
+            "--spp",
+            "1024",
+        ],
         Duration::from_millis(1500),
     );
 }
@@ -120,8 +143,17 @@ fn sigint_stops_a_long_reference_without_writing() {
 fn sigint_stops_a_long_export_without_writing() {
     interrupt(
         &[
-            "export", "--out", "o", "--width", "1024", "--height", "768", "--rsm-size", "1024",
-            "--samples", "4000",
+            "export",
+            "--out",
+            "o",
+            "--width",
+            "1024",
+            "--height",
+            "768",
+            "--rsm-size",
+            "1024",
+            "--samples",
+            "4000",
         ],
         Duration::from_millis(1500),
     );
@@ -130,9 +162,7 @@ fn sigint_stops_a_long_export_without_writing() {
 /// Runs `rsm ARGS` under a 1 KiB file-size limit; returns (exit code, stderr, root).
 fn with_full_disk(args: &[&str]) -> (i32, String, tempfile::TempDir) {
     let dir = tempfile::tempdir().expect("tempdir");
-    let script = format!(
-        "trap '' XFSZ; ulimit -f 1 || exit 99; exec \"$0\" \"$@\""
-    );
+    let script = "trap '' XFSZ; ulimit -f 1 || exit 99; exec \"$0\" \"$@\"";
     let out = Command::new("sh")
         .arg("-c")
         .arg(script)
@@ -150,14 +180,31 @@ fn with_full_disk(args: &[&str]) -> (i32, String, tempfile::TempDir) {
 
 #[test]
 fn a_full_disk_is_reported_and_leaves_no_temporary_file() {
-    let tiny = ["--width", "32", "--height", "24", "--rsm-size", "32", "--samples", "4"];
-    for command in [&["render", "--out", "o"][..], &["export", "--out", "o"], &["study", "--out", "o", "--spp", "2"], &["reference", "--out", "o", "--spp", "2"]] {
+    let tiny = [
+        "--width",
+        "32",
+        "--height",
+        "24",
+        "--rsm-size",
+        "32",
+        "--samples",
+        "4",
+    ];
+    for command in [
+        &["render", "--out", "o"][..],
+        &["export", "--out", "o"],
+        &["study", "--out", "o", "--spp", "2"],
+        &["reference", "--out", "o", "--spp", "2"],
+    ] {
         let args: Vec<&str> = command.iter().chain(tiny.iter()).copied().collect();
         let (code, stderr, dir) = with_full_disk(&args);
         assert_ne!(code, 99, "ulimit -f is not available");
         assert_eq!(code, 1, "rsm {args:?}: {stderr}");
         assert!(stderr.contains("cannot write"), "{stderr}");
-        assert!(stderr.contains("o/"), "the message names the file: {stderr}");
+        assert!(
+            stderr.contains("o/"),
+            "the message names the file: {stderr}"
+        );
         assert!(!stderr.contains("panicked"), "{stderr}");
         let left = files(dir.path());
         assert!(
@@ -167,9 +214,17 @@ fn a_full_disk_is_reported_and_leaves_no_temporary_file() {
         // Whatever was written before the failure is complete (files are written
         // atomically): small enough to fit under the limit.
         for f in &left {
-            let len = std::fs::metadata(dir.path().join(f)).expect("metadata").len();
-            assert!(len <= 1024, "{f} is {len} bytes, over the limit: half-written?");
+            let len = std::fs::metadata(dir.path().join(f))
+                .expect("metadata")
+                .len();
+            assert!(
+                len <= 1024,
+                "{f} is {len} bytes, over the limit: half-written?"
+            );
         }
-        eprintln!("rsm {args:?} on a full disk: exit 1, {}; kept {left:?}", stderr.trim());
+        eprintln!(
+            "rsm {args:?} on a full disk: exit 1, {}; kept {left:?}",
+            stderr.trim()
+        );
     }
 }

@@ -77,7 +77,14 @@ fn camera() -> impl Strategy<Value = Camera> {
             let target = Vec3::splat(0.5);
             let eye = target + r * d;
             let up = if d.y.abs() > 0.9 { Vec3::Z } else { Vec3::Y };
-            Camera { eye, target, up, fov_y_degrees: fov, width, height }
+            Camera {
+                eye,
+                target,
+                up,
+                fov_y_degrees: fov,
+                width,
+                height,
+            }
         },
     )
 }
@@ -87,15 +94,20 @@ fn estimator() -> impl Strategy<Value = Estimator> {
 }
 
 fn gather_settings() -> impl Strategy<Value = GatherSettings> {
-    (1u32..48, 0.005f32..2.0, estimator(), any::<u64>(), prop::option::of(0.0005f32..0.2)).prop_map(
-        |(samples, r_max, estimator, seed, d)| GatherSettings {
+    (
+        1u32..48,
+        0.005f32..2.0,
+        estimator(),
+        any::<u64>(),
+        prop::option::of(0.0005f32..0.2),
+    )
+        .prop_map(|(samples, r_max, estimator, seed, d)| GatherSettings {
             samples,
             r_max,
             estimator,
             seed: seed >> 1,
             guard: d.map_or(SingularityGuard::None, SingularityGuard::MinDistance),
-        },
-    )
+        })
 }
 
 fn scene() -> impl Strategy<Value = Scene> {
@@ -108,16 +120,32 @@ fn scene() -> impl Strategy<Value = Scene> {
         gather_settings(),
     )
         .prop_map(|(extra, albedos, camera, lights, size, gather)| {
-            let (a, b, c, d) = (Vec3::ZERO, Vec3::new(0.0, 0.0, 1.0), Vec3::new(1.0, 0.0, 1.0), Vec3::X);
+            let (a, b, c, d) = (
+                Vec3::ZERO,
+                Vec3::new(0.0, 0.0, 1.0),
+                Vec3::new(1.0, 0.0, 1.0),
+                Vec3::X,
+            );
             let mut triangles = vec![
-                Triangle { positions: [a, b, c], normals: [Vec3::Y; 3], material: 0 },
-                Triangle { positions: [a, c, d], normals: [Vec3::Y; 3], material: 0 },
+                Triangle {
+                    positions: [a, b, c],
+                    normals: [Vec3::Y; 3],
+                    material: 0,
+                },
+                Triangle {
+                    positions: [a, c, d],
+                    normals: [Vec3::Y; 3],
+                    material: 0,
+                },
             ];
             triangles.extend(extra);
             let materials = albedos
                 .into_iter()
                 .enumerate()
-                .map(|(k, (r, g, b))| Material { name: format!("m{k}"), albedo: Vec3::new(r, g, b) })
+                .map(|(k, (r, g, b))| Material {
+                    name: format!("m{k}"),
+                    albedo: Vec3::new(r, g, b),
+                })
                 .collect();
             let mut settings = Settings::default();
             settings.rsm.size = size;
@@ -157,7 +185,11 @@ fn closed_form(rsm: &Rsm, x: Vec3, n: Vec3, rho: Vec3, guard: SingularityGuard) 
         if rsm.triangle[k] == NO_TRIANGLE {
             continue;
         }
-        let (x_p, n_p, phi) = (rsm.position[k].as_dvec3(), rsm.normal[k].as_dvec3(), rsm.flux[k].as_dvec3());
+        let (x_p, n_p, phi) = (
+            rsm.position[k].as_dvec3(),
+            rsm.normal[k].as_dvec3(),
+            rsm.flux[k].as_dvec3(),
+        );
         let d = x - x_p;
         let d2 = d.length_squared();
         if d2 <= 1e-12 {
@@ -173,7 +205,7 @@ fn closed_form(rsm: &Rsm, x: Vec3, n: Vec3, rho: Vec3, guard: SingularityGuard) 
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(48))]
+    #![proptest_config(ProptestConfig::with_cases(1024))]
 
     /// Every output pixel of a render is finite and non-negative, for every estimator.
     #[test]
@@ -255,7 +287,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(24))]
+    #![proptest_config(ProptestConfig::with_cases(256))]
 
     /// The ground truth T and U are finite and non-negative.
     #[test]

@@ -11,9 +11,11 @@ use rsm_reference::scene::mesh;
 fuzz_target!(|data: &[u8]| {
     let mut parts = data.splitn(2, |&b| b == 0);
     let obj = String::from_utf8_lossy(parts.next().unwrap_or_default()).into_owned();
-    let mtl = parts.next().map(|b| String::from_utf8_lossy(b).into_owned());
+    let mtl = parts
+        .next()
+        .map(|b| String::from_utf8_lossy(b).into_owned());
     let read_mtl = |lib: &str| match &mtl {
-        Some(text) => Ok((format!("{lib}"), text.clone())),
+        Some(text) => Ok((lib.to_owned(), text.clone())),
         None => Err(rsm_reference::error::Error::read(
             lib,
             std::io::Error::new(std::io::ErrorKind::NotFound, "no MTL in this input"),

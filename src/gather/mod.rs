@@ -247,6 +247,10 @@ impl<'a> Gatherer<'a> {
                     if gbuffer.triangle[k] == NO_TRIANGLE {
                         continue;
                     }
+                    // A row of exhaustive gathers over a large map takes seconds: look at
+                    // the cancellation flag (one relaxed load) every pixel, so that Ctrl-C
+                    // stops within a fraction of a second.
+                    progress.check()?;
                     let e = self.irradiance(gbuffer.position[k], gbuffer.normal[k]);
                     *out = gbuffer.albedo[k] * e * (1.0 / PI);
                 }

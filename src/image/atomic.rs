@@ -107,7 +107,10 @@ pub fn check_dir(dir: &Path) -> Result<()> {
                 } else {
                     format!("{} is not a directory", d.display())
                 };
-                return Err(Error::write(dir, io::Error::new(io::ErrorKind::NotADirectory, what)));
+                return Err(Error::write(
+                    dir,
+                    io::Error::new(io::ErrorKind::NotADirectory, what),
+                ));
             }
             Err(_) => current = d.parent(),
         }

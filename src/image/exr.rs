@@ -386,6 +386,12 @@ fn qualified(layer: &str, suffix: &str) -> String {
     }
 }
 
+/// The largest image side [`read_channels`] accepts, in pixels.
+pub const MAX_READ_SIDE: u32 = 65536;
+/// The most channel values (pixels times channels) [`read_channels`] decodes: 2^30 (4 GiB
+/// as f32).
+pub const MAX_READ_VALUES: u128 = 1 << 30;
+
 /// Reads every channel of the EXR file at `path` (see the [module documentation](self)).
 ///
 /// # Errors
@@ -393,13 +399,36 @@ fn qualified(layer: &str, suffix: &str) -> String {
 /// - [`Error::Read`] naming `path` when the file cannot be opened.
 /// - [`Error::Image`] naming `path` when it is not an EXR file, is truncated or corrupt,
 ///   holds deep data, sub-sampled channels or parts of different sizes, or two parts give
-///   the same channel name.
+///   the same channel name, or when its header declares a side above [`MAX_READ_SIDE`] or
+///   more than [`MAX_READ_VALUES`] values (refused before anything is allocated).
 pub fn read_channels(path: &Path) -> Result<ChannelSet> {
     let file = std::fs::File::open(path).map_err(|e| Error::read(path, e))?;
     let bad = |message: String| Error::Image {
         path: path.to_path_buf(),
         message,
     };
+    // Refuse absurd sizes from the header before the decoder allocates for them.
+    if let Ok(Ok(meta)) = std::panic::catch_unwind(|| {
+        ::exr::meta::MetaData::read_from_buffered(BufReader::new(&file), false)
+    }) {
+        let mut values = 0u128;
+        for h in &meta.headers {
+            let (w, hgt) = (h.layer_size.width() as u128, h.layer_size.height() as u128);
+            if w > u128::from(MAX_READ_SIDE) || hgt > u128::from(MAX_READ_SIDE) {
+                return Err(bad(format!(
+                    "the header declares a {w}x{hgt} image; sides above {MAX_READ_SIDE} are refused"
+                )));
+            }
+            values += w * hgt * h.channels.list.len() as u128;
+        }
+        if values > MAX_READ_VALUES {
+            return Err(bad(format!(
+                "the header declares {values} channel values ({:.1} GiB as f32); at most {MAX_READ_VALUES} are read",
+                values as f64 * 4.0 / (1u64 << 30) as f64
+            )));
+        }
+    }
+    let file = std::fs::File::open(path).map_err(|e| Error::read(path, e))?;
     let mut reader = BufReader::new(file);
     // A decoder bug must not take the program down: report it as a corrupt file.
     let decoded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {

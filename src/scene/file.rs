@@ -431,7 +431,10 @@ fn check_lights_off_surfaces(
     lights: &[Light],
     triangles: &[crate::scene::Triangle],
 ) -> std::result::Result<(), String> {
-    let (mut lo, mut hi) = (glam::DVec3::splat(f64::INFINITY), glam::DVec3::splat(f64::NEG_INFINITY));
+    let (mut lo, mut hi) = (
+        glam::DVec3::splat(f64::INFINITY),
+        glam::DVec3::splat(f64::NEG_INFINITY),
+    );
     for t in triangles {
         for p in t.positions {
             lo = lo.min(p.as_dvec3());
@@ -577,7 +580,9 @@ mod tests {
         assert_eq!(point_triangle_distance(DVec3::new(0.25, 0.25, 2.0), t), 2.0);
         assert_eq!(point_triangle_distance(DVec3::new(-3.0, -4.0, 0.0), t), 5.0);
         assert_eq!(point_triangle_distance(DVec3::new(0.5, -1.0, 0.0), t), 1.0);
-        assert!((point_triangle_distance(DVec3::new(1.0, 1.0, 0.0), t) - 0.5f64.sqrt()).abs() < 1e-15);
+        assert!(
+            (point_triangle_distance(DVec3::new(1.0, 1.0, 0.0), t) - 0.5f64.sqrt()).abs() < 1e-15
+        );
     }
 
     #[test]

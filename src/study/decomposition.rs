@@ -49,6 +49,9 @@ pub struct StudySettings {
     pub relative_eps: f64,
     /// Whether to show progress bars on stderr. Default false.
     pub show_progress: bool,
+    /// Exposure in stops of the previews and of FLIP's tone mapping; `None` (the default)
+    /// maps the mean luminance of `T` over the covered pixels to 0.18.
+    pub exposure: Option<f32>,
 }
 
 impl Default for StudySettings {
@@ -58,6 +61,7 @@ impl Default for StudySettings {
             seed: 1,
             relative_eps: metrics::DEFAULT_RELATIVE_EPS,
             show_progress: false,
+            exposure: None,
         }
     }
 }
@@ -159,7 +163,13 @@ pub fn render_study(
         show,
         progress,
     )?;
-    Ok(StudyImages::assemble(&refs, &rsm, dr, sampled, interpolated))
+    Ok(StudyImages::assemble(
+        &refs,
+        &rsm,
+        dr,
+        sampled,
+        interpolated,
+    ))
 }
 
 /// The ground truth of a study: everything that depends on the scene, its camera, its
@@ -211,7 +221,16 @@ pub fn references(
         let seed = settings.seed.wrapping_add(index as u64 * 0x9E37_79B9);
         let clock = Instant::now();
         let u = stage(progress, "U", rows, show, |p| {
-            trace::unoccluded_one_bounce_camera_side(scene, &bvh, g, light, settings.spp, seed, guard, p)
+            trace::unoccluded_one_bounce_camera_side(
+                scene,
+                &bvh,
+                g,
+                light,
+                settings.spp,
+                seed,
+                guard,
+                p,
+            )
         })?;
         refs.seconds[1] += clock.elapsed().as_secs_f64();
         let clock = Instant::now();
@@ -508,7 +527,9 @@ impl StudyImages {
         let mask = self.mask();
         let m = Some(mask.as_slice());
         let covered = mask.iter().filter(|&&b| b).count();
-        let exposure = flip::auto_exposure(&self.t.mean, m);
+        let exposure = settings
+            .exposure
+            .unwrap_or_else(|| flip::auto_exposure(&self.t.mean, m));
         let mut means = Vec::new();
         for (name, img) in self.quantities() {
             means.push((name.to_string(), metrics::mean(img, m)?));

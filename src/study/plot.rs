@@ -171,7 +171,13 @@ impl Axis {
             lo -= pad;
             hi += pad;
         }
-        Axis { log, lo, hi, p0, p1 }
+        Axis {
+            log,
+            lo,
+            hi,
+            p0,
+            p1,
+        }
     }
 
     fn accepts(&self, v: f64) -> bool {
@@ -261,7 +267,10 @@ impl Plot {
         let x1 = w - RIGHT;
         let y0 = TOP;
         let y1 = f64::from(PLOT_HEIGHT) - AXIS_BOTTOM;
-        let xs = self.series.iter().flat_map(|s| s.points.iter().map(|p| p.0));
+        let xs = self
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p.0));
         let ys = self
             .series
             .iter()
@@ -523,10 +532,7 @@ impl Plot {
         use image::ImageEncoder as _;
         image::codecs::png::PngEncoder::new(&mut out)
             .write_image(&rgb, w, h, image::ExtendedColorType::Rgb8)
-            .map_err(|e| Error::Image {
-                path: "plot.png".into(),
-                message: e.to_string(),
-            })?;
+            .map_err(|e| Error::write("plot.png", std::io::Error::other(e.to_string())))?;
         Ok(out)
     }
 }

@@ -1,5 +1,6 @@
 //! The study's files: the multi-layer EXR, the PNG previews and error maps,
-//! `metrics.json`, and a self-contained HTML report (images inline, no network).
+//! `metrics.json`, and a self-contained HTML report (images inline, no network); and a
+//! sweep's files ([`write_sweep`]): `sweep.csv`, the plots, and its report.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -10,6 +11,7 @@ use serde_json::json;
 use crate::error::{Error, Result};
 use crate::image::{Image, atomic, exr, png};
 use crate::study::decomposition::{StudyImages, StudyMetrics, StudySettings};
+use crate::study::sweep::{self, SweepResult};
 
 /// The paths [`write_study`] wrote.
 #[derive(Clone, Debug, Default)]
@@ -49,10 +51,7 @@ fn png_bytes(rgb: &[u8], width: u32, height: u32, path: &Path) -> Result<Vec<u8>
     let mut out = Vec::new();
     image::codecs::png::PngEncoder::new(&mut out)
         .write_image(rgb, width, height, image::ExtendedColorType::Rgb8)
-        .map_err(|e| Error::Image {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
+        .map_err(|e| Error::write(path, std::io::Error::other(e.to_string())))?;
     Ok(out)
 }
 
@@ -80,7 +79,6 @@ pub fn write_study(
 ) -> Result<StudyFiles> {
     atomic::ensure_dir(dir)?;
     let (w, h) = (images.s.width, images.s.height);
-    let mask = images.mask();
     let t_se = images.t.standard_error();
     let u_se = images.u.standard_error();
     let differences: Vec<(&str, &str, Image)> = images
@@ -128,41 +126,15 @@ pub fn write_study(
     exr::write_layers(&exr_path, w, h, &layers)?;
 
     // Previews with one exposure, so that the images compare by eye.
+    let figures = figures(images, metrics)?;
     let mut pngs = Vec::new();
-    let mut inline: Vec<(String, String, String)> = Vec::new(); // (title, caption, base64)
-    let exposure = metrics.exposure;
-    let mut previews: Vec<(&str, &Image)> = vec![("direct", &images.direct)];
-    previews.extend(quantities.iter().map(|(n, i)| (*n, *i)));
-    for (name, img) in previews {
-        let path = dir.join(format!("{name}.png"));
-        let bytes = png_bytes(&png::to_srgb8(img, exposure), w, h, &path)?;
-        write_bytes(&path, &bytes)?;
-        inline.push((
-            name.to_string(),
-            format!("exposure {exposure:+.2} stops"),
-            b64(&bytes),
-        ));
+    for f in figures.previews.iter().chain(&figures.errors) {
+        let path = dir.join(&f.file);
+        write_bytes(&path, &f.png)?;
         pngs.push(path);
     }
-    let signed: Vec<Vec<f32>> = differences
-        .iter()
-        .map(|(_, _, d)| {
-            d.pixels
-                .iter()
-                .zip(&mask)
-                .map(|(p, &m)| if m { (p.x + p.y + p.z) / 3.0 } else { 0.0 })
-                .collect()
-        })
-        .collect();
-    let scale = percentile_99(&signed[signed.len() - 1..], &mask);
-    let mut error_inline = Vec::new();
-    for ((name, expr, _), values) in differences.iter().zip(&signed) {
-        let path = dir.join(format!("error_{name}.png"));
-        let bytes = png_bytes(&error_rgb(values, scale), w, h, &path)?;
-        write_bytes(&path, &bytes)?;
-        error_inline.push((format!("{name}: {expr}"), b64(&bytes)));
-        pngs.push(path);
-    }
+    let scale = figures.scale;
+    let floors = sweep::noise_floors(images, metrics.relative_eps);
 
     let metrics_path = dir.join("metrics.json");
     let doc = json!({
@@ -179,21 +151,12 @@ pub fn write_study(
         "metrics": metrics,
         "error_map_scale": scale,
     });
-    let text = serde_json::to_string_pretty(&doc).map_err(|e| Error::Image {
-        path: metrics_path.clone(),
-        message: e.to_string(),
-    })?;
+    let text = serde_json::to_string_pretty(&doc)
+        .map_err(|e| Error::write(&metrics_path, std::io::Error::other(e.to_string())))?;
     write_bytes(&metrics_path, text.as_bytes())?;
 
     let report_path = dir.join("report.html");
-    let html = report_html(
-        scene_name,
-        parameters,
-        metrics,
-        &inline,
-        &error_inline,
-        scale,
-    );
+    let html = report_html(scene_name, parameters, metrics, &figures, &floors);
     write_bytes(&report_path, html.as_bytes())?;
     Ok(StudyFiles {
         exr: exr_path,
@@ -201,6 +164,417 @@ pub fn write_study(
         report: report_path,
         pngs,
     })
+}
+
+/// One inline image of a report.
+pub struct Figure {
+    /// Its title (`S`, `sampling: S - Dr`, ...).
+    pub title: String,
+    /// Its caption.
+    pub caption: String,
+    /// The file name it is written under by [`write_study`].
+    pub file: String,
+    /// The PNG file's bytes.
+    pub png: Vec<u8>,
+}
+
+/// A study's images as PNGs: the previews (one shared exposure, [`StudyMetrics::exposure`])
+/// in the order direct, `S`, `I`, `T`, then `Dr`, `D`, `U`, the ray-traced direct light;
+/// and the error maps of every term (one shared scale).
+pub struct Figures {
+    /// The previews.
+    pub previews: Vec<Figure>,
+    /// The error maps, in the order of [`StudyImages::terms`].
+    pub errors: Vec<Figure>,
+    /// The error maps' saturation, W/m^2/sr: the 99th percentile of `|I - T|`'s channel
+    /// mean over the covered pixels.
+    pub scale: f32,
+    /// A colour bar of the error maps' scale, from `-scale` (left) to `+scale`.
+    pub colour_bar: Vec<u8>,
+}
+
+/// Encodes a study's previews and error maps (see [`Figures`]).
+pub fn figures(images: &StudyImages, metrics: &StudyMetrics) -> Result<Figures> {
+    let (w, h) = (images.s.width, images.s.height);
+    let mask = images.mask();
+    let exposure = metrics.exposure;
+    let previews_list: [(&str, &str, &Image); 8] = [
+        ("direct", "shadow-mapped direct light", &images.direct),
+        ("S", "sampled RSM", &images.s),
+        ("I", "interpolated RSM", &images.i),
+        ("T", "true one-bounce (path traced)", &images.t.mean),
+        ("Dr", "exhaustive RSM over the disc", &images.dr),
+        ("D", "exhaustive RSM over the map", &images.d),
+        ("U", "unoccluded one-bounce", &images.u.mean),
+        (
+            "direct_traced",
+            "ray-traced direct light",
+            &images.direct_traced,
+        ),
+    ];
+    let mut previews = Vec::new();
+    for (name, what, img) in previews_list {
+        let file = format!("{name}.png");
+        let png = png_bytes(&png::to_srgb8(img, exposure), w, h, Path::new(&file))?;
+        previews.push(Figure {
+            title: name.to_string(),
+            caption: format!("{what}; exposure {exposure:+.2} stops"),
+            file,
+            png,
+        });
+    }
+    let signed: Vec<(&str, &str, Vec<f32>)> = images
+        .terms()
+        .iter()
+        .map(|(name, expr, a, b)| {
+            let d = StudyImages::difference(a, b);
+            let v = d
+                .pixels
+                .iter()
+                .zip(&mask)
+                .map(|(p, &m)| if m { (p.x + p.y + p.z) / 3.0 } else { 0.0 })
+                .collect();
+            (*name, *expr, v)
+        })
+        .collect();
+    let total: Vec<Vec<f32>> = signed.last().map(|s| s.2.clone()).into_iter().collect();
+    let scale = percentile_99(&total, &mask);
+    let mut errors = Vec::new();
+    for (name, expr, values) in &signed {
+        let file = format!("error_{name}.png");
+        let png = png_bytes(&error_rgb(values, scale), w, h, Path::new(&file))?;
+        errors.push(Figure {
+            title: format!("{name}: {expr}"),
+            caption: format!("signed error, saturating at +-{scale:.3e}"),
+            file,
+            png,
+        });
+    }
+    let (bar_w, bar_h) = (256u32, 12u32);
+    let row: Vec<f32> = (0..bar_w)
+        .map(|i| scale * (2.0 * (i as f32 + 0.5) / bar_w as f32 - 1.0))
+        .collect();
+    let mut bar = Vec::new();
+    for _ in 0..bar_h {
+        bar.extend(error_rgb(&row, scale));
+    }
+    let colour_bar = png_bytes(&bar, bar_w, bar_h, Path::new("colour_bar.png"))?;
+    Ok(Figures {
+        previews,
+        errors,
+        scale,
+        colour_bar,
+    })
+}
+
+/// The reports' style sheet.
+const STYLE: &str = "body{font-family:sans-serif;margin:2em;max-width:1500px}\
+table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #999;padding:3px 8px;text-align:right}\
+th{background:#eee}td:first-child{text-align:left}.grid{display:flex;flex-wrap:wrap;gap:6px}\
+figure{margin:0}figure img{width:300px;image-rendering:pixelated;display:block}\
+figcaption{font-size:80%;max-width:300px}.plot svg{max-width:100%;height:auto}\
+img.bar{width:256px;height:12px;vertical-align:middle}code{background:#f4f4f4}";
+
+/// An `<img>` with a PNG data URI.
+fn img_tag(alt: &str, png: &[u8], class: &str) -> String {
+    format!(
+        "<img class=\"{class}\" alt=\"{}\" src=\"data:image/png;base64,{}\">",
+        escape(alt),
+        b64(png)
+    )
+}
+
+/// The images section: previews side by side, then the error maps with their colour bar.
+fn images_html(f: &Figures, exposure: f32) -> String {
+    let mut h = String::new();
+    let _ = write!(
+        h,
+        "<h2>Images</h2><p>Outgoing radiance, tone mapped with one shared exposure \
+         ({exposure:+.2} stops, chosen from T), clamped and sRGB-encoded, so that the images \
+         compare by eye.</p><div class=\"grid\">"
+    );
+    for p in &f.previews {
+        let _ = write!(
+            h,
+            "<figure>{}<figcaption><b>{}</b>: {}</figcaption></figure>",
+            img_tag(&p.title, &p.png, "preview"),
+            escape(&p.title),
+            escape(&p.caption)
+        );
+    }
+    let _ = write!(
+        h,
+        "</div><h2>Error maps</h2><p>Signed channel mean of each term over the covered pixels; \
+         blue negative, white zero, red positive, one shared scale saturating at \
+         &plusmn;{s:.3e} W/(m<sup>2</sup> sr) (the 99th percentile of |I - T|).</p>\
+         <p>-{s:.3e} {} +{s:.3e}</p><div class=\"grid\">",
+        img_tag("colour bar", &f.colour_bar, "bar"),
+        s = f.scale
+    );
+    for e in &f.errors {
+        let _ = write!(
+            h,
+            "<figure>{}<figcaption><b>{}</b></figcaption></figure>",
+            img_tag(&e.title, &e.png, "error"),
+            escape(&e.title)
+        );
+    }
+    h.push_str("</div>");
+    h
+}
+
+/// The metrics table of a study's terms, with the references' noise floors.
+fn terms_table_html(m: &StudyMetrics, floors: &[(f64, f64)]) -> String {
+    let mut h = String::new();
+    let _ = write!(
+        h,
+        "<table><tr><th>term</th><th>expression</th><th>mean (channel avg)</th>\
+         <th>share of mean(T)</th><th>noise floor of the mean</th><th>mean abs</th><th>RMSE</th>\
+         <th>relative MSE (eps {:.0e})</th><th>relative MSE noise floor</th><th>FLIP</th></tr>",
+        m.relative_eps
+    );
+    for (k, t) in m.terms.iter().enumerate() {
+        let mean = (t.mean[0] + t.mean[1] + t.mean[2]) / 3.0;
+        let floor = floors.get(k).map(|f| f.0).unwrap_or(0.0);
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>\
+             <td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            escape(&t.name),
+            escape(&t.expression),
+            fmt_value(mean),
+            fmt_share(t.share_of_t),
+            fmt_value(t.noise_floor),
+            fmt_value(t.mean_abs),
+            fmt_value(t.rmse),
+            fmt_value(t.relative_mse),
+            fmt_value(floor),
+            fmt_flip(t.flip)
+        );
+    }
+    h.push_str("</table>");
+    h
+}
+
+/// How the reports write a metric's value (`1.2345e-3`).
+pub fn fmt_value(v: f64) -> String {
+    format!("{v:.4e}")
+}
+
+/// How the reports write a share of mean(T) (`+12.34%`).
+pub fn fmt_share(v: f64) -> String {
+    format!("{:+.2}%", 100.0 * v)
+}
+
+/// How the reports write a FLIP value (`0.1234`).
+pub fn fmt_flip(v: f64) -> String {
+    format!("{v:.4}")
+}
+
+fn head_html(title: &str) -> String {
+    format!(
+        "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>{}</title>\
+         <style>{STYLE}</style></head><body>",
+        escape(title)
+    )
+}
+
+fn noise_html(m: &StudyMetrics) -> String {
+    format!(
+        "<p><b>Noise floor.</b> T and U are Monte Carlo estimates: the standard error of \
+         mean(T) is {:.3e} and of mean(U) {:.3e} W/(m<sup>2</sup> sr). A term's mean within \
+         about twice its noise floor is not distinguishable from zero, and a relative MSE near \
+         its noise floor is the references' noise, not the RSM's error. Interpolation \
+         recomputed {:.2}% of the covered pixels.</p>",
+        m.t_standard_error,
+        m.u_standard_error,
+        100.0 * m.recomputed_fraction
+    )
+}
+
+fn report_html(
+    scene: &str,
+    parameters: &serde_json::Value,
+    m: &StudyMetrics,
+    figures: &Figures,
+    floors: &[(f64, f64)],
+) -> String {
+    let mut h = head_html(&format!("RSM error study: {scene}"));
+    let _ = write!(
+        h,
+        "<h1>RSM error study</h1><p>Scene: <code>{}</code></p>",
+        escape(scene)
+    );
+    h.push_str(&intro_html(m.covered_pixels));
+    h.push_str(&images_html(figures, m.exposure));
+    h.push_str("<h2>Error terms</h2>");
+    h.push_str(&terms_table_html(m, floors));
+    h.push_str(&noise_html(m));
+    h.push_str("<h2>Means</h2><table><tr><th>quantity</th><th>mean R, G, B</th></tr>");
+    for (name, v) in &m.means {
+        let _ = write!(h, "<tr><td>{}</td><td>{}</td></tr>", escape(name), fmt3(*v));
+    }
+    h.push_str("</table>");
+    h.push_str(&parameters_html(parameters));
+    h.push_str("</body></html>\n");
+    h
+}
+
+fn intro_html(covered: usize) -> String {
+    format!(
+        "<p>Every image is outgoing radiance, W/(m<sup>2</sup> sr); the RSM quantities, T and U \
+         are one-bounce indirect light, and every number is over the {covered} pixels that see \
+         a surface. The split: <code>I - T = (I - S) + (S - Dr) + (Dr - D) + (D - U) + (U - T)</code> \
+         (interpolation, sampling, truncation, discretization, visibility).</p>"
+    )
+}
+
+fn parameters_html(parameters: &serde_json::Value) -> String {
+    format!(
+        "<h2>Parameters</h2><pre>{}</pre>",
+        escape(&serde_json::to_string_pretty(parameters).unwrap_or_default())
+    )
+}
+
+/// The paths [`write_sweep`] wrote.
+#[derive(Clone, Debug, Default)]
+pub struct SweepFiles {
+    /// `sweep.csv`.
+    pub csv: PathBuf,
+    /// `report.html`.
+    pub report: PathBuf,
+    /// Every plot, SVG and PNG (`NAME.svg`, `NAME.png`).
+    pub plots: Vec<PathBuf>,
+}
+
+/// Writes a sweep into `dir`: `sweep.csv`, each plot of [`sweep::plots`] as `NAME.svg` and
+/// `NAME.png`, and a self-contained `report.html` (the scene, the parameters, the last
+/// point's images side by side with one exposure, its metrics table, a table of every
+/// point, the plots inline as SVG, and the references' noise floor).
+pub fn write_sweep(
+    result: &SweepResult,
+    scene_name: &str,
+    parameters: &serde_json::Value,
+    dir: &Path,
+) -> Result<SweepFiles> {
+    atomic::ensure_dir(dir)?;
+    let csv = dir.join("sweep.csv");
+    write_bytes(&csv, sweep::csv_text(&result.rows).as_bytes())?;
+    let plots = sweep::plots(&result.rows, &result.varies);
+    let mut files = Vec::new();
+    for p in &plots {
+        let svg = dir.join(format!("{}.svg", p.name));
+        write_bytes(&svg, p.plot.to_svg().as_bytes())?;
+        let png = dir.join(format!("{}.png", p.name));
+        write_bytes(&png, &p.plot.to_png()?)?;
+        files.push(svg);
+        files.push(png);
+    }
+    let figures = figures(&result.last_images, &result.last_metrics)?;
+    let floors = sweep::noise_floors(&result.last_images, result.last_metrics.relative_eps);
+    let html = sweep_html(result, scene_name, parameters, &figures, &floors, &plots);
+    let report = dir.join("report.html");
+    write_bytes(&report, html.as_bytes())?;
+    Ok(SweepFiles {
+        csv,
+        report,
+        plots: files,
+    })
+}
+
+fn sweep_html(
+    r: &SweepResult,
+    scene: &str,
+    parameters: &serde_json::Value,
+    figures: &Figures,
+    floors: &[(f64, f64)],
+    plots: &[sweep::NamedPlot],
+) -> String {
+    let m = &r.last_metrics;
+    let mut h = head_html(&format!("RSM parameter sweep: {scene}"));
+    let _ = write!(
+        h,
+        "<h1>RSM parameter sweep</h1><p>Scene: <code>{}</code>. {} points; the references T \
+         and U were computed once and reused at every point.</p><ul>",
+        escape(scene),
+        r.rows.len()
+    );
+    for v in &r.varies {
+        let values: Vec<String> = v.values.iter().map(|x| x.to_string()).collect();
+        let _ = write!(
+            h,
+            "<li><code>{}</code> = {}</li>",
+            escape(v.parameter.name()),
+            escape(&values.join(", "))
+        );
+    }
+    h.push_str("</ul>");
+    h.push_str(&intro_html(m.covered_pixels));
+    h.push_str(
+        "<h2>Plots</h2><p>Relative MSE of each term against each swept parameter \
+        (log-log; points averaged over the swept seeds; the legend gives the least-squares \
+        slope in log-log, -1 being Monte Carlo's rate), and against time. The dashed line is \
+        the references' noise floor where the term involves T or U.</p>",
+    );
+    for p in plots {
+        let _ = write!(
+            h,
+            "<div class=\"plot\" id=\"plot-{}\">{}</div>",
+            escape(&p.name),
+            p.plot.to_svg()
+        );
+    }
+    let last: Vec<String> = r
+        .last
+        .values
+        .iter()
+        .map(|(p, v)| format!("{}={v}", p.name()))
+        .collect();
+    let _ = write!(
+        h,
+        "<h2>The last point</h2><p>Images and metrics of the last point computed: <code>{}</code>.</p>",
+        escape(&last.join(" "))
+    );
+    h.push_str(&images_html(figures, m.exposure));
+    h.push_str("<h2>Error terms of the last point</h2>");
+    h.push_str(&terms_table_html(m, floors));
+    h.push_str(&noise_html(m));
+    h.push_str(
+        "<h2>Every point</h2><p>Relative MSE of each term, and seconds per stage \
+        (the full metrics are in <code>sweep.csv</code>).</p><table><tr><th>#</th>",
+    );
+    for v in &r.varies {
+        let _ = write!(h, "<th>{}</th>", escape(v.parameter.name()));
+    }
+    if let Some(first) = r.rows.first() {
+        for t in &first.terms {
+            let _ = write!(h, "<th>{}</th>", escape(&t.metrics.expression));
+        }
+    }
+    h.push_str("<th>RSM s</th><th>S s</th><th>I s</th></tr>");
+    for row in &r.rows {
+        let _ = write!(h, "<tr><td>{}</td>", row.index);
+        for v in &r.varies {
+            let value = row
+                .value(v.parameter)
+                .map(|x| x.to_string())
+                .unwrap_or_default();
+            let _ = write!(h, "<td>{}</td>", escape(&value));
+        }
+        for t in &row.terms {
+            let _ = write!(h, "<td>{}</td>", fmt_value(t.metrics.relative_mse));
+        }
+        let s = &row.seconds;
+        let _ = write!(
+            h,
+            "<td>{:.3}</td><td>{:.3}</td><td>{:.3}</td></tr>",
+            s.rsm, s.s, s.i
+        );
+    }
+    h.push_str("</table>");
+    h.push_str(&parameters_html(parameters));
+    h.push_str("</body></html>\n");
+    h
 }
 
 fn b64(bytes: &[u8]) -> String {
@@ -215,99 +589,4 @@ fn escape(s: &str) -> String {
 
 fn fmt3(v: [f64; 3]) -> String {
     format!("{:.4e}, {:.4e}, {:.4e}", v[0], v[1], v[2])
-}
-
-fn report_html(
-    scene: &str,
-    parameters: &serde_json::Value,
-    m: &StudyMetrics,
-    previews: &[(String, String, String)],
-    errors: &[(String, String)],
-    scale: f32,
-) -> String {
-    let mut h = String::new();
-    let _ = write!(
-        h,
-        "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>RSM error study: {}</title>\
-         <style>body{{font-family:sans-serif;margin:2em;max-width:1400px}}\
-         table{{border-collapse:collapse}}td,th{{border:1px solid #999;padding:3px 8px;text-align:right}}\
-         th{{background:#eee}}figure{{display:inline-block;margin:4px}}img{{width:320px;image-rendering:pixelated}}\
-         figcaption{{font-size:80%}}</style></head><body>",
-        escape(scene)
-    );
-    let _ = write!(
-        h,
-        "<h1>RSM error study</h1><p>Scene: <code>{}</code></p>",
-        escape(scene)
-    );
-    let _ = write!(
-        h,
-        "<p>Every image is one-bounce indirect outgoing radiance, W/(m<sup>2</sup> sr), over the \
-         {} pixels that see a surface. The split: <code>I - T = (I - S) + (S - Dr) + (Dr - D) + (D - U) + (U - T)</code> \
-         (interpolation, sampling, truncation, discretization, visibility).</p>",
-        m.covered_pixels
-    );
-    h.push_str("<h2>Images</h2><div>");
-    for (title, caption, data) in previews {
-        let _ = write!(
-            h,
-            "<figure><img alt=\"{t}\" src=\"data:image/png;base64,{data}\"><figcaption><b>{t}</b> ({c})</figcaption></figure>",
-            t = escape(title),
-            c = escape(caption)
-        );
-    }
-    h.push_str("</div><h2>Error maps</h2>");
-    let _ = write!(
-        h,
-        "<p>Signed channel mean of each term; blue negative, white zero, red positive, saturating at \
-         &plusmn;{scale:.3e} (the 99th percentile of |I - T|).</p><div>"
-    );
-    for (title, data) in errors {
-        let _ = write!(
-            h,
-            "<figure><img alt=\"{t}\" src=\"data:image/png;base64,{data}\"><figcaption>{t}</figcaption></figure>",
-            t = escape(title)
-        );
-    }
-    h.push_str("</div><h2>Means</h2><table><tr><th>quantity</th><th>mean R, G, B</th></tr>");
-    for (name, v) in &m.means {
-        let _ = write!(h, "<tr><td>{}</td><td>{}</td></tr>", escape(name), fmt3(*v));
-    }
-    let _ = write!(
-        h,
-        "</table><p>Noise floor: standard error of mean(T) = {:.3e}, of mean(U) = {:.3e}. \
-         Interpolation recomputed {:.2}% of the covered pixels.</p>",
-        m.t_standard_error,
-        m.u_standard_error,
-        100.0 * m.recomputed_fraction
-    );
-    let _ = write!(
-        h,
-        "<h2>Error terms</h2><table><tr><th>term</th><th>expression</th><th>mean (channel avg)</th>\
-         <th>share of mean(T)</th><th>noise floor</th><th>mean abs</th><th>RMSE</th>\
-         <th>relative MSE (eps {:.0e})</th><th>FLIP</th></tr>",
-        m.relative_eps
-    );
-    for t in &m.terms {
-        let mean = (t.mean[0] + t.mean[1] + t.mean[2]) / 3.0;
-        let _ = write!(
-            h,
-            "<tr><td>{}</td><td>{}</td><td>{mean:.4e}</td><td>{:+.2}%</td><td>{:.2e}</td><td>{:.4e}</td>\
-             <td>{:.4e}</td><td>{:.4e}</td><td>{:.4}</td></tr>",
-            escape(&t.name),
-            escape(&t.expression),
-            100.0 * t.share_of_t,
-            t.noise_floor,
-            t.mean_abs,
-            t.rmse,
-            t.relative_mse,
-            t.flip
-        );
-    }
-    h.push_str("</table><h2>Parameters</h2><pre>");
-    h.push_str(&escape(
-        &serde_json::to_string_pretty(parameters).unwrap_or_default(),
-    ));
-    h.push_str("</pre></body></html>\n");
-    h
 }

@@ -35,8 +35,8 @@ use crate::progress::Progress;
 use crate::scene::Scene;
 use crate::settings::{Estimator, Settings};
 use crate::study::decomposition::{
-    InterpolatedSum, References, RsmStage, StudyImages, StudyMetrics, StudySettings,
-    TermMetrics, Timed, references,
+    InterpolatedSum, RsmStage, StudyImages, StudyMetrics, StudySettings, TermMetrics, Timed,
+    references,
 };
 use crate::study::plot::{self, HLine, Plot, Series};
 
@@ -611,7 +611,8 @@ pub fn run_sweep(
         bar.check()?;
         let s = &config.settings;
         if !rsm_cache.as_ref().is_some_and(|(k, _)| same_rsm(k, s)) {
-            rsm_cache = None;
+            // Free the previous maps before rendering the next.
+            drop(rsm_cache.take());
             let stage = RsmStage::render(scene, g, s, quiet, &bar)?;
             rsm_cache = Some((s.clone(), stage));
         }
@@ -808,7 +809,10 @@ pub fn csv_text(rows: &[SweepRow]) -> String {
 /// the line and the column.
 pub fn parse_csv(text: &str) -> Result<Vec<SweepRow>> {
     let bad = |line: usize, msg: String| Error::parameter(format!("sweep.csv:{line}"), msg);
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
     let Some((_, header)) = lines.next() else {
         return Err(bad(1, "empty file".into()));
     };
@@ -930,7 +934,9 @@ pub fn series_means(
         .map(|v| v.parameter)
         .filter(|&p| p != x && p != Parameter::Seed)
         .collect();
-    let mut groups: Vec<(String, Vec<(f64, f64, usize)>)> = Vec::new();
+    // (label, [(x, sum of y, count)])
+    type Group = (String, Vec<(f64, f64, usize)>);
+    let mut groups: Vec<Group> = Vec::new();
     for r in rows {
         let label = others
             .iter()
