@@ -1042,7 +1042,10 @@ fn run_sweep(args: &SweepArgs, progress: &Progress) -> Result<()> {
     let varies = if args.vary.is_empty() {
         vec![Vary::parse("samples=16,64,256,1024")?]
     } else {
-        args.vary.iter().map(|v| Vary::parse(v)).collect::<Result<Vec<_>>>()?
+        args.vary
+            .iter()
+            .map(|v| Vary::parse(v))
+            .collect::<Result<Vec<_>>>()?
     };
     let study = study_settings(&ReferenceArgs {
         render: render_args,
@@ -1053,10 +1056,17 @@ fn run_sweep(args: &SweepArgs, progress: &Progress) -> Result<()> {
     let threads = pool.current_num_threads();
     if !args.json {
         print_parameters(&scene, threads);
-        println!("  reference  {} samples per pixel, seed {}", study.spp, study.seed);
+        println!(
+            "  reference  {} samples per pixel, seed {}",
+            study.spp, study.seed
+        );
         for v in &varies {
             let values: Vec<String> = v.values.iter().map(|x| x.to_string()).collect();
-            println!("  vary       {} = {}", v.parameter.name(), values.join(", "));
+            println!(
+                "  vary       {} = {}",
+                v.parameter.name(),
+                values.join(", ")
+            );
         }
         println!("  points     {points}");
     }
@@ -1066,31 +1076,47 @@ fn run_sweep(args: &SweepArgs, progress: &Progress) -> Result<()> {
     let seconds = start.elapsed().as_secs_f64();
     let mut parameters = parameters_json(&scene, threads);
     parameters["reference"] = json!({ "spp": settings.study.spp, "seed": settings.study.seed });
-    parameters["vary"] = json!(settings
-        .varies
-        .iter()
-        .map(|v| (v.parameter.name().to_string(), json!(v.values.iter().map(|x| x.to_string()).collect::<Vec<_>>())))
-        .collect::<serde_json::Map<_, _>>());
-    let files = report::write_sweep(&result, &scene.source, &without_threads(&parameters), &args.out)?;
+    parameters["vary"] = json!(
+        settings
+            .varies
+            .iter()
+            .map(|v| (
+                v.parameter.name().to_string(),
+                json!(v.values.iter().map(|x| x.to_string()).collect::<Vec<_>>())
+            ))
+            .collect::<serde_json::Map<_, _>>()
+    );
+    let files = report::write_sweep(
+        &result,
+        &scene.source,
+        &without_threads(&parameters),
+        &args.out,
+    )?;
     if args.json {
-        println!("{}", json!({
-            "scene": scene.source,
-            "parameters": parameters,
-            "points": result.rows.len(),
-            "seconds": seconds,
-            "outputs": {
-                "csv": path_str(&files.csv),
-                "report": path_str(&files.report),
-                "plots": files.plots.iter().map(|p| path_str(p)).collect::<Vec<_>>(),
-            },
-        }));
+        println!(
+            "{}",
+            json!({
+                "scene": scene.source,
+                "parameters": parameters,
+                "points": result.rows.len(),
+                "seconds": seconds,
+                "outputs": {
+                    "csv": path_str(&files.csv),
+                    "report": path_str(&files.report),
+                    "plots": files.plots.iter().map(|p| path_str(p)).collect::<Vec<_>>(),
+                },
+            })
+        );
     } else {
         println!("relative MSE per point:");
         for row in &result.rows {
             let params: Vec<String> = settings
                 .varies
                 .iter()
-                .filter_map(|v| row.value(v.parameter).map(|x| format!("{}={x}", v.parameter.name())))
+                .filter_map(|v| {
+                    row.value(v.parameter)
+                        .map(|x| format!("{}={x}", v.parameter.name()))
+                })
                 .collect();
             let terms: Vec<String> = row
                 .terms
@@ -1102,7 +1128,11 @@ fn run_sweep(args: &SweepArgs, progress: &Progress) -> Result<()> {
         println!("sweep took {seconds:.1} s; wrote:");
         println!("  {}", files.csv.display());
         println!("  {}", files.report.display());
-        println!("  {} plot files in {}", files.plots.len(), args.out.display());
+        println!(
+            "  {} plot files in {}",
+            files.plots.len(),
+            args.out.display()
+        );
     }
     Ok(())
 }

@@ -811,17 +811,35 @@ fn an_exr_header_declaring_an_absurd_size_is_refused_before_decoding() {
     let dir = tempfile::tempdir().expect("tempdir");
     let path = dir.path().join("small.exr");
     let pixels = vec![Vec3::ONE; 4 * 3];
-    exr::write_layers(&path, 4, 3, &[exr::Layer { name: "x", channels: exr::Channels::Rgb(&pixels) }])
-        .expect("write");
+    exr::write_layers(
+        &path,
+        4,
+        3,
+        &[exr::Layer {
+            name: "x",
+            channels: exr::Channels::Rgb(&pixels),
+        }],
+    )
+    .expect("write");
     let mut bytes = std::fs::read(&path).expect("read");
     // The header's `dataWindow` attribute: name, type `box2i`, size 16, then xmin, ymin,
     // xmax, ymax as little-endian i32. Declare a 200000 x 200000 image.
     let key = b"dataWindow\0box2i\0";
-    let at = bytes.windows(key.len()).position(|w| w == key).expect("dataWindow") + key.len() + 4;
+    let at = bytes
+        .windows(key.len())
+        .position(|w| w == key)
+        .expect("dataWindow")
+        + key.len()
+        + 4;
     bytes[at + 8..at + 12].copy_from_slice(&199_999i32.to_le_bytes());
     bytes[at + 12..at + 16].copy_from_slice(&199_999i32.to_le_bytes());
     let huge = dir.path().join("huge.exr");
     std::fs::write(&huge, &bytes).expect("write");
-    let err = exr::read_channels(&huge).expect_err("must be refused").to_string();
-    assert!(err.contains("huge.exr") && err.contains("200000x200000"), "{err}");
+    let err = exr::read_channels(&huge)
+        .expect_err("must be refused")
+        .to_string();
+    assert!(
+        err.contains("huge.exr") && err.contains("200000x200000"),
+        "{err}"
+    );
 }

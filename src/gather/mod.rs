@@ -84,7 +84,11 @@ impl RsmPlanes {
         let n = self.position[0].len();
         self.packed = (0..n)
             .map(|k| kernel::PackedTexel {
-                position: [self.position[0][k], self.position[1][k], self.position[2][k]],
+                position: [
+                    self.position[0][k],
+                    self.position[1][k],
+                    self.position[2][k],
+                ],
                 normal: [self.normal[0][k], self.normal[1][k], self.normal[2][k]],
                 flux_over_pi: [
                     self.flux_over_pi[0][k],
