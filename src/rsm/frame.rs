@@ -15,6 +15,7 @@
 //! ([`transform::default_up`]).
 
 use glam::{Mat4, Vec2, Vec3, Vec4};
+use rayon::prelude::*;
 
 use crate::scene::{Light, transform};
 
@@ -199,6 +200,35 @@ impl LightFrame {
             }
             MapKind::Orthographic { .. } => 0.0,
         }
+    }
+
+    /// The solid angles [sr] of every texel of a perspective map, row-major, equal to
+    /// [`LightFrame::texel_solid_angle`] bit for bit, computed from the `(N + 1)^2` corner
+    /// values of `F` (see [`rectangle_solid_angle`]) instead of four per texel. Empty for an
+    /// orthographic map.
+    pub fn texel_solid_angles(&self) -> Vec<f64> {
+        let MapKind::Perspective { tan_half } = self.kind else {
+            return Vec::new();
+        };
+        let t = f64::from(tan_half);
+        let n = self.size as usize;
+        let nf = f64::from(self.size);
+        let u: Vec<f64> = (0..=n).map(|a| -t + 2.0 * t * a as f64 / nf).collect();
+        let v: Vec<f64> = (0..=n).map(|b| t - 2.0 * t * b as f64 / nf).collect();
+        let f = |u: f64, v: f64| (u * v / (1.0 + u * u + v * v).sqrt()).atan();
+        let corners: Vec<f64> = (0..(n + 1) * (n + 1))
+            .into_par_iter()
+            .map(|k| f(u[k % (n + 1)], v[k / (n + 1)]))
+            .collect();
+        let c = |a: usize, b: usize| corners[b * (n + 1) + a];
+        (0..n * n)
+            .into_par_iter()
+            .map(|k| {
+                let (i, j) = (k % n, k / n);
+                // As rectangle_solid_angle(u0, u1, v0, v1) with v1 the top edge (row j).
+                c(i + 1, j) - c(i, j) - c(i + 1, j + 1) + c(i, j + 1)
+            })
+            .collect()
     }
 
     /// The area [m^2] of one texel perpendicular to a directional light. Zero for a

@@ -66,6 +66,7 @@ impl Rsm {
             size,
         );
         let n = size as usize;
+        let solid_angles = frame.texel_solid_angles();
         let flux: Vec<Vec3> = (0..n * n)
             .into_par_iter()
             .map(|k| {
@@ -73,10 +74,18 @@ impl Rsm {
                     return Vec3::ZERO;
                 }
                 let (i, j) = ((k % n) as u32, (k / n) as u32);
-                buffer.albedo[k] * incident_flux(&frame, light, i, j)
+                let incident = match light {
+                    Light::Spot(spot) => {
+                        let w = frame.texel_direction(i, j);
+                        spot.intensity_towards(w) * solid_angles[k] as f32
+                    }
+                    Light::Directional(_) => incident_flux(&frame, light, i, j),
+                };
+                buffer.albedo[k] * incident
             })
             .collect();
         let depth = (0..n * n)
+            .into_par_iter()
             .map(|k| {
                 if buffer.triangle[k] == NO_TRIANGLE {
                     f32::INFINITY
