@@ -195,7 +195,10 @@ fn directional_map_fitted_to_the_bounds_covers_a_tilted_scene() {
 #[test]
 fn the_solid_angle_grid_equals_the_per_texel_formula_bit_for_bit() {
     let light = Light::Spot(spot(30.0, 70.0));
-    let (t, m) = (common::floor(0.0, 10.0, 0).to_vec(), vec![common::grey(0.5)]);
+    let (t, m) = (
+        common::floor(0.0, 10.0, 0).to_vec(),
+        vec![common::grey(0.5)],
+    );
     let cam = common::camera(Vec3::new(0.0, 2.0, 2.0), Vec3::ZERO, 8, 8);
     let scene = common::scene(t, m, cam, vec![light.clone()]);
     let rsm = Rsm::render(&scene, &light, 37);
@@ -203,7 +206,11 @@ fn the_solid_angle_grid_equals_the_per_texel_formula_bit_for_bit() {
     for j in 0..37 {
         for i in 0..37 {
             let a = rsm.frame.texel_solid_angle(i, j);
-            assert_eq!(grid[(j * 37 + i) as usize].to_bits(), a.to_bits(), "texel ({i}, {j})");
+            assert_eq!(
+                grid[(j * 37 + i) as usize].to_bits(),
+                a.to_bits(),
+                "texel ({i}, {j})"
+            );
         }
     }
 }
