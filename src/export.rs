@@ -16,7 +16,7 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use glam::{Mat4, Vec3};
+use glam::Mat4;
 use serde_json::{Value, json};
 
 use crate::error::Result;
@@ -34,51 +34,7 @@ use crate::scene::{Light, Scene};
 /// meaning changes.
 pub const FORMAT_VERSION: u32 = 1;
 
-/// The camera's matrices, as the G-buffer was rasterized with them.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct CameraMatrices {
-    /// World to view ([`crate::scene::transform::look_to`]).
-    pub view: Mat4,
-    /// View to clip ([`crate::scene::transform::perspective`]).
-    pub projection: Mat4,
-    /// `projection * view`.
-    pub view_projection: Mat4,
-    /// Near distance, metres.
-    pub near: f32,
-    /// Far distance, metres.
-    pub far: f32,
-}
-
-/// The camera matrices of `scene`, with the near and far distances
-/// [`render::camera_gbuffer`] uses (near `1e-4` of the bounds' diagonal; far 1.01 times the
-/// farthest bounding-box corner plus `1e-3` of the diagonal).
-pub fn camera_matrices(scene: &Scene) -> CameraMatrices {
-    let cam = &scene.camera;
-    let (lo, hi) = scene.bounds();
-    let diagonal = (hi - lo).length().max(1e-3);
-    let far = (0..8)
-        .map(|k| {
-            let c = Vec3::new(
-                if k & 1 == 0 { lo.x } else { hi.x },
-                if k & 2 == 0 { lo.y } else { hi.y },
-                if k & 4 == 0 { lo.z } else { hi.z },
-            );
-            (c - cam.eye).length()
-        })
-        .fold(0.0f32, f32::max)
-        * 1.01
-        + 1e-3 * diagonal;
-    let near = 1e-4 * diagonal;
-    let view = cam.view();
-    let projection = cam.projection(near, far);
-    CameraMatrices {
-        view,
-        projection,
-        view_projection: projection * view,
-        near,
-        far,
-    }
-}
+pub use crate::render::{CameraMatrices, camera_matrices};
 
 /// The paths [`export`] wrote.
 #[derive(Clone, Debug, PartialEq)]

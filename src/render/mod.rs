@@ -5,7 +5,7 @@ pub mod output;
 
 use std::time::Instant;
 
-use glam::Vec3;
+use glam::{Mat4, Vec3};
 
 use crate::error::Result;
 use crate::gather::Gatherer;
@@ -41,8 +41,25 @@ pub struct Frame {
     pub timings: Vec<StageTime>,
 }
 
-/// The camera's G-buffer (position, normal, albedo, depth of the first visible surface).
-pub fn camera_gbuffer(scene: &Scene) -> SurfaceBuffer {
+/// The camera's matrices, as the G-buffer was rasterized with them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CameraMatrices {
+    /// World to view ([`crate::scene::transform::look_to`]).
+    pub view: Mat4,
+    /// View to clip ([`crate::scene::transform::perspective`]).
+    pub projection: Mat4,
+    /// `projection * view`.
+    pub view_projection: Mat4,
+    /// Near distance, metres.
+    pub near: f32,
+    /// Far distance, metres.
+    pub far: f32,
+}
+
+/// The camera matrices of `scene`, with the near and far distances
+/// [`camera_gbuffer`] uses (near `1e-4` of the bounds' diagonal; far 1.01 times the
+/// farthest bounding-box corner plus `1e-3` of the diagonal).
+pub fn camera_matrices(scene: &Scene) -> CameraMatrices {
     let cam = &scene.camera;
     let (lo, hi) = scene.bounds();
     let diagonal = (hi - lo).length().max(1e-3);
@@ -59,11 +76,25 @@ pub fn camera_gbuffer(scene: &Scene) -> SurfaceBuffer {
         * 1.01
         + 1e-3 * diagonal;
     let near = 1e-4 * diagonal;
-    let view_projection = cam.projection(near, far) * cam.view();
+    let view = cam.view();
+    let projection = cam.projection(near, far);
+    CameraMatrices {
+        view,
+        projection,
+        view_projection: projection * view,
+        near,
+        far,
+    }
+}
+
+/// The camera's G-buffer (position, normal, albedo, depth of the first visible surface),
+/// rasterized with [`camera_matrices`].
+pub fn camera_gbuffer(scene: &Scene) -> SurfaceBuffer {
+    let cam = &scene.camera;
     raster::rasterize(
         &scene.triangles,
         &scene.materials,
-        view_projection,
+        camera_matrices(scene).view_projection,
         Viewpoint::Point(cam.eye),
         cam.width,
         cam.height,
