@@ -149,6 +149,7 @@ fn main() -> ExitCode {
         // Failing to install the handler only loses Ctrl-C's clean stop, so it is not fatal.
         let _ = ctrlc::set_handler(move || cancel.store(true, Ordering::Relaxed));
     }
+    spawn_watchdog(cancel.clone(), output_dir(&cli));
     let progress = Progress::with_cancel(cancel);
     let result = match cli.command {
         Some(Command::Render(args)) => run_render(&args, &progress),
@@ -180,6 +181,44 @@ fn main() -> ExitCode {
             ExitCode::from(e.exit_code().clamp(1, 255) as u8)
         }
     }
+}
+
+/// How long after Ctrl-C the watchdog waits for the work to stop by itself.
+const WATCHDOG_GRACE: std::time::Duration = std::time::Duration::from_millis(500);
+
+/// The directory a command writes into (none for `compare`, whose outputs are single files
+/// written quickly at the end).
+fn output_dir(cli: &Cli) -> Option<PathBuf> {
+    match &cli.command {
+        Some(Command::Render(a)) => Some(a.out.clone()),
+        Some(Command::Export(a)) => Some(a.out.clone()),
+        Some(Command::Reference(a)) | Some(Command::Study(a)) => Some(a.render.out.clone()),
+        Some(Command::Sweep(a)) => Some(a.out.clone()),
+        Some(Command::Compare(_)) => None,
+        None => Some(PathBuf::from("out")),
+    }
+}
+
+/// Every stage polls the cancellation flag at least once per pixel or row, but a few
+/// cannot (rasterizing a huge RSM, encoding a huge EXR). The watchdog makes Ctrl-C stop the
+/// program within about half a second anyway: once the flag is set it waits
+/// [`WATCHDOG_GRACE`], then removes this process's temporary files from the output
+/// directory (the destinations are written by rename, so they stay absent or complete)
+/// and exits with status 130.
+fn spawn_watchdog(cancel: Arc<AtomicBool>, out: Option<PathBuf>) {
+    let _ = std::thread::Builder::new()
+        .name("ctrl-c watchdog".into())
+        .spawn(move || {
+            while !cancel.load(Ordering::Relaxed) {
+                std::thread::sleep(std::time::Duration::from_millis(20));
+            }
+            std::thread::sleep(WATCHDOG_GRACE);
+            if let Some(dir) = &out {
+                rsm_reference::image::atomic::remove_own_temp_files(dir);
+            }
+            eprintln!("error: {}", Error::Interrupted);
+            std::process::exit(130);
+        });
 }
 
 /// Loads the scene and applies the command-line overrides, then validates everything.

@@ -228,3 +228,69 @@ fn a_full_disk_is_reported_and_leaves_no_temporary_file() {
         );
     }
 }
+
+/// A stage that cannot poll the flag (encoding a 4096x4096 RSM's EXR takes about ten
+/// seconds): the program's watchdog stops it within about half a second, removes its
+/// temporary files, and every file left is complete.
+#[test]
+fn sigint_during_a_long_file_write_stops_and_leaves_only_complete_files() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let root = dir.path();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_rsm"))
+        .args([
+            "render",
+            "--out",
+            "o",
+            "--width",
+            "64",
+            "--height",
+            "48",
+            "--rsm-size",
+            "4096",
+            "--samples",
+            "16",
+        ])
+        .current_dir(root)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn rsm");
+    // Wait until the big write has begun: its temporary file appears.
+    let start = Instant::now();
+    loop {
+        let writing = files(&root.join("o"))
+            .iter()
+            .any(|f| f.starts_with(".rsm.exr.tmp-"));
+        if writing {
+            break;
+        }
+        assert!(
+            child.try_wait().expect("try_wait").is_none(),
+            "rsm finished before the RSM's file was written: make the work longer"
+        );
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "the RSM write never started"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .expect("run kill");
+    assert!(status.success());
+    let (code, took) = wait_for(&mut child, Duration::from_secs(10));
+    assert_eq!(code, 130);
+    assert!(took < Duration::from_millis(1500), "took {took:?} to stop");
+    let left = files(&root.join("o"));
+    assert!(
+        left.iter().all(|f| !f.contains(".tmp-")),
+        "temporary files left: {left:?}"
+    );
+    assert!(!left.contains(&"rsm.exr".to_string()), "{left:?}");
+    // What was written before the signal is complete.
+    for f in left.iter().filter(|f| f.ends_with(".exr")) {
+        rsm_reference::image::exr::read_channels(&root.join("o").join(f)).expect("complete EXR");
+    }
+}

@@ -55,6 +55,34 @@ where
     Ok(())
 }
 
+/// Removes the temporary files this process has open or left in `dir` (those named
+/// `.NAME.tmp-PID-N` with this process's id), returning how many were removed. For a
+/// program that must stop at once (the command-line program's Ctrl-C watchdog): the
+/// destinations are never touched, so they stay absent or complete.
+pub fn remove_own_temp_files(dir: &Path) -> usize {
+    let marker = format!(".tmp-{}-", std::process::id());
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    let mut removed = 0;
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        if name.starts_with('.')
+            && name.contains(&marker)
+            && std::fs::remove_file(entry.path()).is_ok()
+        {
+            removed += 1;
+        }
+    }
+    removed
+}
+
 /// Creates the directory `dir` and any missing parents.
 ///
 /// Succeeds without doing anything when `dir` already is a directory (or is empty, meaning
