@@ -26,6 +26,7 @@ use crate::image::atomic::{ensure_dir, write_atomically};
 use crate::image::{Image, exr};
 use crate::progress::Progress;
 use crate::raster::NO_TRIANGLE;
+use crate::render::output::{self, rsm_file_name};
 use crate::render::{self, Frame};
 use crate::rsm::{LightFrame, MapKind};
 use crate::scene::{Light, Scene};
@@ -113,30 +114,7 @@ pub fn export(
     let mut rsm_paths = Vec::new();
     for (k, rsm) in frame.rsms.iter().enumerate() {
         let path = dir.join(rsm_file_name(k, frame.rsms.len()));
-        let n = rsm.size();
-        exr::write_layers(
-            &path,
-            n,
-            n,
-            &[
-                exr::Layer {
-                    name: "position",
-                    channels: exr::Channels::Xyz(&rsm.position),
-                },
-                exr::Layer {
-                    name: "normal",
-                    channels: exr::Channels::Xyz(&rsm.normal),
-                },
-                exr::Layer {
-                    name: "flux",
-                    channels: exr::Channels::Rgb(&rsm.flux),
-                },
-                exr::Layer {
-                    name: "depth",
-                    channels: exr::Channels::Depth(&rsm.depth),
-                },
-            ],
-        )?;
+        output::write_rsm(&path, rsm)?;
         rsm_paths.push(path);
     }
 
@@ -222,14 +200,6 @@ pub fn export(
         pattern,
         params,
     })
-}
-
-fn rsm_file_name(k: usize, lights: usize) -> String {
-    if lights == 1 {
-        "rsm.exr".to_string()
-    } else {
-        format!("rsm-{k}.exr")
-    }
 }
 
 fn write_json(path: &Path, value: &Value) -> Result<()> {

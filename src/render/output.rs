@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 use crate::error::Result;
 use crate::image::{atomic, exr, png};
 use crate::render::Frame;
+use crate::rsm::Rsm;
 
 /// The paths of the files [`write_frame`] wrote.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -52,35 +53,8 @@ pub fn write_frame(frame: &Frame, dir: &Path, exposure: f32) -> Result<WrittenFi
     }
     let mut rsm_exr = Vec::new();
     for (k, rsm) in frame.rsms.iter().enumerate() {
-        let path = if frame.rsms.len() == 1 {
-            dir.join("rsm.exr")
-        } else {
-            dir.join(format!("rsm-{k}.exr"))
-        };
-        let n = rsm.size();
-        exr::write_layers(
-            &path,
-            n,
-            n,
-            &[
-                exr::Layer {
-                    name: "position",
-                    channels: exr::Channels::Xyz(&rsm.position),
-                },
-                exr::Layer {
-                    name: "normal",
-                    channels: exr::Channels::Xyz(&rsm.normal),
-                },
-                exr::Layer {
-                    name: "flux",
-                    channels: exr::Channels::Rgb(&rsm.flux),
-                },
-                exr::Layer {
-                    name: "depth",
-                    channels: exr::Channels::Depth(&rsm.depth),
-                },
-            ],
-        )?;
+        let path = dir.join(rsm_file_name(k, frame.rsms.len()));
+        write_rsm(&path, rsm)?;
         rsm_exr.push(path);
     }
     Ok(WrittenFiles {
@@ -88,4 +62,43 @@ pub fn write_frame(frame: &Frame, dir: &Path, exposure: f32) -> Result<WrittenFi
         previews,
         rsm_exr,
     })
+}
+
+/// The RSM file name of light `k` of `lights`: `rsm.exr` for a single light, `rsm-K.exr`
+/// when there are several.
+pub fn rsm_file_name(k: usize, lights: usize) -> String {
+    if lights == 1 {
+        "rsm.exr".to_string()
+    } else {
+        format!("rsm-{k}.exr")
+    }
+}
+
+/// Writes one RSM as a multi-layer EXR: `position.X/Y/Z`, `normal.X/Y/Z`, `flux.R/G/B`,
+/// `depth.Z` (see the module documentation).
+pub fn write_rsm(path: &Path, rsm: &Rsm) -> Result<()> {
+    let n = rsm.size();
+    exr::write_layers(
+        path,
+        n,
+        n,
+        &[
+            exr::Layer {
+                name: "position",
+                channels: exr::Channels::Xyz(&rsm.position),
+            },
+            exr::Layer {
+                name: "normal",
+                channels: exr::Channels::Xyz(&rsm.normal),
+            },
+            exr::Layer {
+                name: "flux",
+                channels: exr::Channels::Rgb(&rsm.flux),
+            },
+            exr::Layer {
+                name: "depth",
+                channels: exr::Channels::Depth(&rsm.depth),
+            },
+        ],
+    )
 }
