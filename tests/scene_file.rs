@@ -511,3 +511,100 @@ fn quads_and_polygons_are_triangulated() {
     let area: f32 = s.triangles.iter().map(|t| t.area()).sum();
     assert!((area - 2.5).abs() < 1e-6, "{area}");
 }
+
+const QUAD: &str = "[[shape]]\ntype = \"quad\"\nalbedo = [0.25, 0.5, 0.75]\n\
+                    corner = [0, 0, 0]\nu = [1, 0, 0]\nv = [0, 1, 0]\ncells = [3, 2]\n";
+
+#[test]
+fn shapes_make_triangles_and_materials() {
+    let sphere = "[[shape]]\ntype = \"sphere\"\nmaterial = \"ball\"\nalbedo = [0.5, 0.5, 0.5]\n\
+                  center = [0.5, 0.5, -1]\nradius = 0.25\nrings = 8\n";
+    let cube = "[[shape]]\ntype = \"box\"\nalbedo = [0.1, 0.2, 0.3]\n\
+                min = [0, 0, -3]\nmax = [1, 1, -2]\ncells = 2\n";
+    // Shapes only, no mesh.
+    let d = Dir::new(&format!("{CAMERA}{LIGHT}{QUAD}{sphere}{cube}"), OBJ, MTL);
+    let scene = d.load().expect("a scene of shapes loads");
+    // 2 * 3 * 2 quad triangles, 4 * 8^2 - 4 * 8 sphere triangles (the pole bands are
+    // fans), 12 * 2^2 box triangles.
+    assert_eq!(scene.triangles.len(), 12 + 224 + 48);
+    let names: Vec<&str> = scene.materials.iter().map(|m| m.name.as_str()).collect();
+    assert_eq!(names, ["shape[0]", "ball", "shape[2]"]);
+    assert_eq!(scene.materials[0].albedo, Vec3::new(0.25, 0.5, 0.75));
+    let area: f32 = scene.triangles[..12].iter().map(|t| t.area()).sum();
+    assert!((area - 1.0).abs() < 1e-6);
+    // With a mesh: the mesh's triangles and materials first.
+    let d = Dir::new(&scene_with(QUAD), OBJ, MTL);
+    let scene = d.load().expect("mesh and shape");
+    assert_eq!(scene.triangles.len(), 13);
+    assert_eq!(scene.triangles[0].material, 0);
+    assert_eq!(scene.triangles[1].material, 1);
+    assert_eq!(scene.materials[1].name, "shape[0]");
+}
+
+#[test]
+fn bad_shapes_are_errors_naming_the_field() {
+    let with = |from: &str, to: &str| scene_with(&QUAD.replace(from, to));
+    for (scene, parts) in [
+        (with("quad", "cone"), vec!["unknown variant", "cone"]),
+        (
+            with("cells = [3, 2]", "cells = [0, 2]"),
+            vec!["shape[0].cells"],
+        ),
+        (
+            with("cells = [3, 2]", "cells = [5000, 2]"),
+            vec!["shape[0].cells", "4096"],
+        ),
+        (
+            with("v = [0, 1, 0]", "v = [2, 0, 0]"),
+            vec!["shape[0].v", "parallel"],
+        ),
+        (
+            with("albedo = [0.25, 0.5, 0.75]", "albedo = [0.25, 1.5, 0.75]"),
+            vec!["shape[0].albedo"],
+        ),
+        (with("albedo = [0.25, 0.5, 0.75]\n", ""), vec!["albedo"]),
+        (
+            with("corner = [0, 0, 0]", "corner = [0, nan, 0]"),
+            vec!["shape[0].corner"],
+        ),
+        (
+            with("cells = [3, 2]", "cells = [3, 2]\nradius = 1"),
+            vec!["unknown field", "radius"],
+        ),
+        (
+            scene_with(
+                "[[shape]]\ntype = \"sphere\"\nalbedo = [0.5, 0.5, 0.5]\ncenter = [0, 0, 0]\nradius = 0\n",
+            ),
+            vec!["shape[0].radius"],
+        ),
+        (
+            scene_with(
+                "[[shape]]\ntype = \"box\"\nalbedo = [0.5, 0.5, 0.5]\nmin = [0, 0, 0]\nmax = [1, 0, 1]\n",
+            ),
+            vec!["shape[0].max"],
+        ),
+    ] {
+        contains(&scene_error(&scene), &parts);
+    }
+    // Too many triangles in all: refused before any is made.
+    let huge = "[[shape]]\ntype = \"quad\"\nalbedo = [0.5, 0.5, 0.5]\ncorner = [0, 0, 0]\n\
+                u = [1, 0, 0]\nv = [0, 1, 0]\ncells = [4096, 4096]\n";
+    let e = scene_error(&scene_with(&format!("{huge}{huge}")));
+    contains(&e, &["shape[1].cells", "64000000", "scene.toml"]);
+}
+
+#[test]
+fn scene_files_in_the_repository_load() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut count = 0;
+    for entry in std::fs::read_dir(&root).expect("scenes/") {
+        let path = entry.expect("entry").path().join("scene.toml");
+        if !path.exists() {
+            continue;
+        }
+        let scene = load_scene(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert!(!scene.triangles.is_empty() && !scene.lights.is_empty());
+        count += 1;
+    }
+    assert!(count >= 4, "{count} scenes");
+}

@@ -177,3 +177,141 @@ fn too_few_reference_samples_are_refused() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("--spp"));
     assert!(!dir.path().join("s").exists());
 }
+
+#[test]
+fn several_lights_are_split_per_light_and_add_up() {
+    // Two copies of the Cornell spot, the second twice as bright: everything the RSM
+    // computes for it is exactly twice the first's (a factor of two is exact in floating
+    // point), its T and U twice the first's within their noise (they use their own random
+    // numbers), and the scene's images are the sums of the lights'.
+    let mut scene = small_cornell();
+    let rsm_reference::scene::Light::Spot(spot) = scene.lights[0].clone() else {
+        panic!("the Cornell box has a spot light");
+    };
+    let mut brighter = spot.clone();
+    brighter.intensity *= 2.0;
+    scene
+        .lights
+        .push(rsm_reference::scene::Light::Spot(brighter));
+    let settings = StudySettings {
+        spp: 8,
+        ..StudySettings::default()
+    };
+    let images = render_study(&scene, &settings, &Progress::none()).expect("study");
+    assert_eq!(images.lights.len(), 2);
+    let [a, b] = [&images.lights[0], &images.lights[1]];
+    for (name, x, y, total) in [
+        ("S", &a.s, &b.s, &images.s),
+        ("I", &a.i, &b.i, &images.i),
+        ("Dr", &a.dr, &b.dr, &images.dr),
+        ("D", &a.d, &b.d, &images.d),
+    ] {
+        for k in 0..x.pixels.len() {
+            assert_eq!(y.pixels[k], x.pixels[k] * 2.0, "{name} at pixel {k}");
+            assert_eq!(total.pixels[k], x.pixels[k] + y.pixels[k], "{name} at {k}");
+        }
+    }
+    for k in 0..a.t.mean.pixels.len() {
+        assert_eq!(
+            images.t.mean.pixels[k],
+            a.t.mean.pixels[k] + b.t.mean.pixels[k]
+        );
+        assert_eq!(
+            images.u.mean.pixels[k],
+            a.u.mean.pixels[k] + b.u.mean.pixels[k]
+        );
+    }
+    let m = images.metrics(&settings).expect("metrics");
+    assert_eq!(m.per_light.len(), 2);
+    let mean = |l: usize, q: &str| {
+        let v = m.per_light[l]
+            .means
+            .iter()
+            .find(|(n, _)| n == q)
+            .expect(q)
+            .1;
+        (v[0] + v[1] + v[2]) / 3.0
+    };
+    for q in ["T", "U"] {
+        let (se_a, se_b) = match q {
+            "T" => (
+                m.per_light[0].t_standard_error,
+                m.per_light[1].t_standard_error,
+            ),
+            _ => (
+                m.per_light[0].u_standard_error,
+                m.per_light[1].u_standard_error,
+            ),
+        };
+        let noise = ((2.0 * se_a).powi(2) + se_b.powi(2)).sqrt();
+        let diff = mean(1, q) - 2.0 * mean(0, q);
+        assert!(
+            diff.abs() < 4.0 * noise,
+            "{q}: light 1 {} vs twice light 0 {}, noise {noise}",
+            mean(1, q),
+            2.0 * mean(0, q)
+        );
+    }
+    // Each light's terms add up to its total, and the scene's terms are the lights' sums.
+    for (t, scene_term) in m.terms.iter().enumerate() {
+        for c in 0..3 {
+            let sum = m.per_light[0].terms[t].mean[c] + m.per_light[1].terms[t].mean[c];
+            assert!(
+                (sum - scene_term.mean[c]).abs() <= 1e-6 * scene_term.mean[c].abs().max(1e-6),
+                "{}: {sum} vs {}",
+                scene_term.name,
+                scene_term.mean[c]
+            );
+        }
+        // The lights' shares of their own mean(T) agree within noise: the second is the
+        // first, scaled.
+        let (sa, sb) = (
+            m.per_light[0].terms[t].share_of_t,
+            m.per_light[1].terms[t].share_of_t,
+        );
+        if m.per_light[0].terms[t].noise_floor == 0.0 {
+            let ta = mean(0, "T");
+            let tb = mean(1, "T");
+            // Deterministic terms: exactly proportional, so shares differ only through T.
+            assert!(
+                (sa * ta * 2.0 - sb * tb).abs() <= 1e-6 * (sb * tb).abs().max(1e-9),
+                "{}",
+                scene_term.name
+            );
+        }
+    }
+}
+
+#[test]
+fn the_report_of_several_lights_has_their_layers_and_numbers() {
+    let mut scene = small_cornell();
+    let first = scene.lights[0].clone();
+    scene.lights.push(first);
+    let settings = StudySettings {
+        spp: 4,
+        ..StudySettings::default()
+    };
+    let images = render_study(&scene, &settings, &Progress::none()).expect("study");
+    let m = images.metrics(&settings).expect("metrics");
+    let dir = tempfile::tempdir().expect("temp dir");
+    rsm_reference::study::report::write_study(
+        &images,
+        &m,
+        &settings,
+        "two spots",
+        &serde_json::json!({}),
+        dir.path(),
+    )
+    .expect("write");
+    let json = std::fs::read_to_string(dir.path().join("metrics.json")).expect("json");
+    let doc: serde_json::Value = serde_json::from_str(&json).expect("parse");
+    let per_light = doc["metrics"]["per_light"].as_array().expect("per_light");
+    assert_eq!(per_light.len(), 2);
+    assert_eq!(per_light[1]["kind"], "spot");
+    assert_eq!(per_light[1]["terms"].as_array().map(Vec::len), Some(7));
+    let html = std::fs::read_to_string(dir.path().join("report.html")).expect("html");
+    assert!(html.contains("Error terms per light") && html.contains("light[1]"));
+    let exr = std::fs::read(dir.path().join("study.exr")).expect("exr");
+    let has = |name: &str| exr.windows(name.len()).any(|w| w == name.as_bytes());
+    assert!(has("light0.S.R") && has("light1.error_visibility.B"));
+}

@@ -14,6 +14,15 @@
 //!
 //! The texel's own area and orientation never enter: storing flux is the paper's key
 //! choice. Empty texels have zero flux, zero normal and infinite depth.
+//!
+//! The stored normal `n_p` is the *face* normal of the triangle the texel sees, even on a
+//! smooth-shaded mesh. It enters the gather only as the emitter's cosine
+//! `n_p . (x - x_p)`, which converts the texel's projected area into solid angle seen
+//! from the receiver: that is a property of the actual (flat) surface, which is also what
+//! the path tracer's rays hit. An interpolated normal would make texels light receivers on
+//! their own facet (`n_p . (x - x_p) != 0` for coplanar points) with the `1/d^4` of nearby
+//! points: a convex tessellated sphere would light itself. With face normals a convex
+//! mesh never does, exactly.
 
 pub mod frame;
 pub mod shadow;
@@ -37,7 +46,8 @@ pub struct Rsm {
     pub frame: LightFrame,
     /// World position `x_p` of the surface each texel sees, metres (zero where empty).
     pub position: Vec<Vec3>,
-    /// Unit normal `n_p`, facing the light (zero where empty).
+    /// Unit normal `n_p` of the face the texel sees (the geometric normal, not the
+    /// interpolated shading normal), facing the light (zero where empty).
     pub normal: Vec<Vec3>,
     /// Reflected flux `Phi_p`, watts, linear RGB (zero where empty).
     pub flux: Vec<Vec3>,
@@ -94,10 +104,27 @@ impl Rsm {
                 }
             })
             .collect();
+        // The face normal, not the interpolated one (module docs).
+        let normal = (0..n * n)
+            .into_par_iter()
+            .map(|k| {
+                let t = buffer.triangle[k];
+                if t == NO_TRIANGLE {
+                    return Vec3::ZERO;
+                }
+                let towards = match viewpoint {
+                    Viewpoint::Point(p) => p - buffer.position[k],
+                    Viewpoint::Direction(d) => -d,
+                };
+                scene.triangles[t as usize]
+                    .facing_normal(buffer.normal[k], towards)
+                    .0
+            })
+            .collect();
         Rsm {
             frame,
             position: buffer.position,
-            normal: buffer.normal,
+            normal,
             flux,
             depth,
             albedo: buffer.albedo,

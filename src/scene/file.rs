@@ -23,8 +23,24 @@
 //! height = 480             # image height, pixels, 1..=16384; default 480
 //!                          # (width x height at most 8192 x 8192 pixels)
 //!
-//! [[mesh]]                 # one or more
+//! [[mesh]]                 # zero or more (a scene needs a mesh or a shape)
 //! file = "cornell.obj"     # an OBJ file (see `scene::mesh`), relative to the scene file
+//!
+//! [[shape]]                # zero or more: procedural geometry (see `scene::shape`),
+//!                          # added after the meshes, in file order
+//! type = "quad"            # quad | box | sphere
+//! albedo = [0.7, 0.7, 0.7] # its material's diffuse albedo, linear RGB in [0, 1]; required
+//! material = "divider"     # its material's name; default `shape[i]`
+//! corner = [0, 0, 0]       # quad: one corner, metres
+//! u = [1, 0, 0]            # quad: the first edge from `corner`, metres
+//! v = [0, 0, -1]           # quad: the second edge, metres; the face normal is u x v
+//! cells = [1, 1]           # quad: cells along u and v, 1..=4096 each; default [1, 1]
+//! # type = "box":    min = [x, y, z], max = [x, y, z] (metres, max > min on every axis),
+//! #                  cells = 1 (cells along each edge of each face, 1..=4096; default 1)
+//! # type = "sphere": center = [x, y, z] (metres), radius = 0.5 (metres, > 0),
+//! #                  rings = 32 (latitude bands, 2..=2048, about 4 rings^2 triangles;
+//! #                  default 32; smooth shading normals)
+//! # All shapes together make at most 64 million triangles.
 //!
 //! [[light]]                # one or more; `type` is "spot" or "directional"
 //! type = "spot"
@@ -91,7 +107,8 @@ use serde::Deserialize;
 
 use crate::error::{Error, Result};
 use crate::scene::mesh::{self, LoadedMesh};
-use crate::scene::{Camera, DirectionalLight, Light, MapRegion, Scene, SpotLight};
+use crate::scene::shape::{MAX_SHAPE_TRIANGLES, Shape};
+use crate::scene::{Camera, DirectionalLight, Light, MapRegion, Material, Scene, SpotLight};
 use crate::settings::{Estimator, Settings, SingularityGuard};
 
 /// [`Scene::source`] of the scene returned by [`builtin_cornell`].
@@ -158,6 +175,8 @@ struct SceneDoc {
     #[serde(default)]
     mesh: Vec<MeshDoc>,
     #[serde(default)]
+    shape: Vec<ShapeDoc>,
+    #[serde(default)]
     light: Vec<LightDoc>,
     #[serde(default)]
     rsm: RsmDoc,
@@ -184,6 +203,95 @@ struct CameraDoc {
 #[serde(deny_unknown_fields)]
 struct MeshDoc {
     file: String,
+}
+
+#[derive(Deserialize)]
+#[serde(tag = "type", deny_unknown_fields)]
+enum ShapeDoc {
+    #[serde(rename = "quad")]
+    Quad {
+        albedo: Vec3Array,
+        material: Option<String>,
+        corner: Vec3Array,
+        u: Vec3Array,
+        v: Vec3Array,
+        cells: Option<[u32; 2]>,
+    },
+    #[serde(rename = "box")]
+    Box {
+        albedo: Vec3Array,
+        material: Option<String>,
+        min: Vec3Array,
+        max: Vec3Array,
+        cells: Option<u32>,
+    },
+    #[serde(rename = "sphere")]
+    Sphere {
+        albedo: Vec3Array,
+        material: Option<String>,
+        center: Vec3Array,
+        radius: f32,
+        rings: Option<u32>,
+    },
+}
+
+/// Default of a sphere shape's `rings`.
+pub const DEFAULT_SPHERE_RINGS: u32 = 32;
+
+impl ShapeDoc {
+    /// The shape, its albedo and its material's name (`None`: the default name).
+    fn convert(self) -> (Shape, Vec3, Option<String>) {
+        let v = Vec3::from_array;
+        match self {
+            ShapeDoc::Quad {
+                albedo,
+                material,
+                corner,
+                u,
+                v: edge,
+                cells,
+            } => (
+                Shape::Quad {
+                    corner: v(corner),
+                    u: v(u),
+                    v: v(edge),
+                    cells: cells.unwrap_or([1, 1]),
+                },
+                v(albedo),
+                material,
+            ),
+            ShapeDoc::Box {
+                albedo,
+                material,
+                min,
+                max,
+                cells,
+            } => (
+                Shape::Box {
+                    min: v(min),
+                    max: v(max),
+                    cells: cells.unwrap_or(1),
+                },
+                v(albedo),
+                material,
+            ),
+            ShapeDoc::Sphere {
+                albedo,
+                material,
+                center,
+                radius,
+                rings,
+            } => (
+                Shape::Sphere {
+                    center: v(center),
+                    radius,
+                    rings: rings.unwrap_or(DEFAULT_SPHERE_RINGS),
+                },
+                v(albedo),
+                material,
+            ),
+        }
+    }
 }
 
 #[derive(Deserialize)]
@@ -318,9 +426,9 @@ pub(crate) fn parse_scene(
     };
     camera.validate().map_err(in_file)?;
 
-    if doc.mesh.is_empty() {
+    if doc.mesh.is_empty() && doc.shape.is_empty() {
         return Err(scene_error(
-            "no [[mesh]] table: a scene needs at least one mesh".to_owned(),
+            "no [[mesh]] or [[shape]] table: a scene needs geometry".to_owned(),
         ));
     }
     if doc.light.is_empty() {
@@ -403,6 +511,10 @@ pub(crate) fn parse_scene(
         }
         geometry.append(load_mesh(&m.file)?)?;
     }
+    geometry.append(shapes(doc.shape).map_err(|e| match e {
+        Error::Parameter { .. } => in_file(e),
+        other => other,
+    })?)?;
     if geometry.triangles.is_empty() {
         return Err(scene_error(format!(
             "empty scene: the meshes hold no non-degenerate triangle ({} degenerate skipped)",
@@ -420,6 +532,40 @@ pub(crate) fn parse_scene(
         settings,
         skipped_triangles: geometry.skipped,
     })
+}
+
+/// The triangles and materials of the `[[shape]]` tables: one material per shape.
+fn shapes(docs: Vec<ShapeDoc>) -> Result<LoadedMesh> {
+    let mut out = LoadedMesh::default();
+    let mut total = 0u64;
+    for (i, doc) in docs.into_iter().enumerate() {
+        let field = format!("shape[{i}]");
+        let (shape, albedo, name) = doc.convert();
+        shape.validate(&field)?;
+        if !albedo.is_finite() || albedo.min_element() < 0.0 || albedo.max_element() > 1.0 {
+            return Err(Error::parameter(
+                format!("{field}.albedo"),
+                format!("{albedo} must lie in [0, 1] (an albedo cannot exceed 1)"),
+            ));
+        }
+        total += shape.triangle_count();
+        if total > MAX_SHAPE_TRIANGLES {
+            return Err(Error::parameter(
+                format!("{field}.cells"),
+                format!(
+                    "the shapes up to this one make {total} triangles, more than the limit \
+                     of {MAX_SHAPE_TRIANGLES}"
+                ),
+            ));
+        }
+        let material = out.materials.len() as u32;
+        out.materials.push(Material {
+            name: name.unwrap_or(field),
+            albedo,
+        });
+        out.skipped += shape.triangles(material, &mut out.triangles);
+    }
+    Ok(out)
 }
 
 /// A spot light closer to a triangle than this fraction of the scene's bounding-box

@@ -1,11 +1,10 @@
 //! Scenes made in code: a closed room of any number of triangles, for benchmarks and tests
 //! of the BVH.
 
-use std::f32::consts::PI;
-
 use glam::Vec3;
 
-use crate::scene::{Camera, Light, Material, Scene, SpotLight, Triangle};
+use crate::scene::shape::{cuboid, grid, sphere};
+use crate::scene::{Camera, Light, Material, Scene, SpotLight};
 use crate::settings::Settings;
 
 /// [`Scene::source`] of the scenes [`closed_room`] makes.
@@ -103,83 +102,5 @@ pub fn closed_room(n_triangles: usize) -> Scene {
         })],
         settings: Settings::default(),
         skipped_triangles: 0,
-    }
-}
-
-fn flat(a: Vec3, b: Vec3, c: Vec3, material: u32) -> Triangle {
-    let n = (b - a).cross(c - a).normalize_or_zero();
-    Triangle {
-        positions: [a, b, c],
-        normals: [n; 3],
-        material,
-    }
-}
-
-/// The parallelogram `corner + s u + t v`, `(s, t)` in `[0, 1]^2`, as `nu x nv` cells of two
-/// triangles. Vertices are computed from integer grid coordinates so that neighbours share
-/// them exactly.
-fn grid(
-    out: &mut Vec<Triangle>,
-    corner: Vec3,
-    u: Vec3,
-    v: Vec3,
-    nu: usize,
-    nv: usize,
-    material: u32,
-) {
-    let at = |i: usize, j: usize| {
-        // Exactly on the far edge at i = nu (no accumulated rounding).
-        let s = if i == nu { 1.0 } else { i as f32 / nu as f32 };
-        let t = if j == nv { 1.0 } else { j as f32 / nv as f32 };
-        corner + u * s + v * t
-    };
-    for j in 0..nv {
-        for i in 0..nu {
-            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
-            out.push(flat(a, b, c, material));
-            out.push(flat(a, c, d, material));
-        }
-    }
-}
-
-/// An axis-aligned box with corner `lo` and size `size`, each face `n x n` cells.
-fn cuboid(out: &mut Vec<Triangle>, lo: Vec3, size: Vec3, n: usize, material: u32) {
-    let (x, y, z) = (Vec3::X * size.x, Vec3::Y * size.y, Vec3::Z * size.z);
-    let hi = lo + size;
-    grid(out, lo, z, x, n, n, material);
-    grid(out, hi, -x, -z, n, n, material);
-    grid(out, lo, x, y, n, n, material);
-    grid(out, hi, -y, -x, n, n, material);
-    grid(out, lo, y, z, n, n, material);
-    grid(out, hi, -z, -y, n, n, material);
-}
-
-/// A UV sphere of `rings` latitude bands and `2 rings` longitude segments, smooth normals.
-fn sphere(out: &mut Vec<Triangle>, center: Vec3, radius: f32, rings: usize, material: u32) {
-    let segments = 2 * rings;
-    let dir = |i: usize, j: usize| {
-        let theta = PI * i as f32 / rings as f32;
-        let phi = 2.0 * PI * (j % segments) as f32 / segments as f32;
-        Vec3::new(
-            theta.sin() * phi.cos(),
-            theta.cos(),
-            theta.sin() * phi.sin(),
-        )
-    };
-    for i in 0..rings {
-        for j in 0..segments {
-            let n = [dir(i, j), dir(i + 1, j), dir(i + 1, j + 1), dir(i, j + 1)];
-            let p = n.map(|d| center + d * radius);
-            for (a, b, c) in [(0, 1, 2), (0, 2, 3)] {
-                let t = Triangle {
-                    positions: [p[a], p[b], p[c]],
-                    normals: [n[a], n[b], n[c]],
-                    material,
-                };
-                if t.area() > 1e-12 {
-                    out.push(t);
-                }
-            }
-        }
     }
 }

@@ -10,6 +10,7 @@ pub mod file;
 pub mod generate;
 pub mod light;
 pub mod mesh;
+pub mod shape;
 pub mod transform;
 
 use glam::Vec3;
@@ -57,16 +58,23 @@ impl Triangle {
         0.5 * self.cross().length()
     }
 
-    /// Flips `shading` (and the geometric normal) to the side of the surface that faces
-    /// `towards` (a vector from the surface toward the viewer or the light): the two-sided
-    /// convention every stage follows. Returns `(geometric, shading)`.
+    /// Turns the geometric normal to the side of the surface that faces `towards` (a
+    /// vector from the surface toward the viewer or the light), and `shading` to the same
+    /// side as that geometric normal: the two-sided convention every stage follows.
+    /// Returns `(geometric, shading)`.
+    ///
+    /// The shading normal is oriented by the geometric one, not by `towards`, so that it
+    /// stays continuous over a smooth surface, and so that a mesh whose winding disagrees
+    /// with its vertex normals (common in OBJ files) is shaded the same either way.
     pub fn facing_normal(&self, shading: Vec3, towards: Vec3) -> (Vec3, Vec3) {
         let ng = self.geometric_normal();
-        if ng.dot(towards) < 0.0 {
-            (-ng, -shading)
+        let ng = if ng.dot(towards) < 0.0 { -ng } else { ng };
+        let ns = if shading.dot(ng) < 0.0 {
+            -shading
         } else {
-            (ng, shading)
-        }
+            shading
+        };
+        (ng, ns)
     }
 }
 

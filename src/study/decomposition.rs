@@ -13,7 +13,10 @@
 //! and the telescoping split `I - T = (I - S) + (S - Dr) + (Dr - D) + (D - U) + (U - T)`:
 //! interpolation, sampling (noise, plus the `paper` weights' bias), truncation to the disc,
 //! discretization, visibility (light leaks). `S - T` is reported as well. With several
-//! lights every image is the sum over the lights, so the terms still add up.
+//! lights every image is the sum over the lights, so the terms still add up; the study
+//! also keeps every quantity of each light on its own ([`StudyImages::lights`]), and
+//! reports each light's split ([`StudyMetrics::per_light`]) beside the scene's: the
+//! quantities are linear in the light, so the scene's terms are the sums of the lights'.
 //!
 //! `T` and `U` are Monte Carlo estimates: every term that involves them carries a *noise
 //! floor*, the standard error of its mean (from the estimates' independent halves, see
@@ -90,6 +93,62 @@ pub struct StudyImages {
     pub u: Estimate,
     /// `T`: true one-bounce, with its noise.
     pub t: Estimate,
+    /// The same quantities per light, in the scene's order, when the scene has more than
+    /// one light; empty for a single light (the fields above are that light's).
+    pub lights: Vec<LightStudyImages>,
+}
+
+/// The quantities of a study for one light of a scene with several.
+pub struct LightStudyImages {
+    /// The light's kind ([`crate::scene::Light::kind`]).
+    pub kind: &'static str,
+    /// `S` of this light alone.
+    pub s: Image,
+    /// `I` of this light alone.
+    pub i: Image,
+    /// `Dr` of this light alone.
+    pub dr: Image,
+    /// `D` of this light alone.
+    pub d: Image,
+    /// `U` of this light alone, with its noise.
+    pub u: Estimate,
+    /// `T` of this light alone, with its noise.
+    pub t: Estimate,
+}
+
+impl LightStudyImages {
+    /// The error terms of this light, as [`StudyImages::terms`].
+    pub fn terms(&self) -> [(&'static str, &'static str, &Image, &Image); 7] {
+        terms_of(
+            &self.i,
+            &self.s,
+            &self.dr,
+            &self.d,
+            &self.u.mean,
+            &self.t.mean,
+        )
+    }
+}
+
+/// The error terms `(name, expression, a, b)` of the quantities given, in the order of the
+/// decomposition, then the totals `S - T` and `I - T`.
+fn terms_of<'a>(
+    i: &'a Image,
+    s: &'a Image,
+    dr: &'a Image,
+    d: &'a Image,
+    u: &'a Image,
+    t: &'a Image,
+) -> [(&'static str, &'static str, &'a Image, &'a Image); 7] {
+    [
+        ("interpolation", "I - S", i, s),
+        ("sampling", "S - Dr", s, dr),
+        ("truncation", "Dr - D", dr, d),
+        ("discretization", "D - U", d, u),
+        ("visibility", "U - T", u, t),
+        ("total_sampled", "S - T", s, t),
+        ("total", "I - T", i, t),
+    ]
 }
 
 /// The metrics of one error term `a - b`.
@@ -136,6 +195,28 @@ pub struct StudyMetrics {
     pub recomputed_fraction: f64,
     /// Covered pixels (those that see a surface): the pixels every metric is taken over.
     pub covered_pixels: usize,
+    /// Each light's means and error terms (over the same pixels, FLIP with the same
+    /// exposure; `share_of_t` is of that light's `mean(T)`), when the scene has more than
+    /// one light; empty otherwise.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub per_light: Vec<LightMetrics>,
+}
+
+/// The numbers of one light of a scene with several.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LightMetrics {
+    /// The light's index in the scene file (`light[i]`).
+    pub light: usize,
+    /// The light's kind.
+    pub kind: String,
+    /// The mean of each quantity of this light over the covered pixels, per channel.
+    pub means: Vec<(String, [f64; 3])>,
+    /// The standard error of this light's `mean(T)` (channel average).
+    pub t_standard_error: f64,
+    /// The standard error of this light's `mean(U)` (channel average).
+    pub u_standard_error: f64,
+    /// This light's error terms, in the order of [`StudyMetrics::terms`].
+    pub terms: Vec<TermMetrics>,
 }
 
 /// Renders every quantity of the study of `scene` (all lights summed).
@@ -185,8 +266,22 @@ pub struct References {
     pub u: Estimate,
     /// `T`: true one-bounce with its noise, W/m^2/sr.
     pub t: Estimate,
+    /// `U` and `T` of each light, in the scene's order, when the scene has more than one
+    /// light; empty for a single light.
+    pub lights: Vec<LightReferences>,
     /// Wall-clock seconds of the ray-traced direct light, `U` and `T`, all lights.
     pub seconds: [f64; 3],
+}
+
+/// The references of one light of a scene with several.
+#[derive(Clone)]
+pub struct LightReferences {
+    /// The light's kind ([`crate::scene::Light::kind`]).
+    pub kind: &'static str,
+    /// `U` of this light alone.
+    pub u: Estimate,
+    /// `T` of this light alone.
+    pub t: Estimate,
 }
 
 /// Renders the references `T`, `U` and the ray-traced direct light of `scene` (all lights
@@ -207,8 +302,10 @@ pub fn references(
         u: Estimate::exact(Image::new(w, h)),
         t: Estimate::exact(Image::new(w, h)),
         gbuffer,
+        lights: Vec::new(),
         seconds: [0.0; 3],
     };
+    let several = scene.lights.len() > 1;
     for (index, light) in scene.lights.iter().enumerate() {
         let g = &refs.gbuffer;
         let clock = Instant::now();
@@ -241,6 +338,13 @@ pub fn references(
         add(&mut refs.direct_traced, &direct_traced);
         add_estimate(&mut refs.u, &u);
         add_estimate(&mut refs.t, &t);
+        if several {
+            refs.lights.push(LightReferences {
+                kind: light.kind(),
+                u,
+                t,
+            });
+        }
     }
     Ok(refs)
 }
@@ -254,6 +358,8 @@ pub struct RsmStage {
     pub direct: Image,
     /// `D`: the exhaustive sum over the map, W/m^2/sr.
     pub d: Image,
+    /// `D` of each light when there are several (empty for one light).
+    pub d_lights: Vec<Image>,
     /// Wall-clock seconds of rendering the RSMs, the direct light and `D`.
     pub seconds: [f64; 3],
 }
@@ -283,6 +389,7 @@ impl RsmStage {
             rsms: Vec::with_capacity(scene.lights.len()),
             direct: Image::new(w, h),
             d: Image::new(w, h),
+            d_lights: Vec::new(),
             seconds: [0.0; 3],
         };
         for light in &scene.lights {
@@ -304,6 +411,9 @@ impl RsmStage {
             out.seconds[2] += clock.elapsed().as_secs_f64();
             add(&mut out.direct, &direct);
             add(&mut out.d, &d);
+            if scene.lights.len() > 1 {
+                out.d_lights.push(d);
+            }
             out.rsms.push(rsm);
         }
         Ok(out)
@@ -316,7 +426,7 @@ impl RsmStage {
         gather: &GatherSettings,
         show: bool,
         progress: &Progress,
-    ) -> Result<Timed<Image>> {
+    ) -> Result<Timed<LightSum>> {
         let mut disc = gather.clone();
         disc.estimator = Estimator::ExhaustiveDisc;
         self.sum_over_lights("Dr", gbuffer, &disc, show, progress)
@@ -330,7 +440,7 @@ impl RsmStage {
         gather: &GatherSettings,
         show: bool,
         progress: &Progress,
-    ) -> Result<Timed<Image>> {
+    ) -> Result<Timed<LightSum>> {
         self.sum_over_lights("S", gbuffer, &sampled_settings(gather), show, progress)
     }
 
@@ -350,6 +460,7 @@ impl RsmStage {
         let sampled = sampled_settings(gather);
         let clock = Instant::now();
         let mut image = Image::new(gbuffer.width, gbuffer.height);
+        let mut lights = Vec::new();
         let mut recomputed = vec![false; gbuffer.triangle.len()];
         for rsm in &self.rsms {
             let gather_s = Gatherer::new(rsm, &sampled);
@@ -361,9 +472,16 @@ impl RsmStage {
             for (r, &x) in recomputed.iter_mut().zip(&interpolated.recomputed) {
                 *r |= x;
             }
+            if self.rsms.len() > 1 {
+                lights.push(interpolated.image);
+            }
         }
         Ok(Timed {
-            value: InterpolatedSum { image, recomputed },
+            value: InterpolatedSum {
+                image,
+                lights,
+                recomputed,
+            },
             seconds: clock.elapsed().as_secs_f64(),
         })
     }
@@ -375,16 +493,22 @@ impl RsmStage {
         gather: &GatherSettings,
         show: bool,
         progress: &Progress,
-    ) -> Result<Timed<Image>> {
+    ) -> Result<Timed<LightSum>> {
         let clock = Instant::now();
         let rows = u64::from(gbuffer.height);
-        let mut sum = Image::new(gbuffer.width, gbuffer.height);
+        let mut sum = LightSum {
+            total: Image::new(gbuffer.width, gbuffer.height),
+            lights: Vec::new(),
+        };
         for rsm in &self.rsms {
             let gatherer = Gatherer::new(rsm, gather);
             let image = stage(progress, name, rows, show, |p| {
                 gatherer.radiance_image(gbuffer, p)
             })?;
-            add(&mut sum, &image);
+            add(&mut sum.total, &image);
+            if self.rsms.len() > 1 {
+                sum.lights.push(image);
+            }
         }
         Ok(Timed {
             value: sum,
@@ -393,11 +517,23 @@ impl RsmStage {
     }
 }
 
+/// A quantity summed over the lights, and per light when there are several.
+#[derive(Clone)]
+pub struct LightSum {
+    /// The sum over the lights (added in the scene's order), W/m^2/sr.
+    pub total: Image,
+    /// Each light's image, in the scene's order, when there are several; empty for one
+    /// light (`total` is its image).
+    pub lights: Vec<Image>,
+}
+
 /// `I` summed over the lights, with the pixels the interpolation recomputed for any light.
 #[derive(Clone)]
 pub struct InterpolatedSum {
     /// `I`, W/m^2/sr.
     pub image: Image,
+    /// Each light's `I` when there are several (empty for one light).
+    pub lights: Vec<Image>,
     /// Per pixel, row-major: whether it was recomputed (gathered fully) for some light.
     pub recomputed: Vec<bool>,
 }
@@ -443,8 +579,8 @@ impl StudyImages {
     pub fn assemble(
         refs: &References,
         rsm: &RsmStage,
-        dr: Timed<Image>,
-        s: Timed<Image>,
+        dr: Timed<LightSum>,
+        s: Timed<LightSum>,
         i: Timed<InterpolatedSum>,
     ) -> StudyImages {
         let covered = refs
@@ -454,11 +590,25 @@ impl StudyImages {
             .filter(|&&t| t != NO_TRIANGLE)
             .count();
         let recomputed_pixels = i.value.recomputed.iter().filter(|&&r| r).count();
+        let lights = (0..refs.lights.len())
+            .filter_map(|l| {
+                let r = &refs.lights[l];
+                Some(LightStudyImages {
+                    kind: r.kind,
+                    s: s.value.lights.get(l)?.clone(),
+                    i: i.value.lights.get(l)?.clone(),
+                    dr: dr.value.lights.get(l)?.clone(),
+                    d: rsm.d_lights.get(l)?.clone(),
+                    u: r.u.clone(),
+                    t: r.t.clone(),
+                })
+            })
+            .collect();
         StudyImages {
             gbuffer: refs.gbuffer.clone(),
             direct: rsm.direct.clone(),
             direct_traced: refs.direct_traced.clone(),
-            s: s.value,
+            s: s.value.total,
             i: i.value.image,
             recomputed: i.value.recomputed,
             recomputed_fraction: if covered == 0 {
@@ -466,10 +616,11 @@ impl StudyImages {
             } else {
                 recomputed_pixels as f64 / covered as f64
             },
-            dr: dr.value,
+            dr: dr.value.total,
             d: rsm.d.clone(),
             u: refs.u.clone(),
             t: refs.t.clone(),
+            lights,
         }
     }
 
@@ -497,15 +648,14 @@ impl StudyImages {
     /// The error terms `(name, expression, a, b)` in the order of the decomposition, then
     /// the totals `S - T` and `I - T`.
     pub fn terms(&self) -> [(&'static str, &'static str, &Image, &Image); 7] {
-        [
-            ("interpolation", "I - S", &self.i, &self.s),
-            ("sampling", "S - Dr", &self.s, &self.dr),
-            ("truncation", "Dr - D", &self.dr, &self.d),
-            ("discretization", "D - U", &self.d, &self.u.mean),
-            ("visibility", "U - T", &self.u.mean, &self.t.mean),
-            ("total_sampled", "S - T", &self.s, &self.t.mean),
-            ("total", "I - T", &self.i, &self.t.mean),
-        ]
+        terms_of(
+            &self.i,
+            &self.s,
+            &self.dr,
+            &self.d,
+            &self.u.mean,
+            &self.t.mean,
+        )
     }
 
     /// The per-pixel difference `a - b` of a term.
@@ -539,32 +689,37 @@ impl StudyImages {
             "direct_traced".into(),
             metrics::mean(&self.direct_traced, m)?,
         ));
-        let t_mean = channel_mean(metrics::mean(&self.t.mean, m)?);
-        let t_se = noise_of_mean(&self.t, &mask);
-        let u_se = noise_of_mean(&self.u, &mask);
-        let mut terms = Vec::new();
-        for (name, expression, a, b) in self.terms() {
-            let mean = channel_means_of_difference(a, b, m)?;
-            let involves_t = expression.contains('T');
-            let involves_u = expression.contains('U');
-            let noise = (if involves_t { t_se * t_se } else { 0.0 }
-                + if involves_u { u_se * u_se } else { 0.0 })
-            .sqrt();
-            let flip_map = flip::flip_linear(a, b, exposure, flip::DEFAULT_PIXELS_PER_DEGREE)?;
-            terms.push(TermMetrics {
-                name: name.to_string(),
-                expression: expression.to_string(),
-                mean,
-                share_of_t: if t_mean != 0.0 {
-                    channel_mean(mean) / t_mean
-                } else {
-                    0.0
-                },
-                mean_abs: metrics::mean_abs_error(a, b, m)?,
-                rmse: metrics::rmse(a, b, m)?,
-                relative_mse: metrics::relative_mse(a, b, settings.relative_eps, m)?,
-                flip: flip::mean(&flip_map, m),
-                noise_floor: noise,
+        let (terms, t_se, u_se) =
+            term_metrics(&self.terms(), &self.t, &self.u, &mask, exposure, settings)?;
+        let mut per_light = Vec::with_capacity(self.lights.len());
+        for (l, light) in self.lights.iter().enumerate() {
+            let quantities = [
+                ("S", &light.s),
+                ("I", &light.i),
+                ("Dr", &light.dr),
+                ("D", &light.d),
+                ("U", &light.u.mean),
+                ("T", &light.t.mean),
+            ];
+            let mut means = Vec::with_capacity(quantities.len());
+            for (name, img) in quantities {
+                means.push((name.to_string(), metrics::mean(img, m)?));
+            }
+            let (terms, t_standard_error, u_standard_error) = term_metrics(
+                &light.terms(),
+                &light.t,
+                &light.u,
+                &mask,
+                exposure,
+                settings,
+            )?;
+            per_light.push(LightMetrics {
+                light: l,
+                kind: light.kind.to_string(),
+                means,
+                t_standard_error,
+                u_standard_error,
+                terms,
             });
         }
         Ok(StudyMetrics {
@@ -576,8 +731,51 @@ impl StudyImages {
             exposure,
             recomputed_fraction: self.recomputed_fraction,
             covered_pixels: covered,
+            per_light,
         })
     }
+}
+
+/// The metrics of `terms` over the pixels of `mask`, with the noise floors from `t` and
+/// `u`; also the standard errors of `mean(T)` and `mean(U)`.
+fn term_metrics(
+    terms: &[(&'static str, &'static str, &Image, &Image)],
+    t: &Estimate,
+    u: &Estimate,
+    mask: &[bool],
+    exposure: f32,
+    settings: &StudySettings,
+) -> Result<(Vec<TermMetrics>, f64, f64)> {
+    let m = Some(mask);
+    let t_mean = channel_mean(metrics::mean(&t.mean, m)?);
+    let t_se = noise_of_mean(t, mask);
+    let u_se = noise_of_mean(u, mask);
+    let mut out = Vec::with_capacity(terms.len());
+    for &(name, expression, a, b) in terms {
+        let mean = channel_means_of_difference(a, b, m)?;
+        let involves_t = expression.contains('T');
+        let involves_u = expression.contains('U');
+        let noise = (if involves_t { t_se * t_se } else { 0.0 }
+            + if involves_u { u_se * u_se } else { 0.0 })
+        .sqrt();
+        let flip_map = flip::flip_linear(a, b, exposure, flip::DEFAULT_PIXELS_PER_DEGREE)?;
+        out.push(TermMetrics {
+            name: name.to_string(),
+            expression: expression.to_string(),
+            mean,
+            share_of_t: if t_mean != 0.0 {
+                channel_mean(mean) / t_mean
+            } else {
+                0.0
+            },
+            mean_abs: metrics::mean_abs_error(a, b, m)?,
+            rmse: metrics::rmse(a, b, m)?,
+            relative_mse: metrics::relative_mse(a, b, settings.relative_eps, m)?,
+            flip: flip::mean(&flip_map, m),
+            noise_floor: noise,
+        });
+    }
+    Ok((out, t_se, u_se))
 }
 
 fn channel_mean(v: [f64; 3]) -> f64 {

@@ -122,6 +122,32 @@ pub fn write_study(
             channels: exr::Channels::Rgb(&img.pixels),
         });
     }
+    // With several lights, each light's quantities and terms as `lightL.NAME` layers.
+    let mut light_layers: Vec<(String, Image)> = Vec::new();
+    for (l, light) in images.lights.iter().enumerate() {
+        for (name, img) in [
+            ("S", &light.s),
+            ("I", &light.i),
+            ("Dr", &light.dr),
+            ("D", &light.d),
+            ("U", &light.u.mean),
+            ("T", &light.t.mean),
+        ] {
+            light_layers.push((format!("light{l}.{name}"), img.clone()));
+        }
+        for (name, _, a, b) in light.terms() {
+            light_layers.push((
+                format!("light{l}.error_{name}"),
+                StudyImages::difference(a, b),
+            ));
+        }
+    }
+    for (name, img) in &light_layers {
+        layers.push(exr::Layer {
+            name,
+            channels: exr::Channels::Rgb(&img.pixels),
+        });
+    }
     let exr_path = dir.join("study.exr");
     exr::write_layers(&exr_path, w, h, &layers)?;
 
@@ -356,6 +382,53 @@ fn terms_table_html(m: &StudyMetrics, floors: &[(f64, f64)]) -> String {
     h
 }
 
+/// The split of each light of a scene with several (nothing for one light).
+fn per_light_html(m: &StudyMetrics) -> String {
+    if m.per_light.is_empty() {
+        return String::new();
+    }
+    let mut h = String::from(
+        "<h2>Error terms per light</h2><p>Every quantity is linear in the light, so the \
+         scene's terms above are the sums of these. Shares are of that light's mean(T).</p>\
+         <table><tr><th>light</th><th>kind</th><th>mean(T)</th><th>noise floor of mean(T)</th>",
+    );
+    let names: Vec<&str> = m.terms.iter().map(|t| t.name.as_str()).collect();
+    for n in &names {
+        let _ = write!(h, "<th>{}</th>", escape(n));
+    }
+    h.push_str("</tr>");
+    for l in &m.per_light {
+        let t_mean = l
+            .means
+            .iter()
+            .find(|(n, _)| n == "T")
+            .map_or(0.0, |(_, v)| (v[0] + v[1] + v[2]) / 3.0);
+        let _ = write!(
+            h,
+            "<tr><td>light[{}]</td><td>{}</td><td>{}</td><td>{}</td>",
+            l.light,
+            escape(&l.kind),
+            fmt_value(t_mean),
+            fmt_value(l.t_standard_error)
+        );
+        for t in &l.terms {
+            let _ = write!(
+                h,
+                "<td>{} <small>(&plusmn;{})</small></td>",
+                fmt_share(t.share_of_t),
+                fmt_share(if t_mean != 0.0 {
+                    t.noise_floor / t_mean
+                } else {
+                    0.0
+                })
+            );
+        }
+        h.push_str("</tr>");
+    }
+    h.push_str("</table>");
+    h
+}
+
 /// How the reports write a metric's value (`1.2345e-3`).
 pub fn fmt_value(v: f64) -> String {
     format!("{v:.4e}")
@@ -410,6 +483,7 @@ fn report_html(
     h.push_str("<h2>Error terms</h2>");
     h.push_str(&terms_table_html(m, floors));
     h.push_str(&noise_html(m));
+    h.push_str(&per_light_html(m));
     h.push_str("<h2>Means</h2><table><tr><th>quantity</th><th>mean R, G, B</th></tr>");
     for (name, v) in &m.means {
         let _ = write!(h, "<tr><td>{}</td><td>{}</td></tr>", escape(name), fmt3(*v));

@@ -35,8 +35,8 @@ use crate::progress::Progress;
 use crate::scene::Scene;
 use crate::settings::{Estimator, Settings};
 use crate::study::decomposition::{
-    InterpolatedSum, RsmStage, StudyImages, StudyMetrics, StudySettings, TermMetrics, Timed,
-    references,
+    InterpolatedSum, LightSum, RsmStage, StudyImages, StudyMetrics, StudySettings, TermMetrics,
+    Timed, references,
 };
 use crate::study::plot::{self, HLine, Plot, Series};
 
@@ -601,8 +601,8 @@ pub fn run_sweep(
     let bar = progress.stage("sweep", configs.len() as u64, show);
     let quiet = false;
     let mut rsm_cache: Option<(Settings, RsmStage)> = None;
-    let mut dr_cache: Option<(Settings, Timed<Image>)> = None;
-    let mut s_cache: Option<(Settings, Timed<Image>)> = None;
+    let mut dr_cache: Option<(Settings, Timed<LightSum>)> = None;
+    let mut s_cache: Option<(Settings, Timed<LightSum>)> = None;
     let mut i_cache: Option<(Settings, Timed<InterpolatedSum>)> = None;
     let mut rows = Vec::with_capacity(configs.len());
     let mut last: Option<(StudyImages, StudyMetrics)> = None;
