@@ -86,14 +86,13 @@ struct ReferenceArgs {
     reference_seed: u64,
 }
 
-/// Options of `rsm render`. Each option given overrides the scene file.
-#[derive(Args, Debug, Default)]
-struct RenderArgs {
+/// The scene and the options that override its file, shared by `render`, `export`,
+/// `reference` and `study`.
+#[derive(Args, Debug, Default, Clone)]
+struct SceneArgs {
     /// The scene file (TOML). Default: the built-in Cornell box.
-    scene: Option<PathBuf>,
-    /// Output directory, created if needed.
-    #[arg(long, default_value = "out")]
-    out: PathBuf,
+    #[arg(value_name = "SCENE")]
+    file: Option<PathBuf>,
     /// Image width in pixels (overrides camera.width).
     #[arg(long)]
     width: Option<u32>,
@@ -124,6 +123,16 @@ struct RenderArgs {
     /// Worker threads (default: one per core). Results do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
+}
+
+/// Options of `rsm render` (and, flattened, of `reference` and `study`).
+#[derive(Args, Debug, Default)]
+struct RenderArgs {
+    #[command(flatten)]
+    scene: SceneArgs,
+    /// Output directory, created if needed.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
     /// Exposure of the PNG previews in stops (radiance times 2^exposure, then clamped).
     /// Default: 0 for `render`; for `study` and `reference`, the exposure that maps the
     /// mean luminance of T to 0.18 (also used for FLIP).
@@ -222,8 +231,9 @@ fn spawn_watchdog(cancel: Arc<AtomicBool>, out: Option<PathBuf>) {
 }
 
 /// Loads the scene and applies the command-line overrides, then validates everything.
-fn load(args: &RenderArgs) -> Result<Scene> {
-    let mut scene = match &args.scene {
+/// Loads the scene of `args` with its overrides, and checks that `out` can be written.
+fn load(args: &SceneArgs, out: &Path) -> Result<Scene> {
+    let mut scene = match &args.file {
         Some(path) => file::load_scene(path)?,
         None => file::builtin_cornell()?,
     };
@@ -264,7 +274,7 @@ fn load(args: &RenderArgs) -> Result<Scene> {
     scene.camera.validate()?;
     scene.settings.validate()?;
     // An output directory that can never be written fails now, not after the work.
-    rsm_reference::image::atomic::check_dir(&args.out)?;
+    rsm_reference::image::atomic::check_dir(out)?;
     Ok(scene)
 }
 
@@ -285,9 +295,9 @@ fn run_render(args: &RenderArgs, progress: &Progress) -> Result<()> {
     if args.exposure.is_some_and(|e| !e.is_finite()) {
         return Err(Error::parameter("--exposure", "must be finite"));
     }
-    let pool = thread_pool(args.threads)?;
+    let pool = thread_pool(args.scene.threads)?;
     let start = Instant::now();
-    let scene = load(args)?;
+    let scene = load(&args.scene, &args.out)?;
     let load_seconds = start.elapsed().as_secs_f64();
     let show = !args.json;
     if show {
@@ -421,61 +431,19 @@ fn print_parameters(scene: &Scene, threads: usize) {
 /// Options of `rsm export`. Each option given overrides the scene file.
 #[derive(Args, Debug, Default)]
 struct ExportArgs {
-    /// The scene file (TOML). Default: the built-in Cornell box.
-    scene: Option<PathBuf>,
+    #[command(flatten)]
+    scene: SceneArgs,
     /// Output directory, created if needed.
     #[arg(long, default_value = "export")]
     out: PathBuf,
-    /// Image width in pixels (overrides camera.width).
-    #[arg(long)]
-    width: Option<u32>,
-    /// Image height in pixels (overrides camera.height).
-    #[arg(long)]
-    height: Option<u32>,
-    /// RSM side in texels (overrides rsm.size; default 256).
-    #[arg(long)]
-    rsm_size: Option<u32>,
-    /// Gather samples per pixel (overrides gather.samples; default 400).
-    #[arg(long)]
-    samples: Option<u32>,
-    /// Sampling disc radius as a fraction of the map's side (overrides gather.r_max;
-    /// default 0.1).
-    #[arg(long)]
-    r_max: Option<f32>,
-    /// Estimator: paper, unbiased, exhaustive-disc or exhaustive-map (overrides
-    /// gather.estimator; default unbiased).
-    #[arg(long)]
-    estimator: Option<String>,
-    /// Seed of the sample pattern (overrides gather.seed; default 0).
-    #[arg(long)]
-    seed: Option<u64>,
-    /// Singularity guard: minimum distance in metres between receiver and texel
-    /// (overrides gather.min_distance; default none).
-    #[arg(long)]
-    min_distance: Option<f32>,
-    /// Worker threads (default: one per core). Results do not depend on it.
-    #[arg(long)]
-    threads: Option<usize>,
     /// Print one JSON summary on stdout instead of the human-readable report.
     #[arg(long)]
     json: bool,
 }
 
 fn run_export(args: &ExportArgs, progress: &Progress) -> Result<()> {
-    let pool = thread_pool(args.threads)?;
-    let scene = load(&RenderArgs {
-        scene: args.scene.clone(),
-        out: args.out.clone(),
-        width: args.width,
-        height: args.height,
-        rsm_size: args.rsm_size,
-        samples: args.samples,
-        r_max: args.r_max,
-        estimator: args.estimator.clone(),
-        seed: args.seed,
-        min_distance: args.min_distance,
-        ..RenderArgs::default()
-    })?;
+    let pool = thread_pool(args.scene.threads)?;
+    let scene = load(&args.scene, &args.out)?;
     let show = !args.json;
     let exported =
         pool.install(|| rsm_reference::export::export(&scene, &args.out, progress, show))?;
@@ -749,8 +717,8 @@ fn study_settings(args: &ReferenceArgs) -> Result<StudySettings> {
 }
 
 fn run_study(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
-    let pool = thread_pool(args.render.threads)?;
-    let scene = load(&args.render)?;
+    let pool = thread_pool(args.render.scene.threads)?;
+    let scene = load(&args.render.scene, &args.render.out)?;
     let settings = study_settings(args)?;
     let threads = pool.current_num_threads();
     if !args.render.json {
@@ -824,8 +792,8 @@ fn run_study(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
 fn run_reference(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     use rsm_reference::image::{atomic, exr, png};
     use rsm_reference::trace::{self, Estimate, SceneBvh};
-    let pool = thread_pool(args.render.threads)?;
-    let scene = load(&args.render)?;
+    let pool = thread_pool(args.render.scene.threads)?;
+    let scene = load(&args.render.scene, &args.render.out)?;
     let settings = study_settings(args)?;
     let show = !args.render.json;
     let threads = pool.current_num_threads();
@@ -1055,9 +1023,8 @@ struct SweepArgs {
 fn run_sweep(args: &SweepArgs, progress: &Progress) -> Result<()> {
     use rsm_reference::study::sweep::{self, SweepSettings, Vary};
     let pool = thread_pool(args.threads)?;
-    let render_args = RenderArgs {
-        scene: args.scene.clone(),
-        out: args.out.clone(),
+    let scene_args = SceneArgs {
+        file: args.scene.clone(),
         width: args.width,
         height: args.height,
         rsm_size: args.rsm_size,
@@ -1067,10 +1034,14 @@ fn run_sweep(args: &SweepArgs, progress: &Progress) -> Result<()> {
         seed: args.seed,
         min_distance: args.min_distance,
         threads: args.threads,
+    };
+    let render_args = RenderArgs {
+        scene: scene_args,
+        out: args.out.clone(),
         json: args.json,
         ..RenderArgs::default()
     };
-    let mut scene = load(&render_args)?;
+    let mut scene = load(&render_args.scene, &render_args.out)?;
     if args.width.is_none() && args.height.is_none() {
         let c = &mut scene.camera;
         let aspect = f64::from(c.height) / f64::from(c.width.max(1));
