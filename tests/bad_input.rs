@@ -112,6 +112,42 @@ fn depth_only_exr_bytes() -> Vec<u8> {
     std::fs::read(p).expect("read")
 }
 
+/// A PNG whose header claims a width of 0 (valid chunk structure and CRCs).
+fn zero_width_png() -> Vec<u8> {
+    fn crc32(bytes: &[u8]) -> u32 {
+        let mut c = 0xffff_ffffu32;
+        for &b in bytes {
+            c ^= u32::from(b);
+            for _ in 0..8 {
+                c = if c & 1 != 0 {
+                    0xedb8_8320 ^ (c >> 1)
+                } else {
+                    c >> 1
+                };
+            }
+        }
+        !c
+    }
+    fn chunk(out: &mut Vec<u8>, kind: &[u8; 4], data: &[u8]) {
+        out.extend((data.len() as u32).to_be_bytes());
+        let mut body = kind.to_vec();
+        body.extend(data);
+        out.extend(&body);
+        out.extend(crc32(&body).to_be_bytes());
+    }
+    let mut out = vec![0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a];
+    // Width 0, height 1, 8-bit RGB, deflate, no filter, no interlace.
+    chunk(&mut out, b"IHDR", &[0, 0, 0, 0, 0, 0, 0, 1, 8, 2, 0, 0, 0]);
+    // An empty zlib stream.
+    chunk(
+        &mut out,
+        b"IDAT",
+        &[0x78, 0x9c, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01],
+    );
+    chunk(&mut out, b"IEND", &[]);
+    out
+}
+
 fn png_bytes(w: u32, h: u32) -> Vec<u8> {
     let dir = tempfile::tempdir().expect("tempdir");
     let p = dir.path().join("a.png");
@@ -484,9 +520,94 @@ fn cases() -> Vec<Case> {
         ),
         // ---- textures ----
         mtl_case(
-            "diffuse texture (map_Kd is not supported)",
+            "texture file missing",
             "newmtl white\nKd 0.7 0.7 0.7\nmap_Kd wood.png\n",
-            &["box.mtl:3", "map_Kd", "not supported"],
+            &["box.mtl:3", "map_Kd", "`white`", "wood.png"],
+        ),
+        Case {
+            name: "texture is not an image",
+            entries: vec![
+                file("box.mtl", "newmtl white\nmap_Kd notes.png\n"),
+                file("notes.png", "these are notes, not a picture\n"),
+            ],
+            args: render_args(&[]),
+            code: 2,
+            expect: vec!["box.mtl:2", "`white`", "notes.png", "not a PNG or JPEG"],
+        },
+        Case {
+            name: "texture is an empty (zero-byte) file",
+            entries: vec![
+                file("box.mtl", "newmtl white\nmap_Kd empty.png\n"),
+                file("empty.png", ""),
+            ],
+            args: render_args(&[]),
+            code: 2,
+            expect: vec!["box.mtl:2", "`white`", "empty.png"],
+        },
+        Case {
+            name: "texture is a PNG of zero width",
+            entries: vec![
+                file("box.mtl", "newmtl white\nmap_Kd zero.png\n"),
+                file("zero.png", zero_width_png()),
+            ],
+            args: render_args(&[]),
+            code: 2,
+            expect: vec!["box.mtl:2", "`white`", "zero.png"],
+        },
+        Case {
+            name: "texture is a truncated PNG",
+            entries: vec![
+                file("box.mtl", "newmtl white\nmap_Kd cut.png\n"),
+                file("cut.png", png_bytes(4, 4)[..40].to_vec()),
+            ],
+            args: render_args(&[]),
+            code: 2,
+            expect: vec!["box.mtl:2", "`white`", "cut.png"],
+        },
+        Case {
+            name: "texture path is a directory",
+            entries: vec![
+                file("box.mtl", "newmtl white\nmap_Kd tex.png\n"),
+                Entry::Dir("tex.png"),
+            ],
+            args: render_args(&[]),
+            code: 2,
+            expect: vec!["box.mtl:2", "`white`", "tex.png", "directory"],
+        },
+        mtl_case(
+            "texture option (map_Kd -s) is refused, not ignored",
+            "newmtl white\nmap_Kd -s 2 2 1 wood.png\n",
+            &["box.mtl:2", "`white`", "`-s`", "not supported"],
+        ),
+        mtl_case(
+            "map_Kd without a file name",
+            "newmtl white\nmap_Kd\n",
+            &["box.mtl:2", "`white`", "file name"],
+        ),
+        mtl_case(
+            "map_Kd before newmtl",
+            "map_Kd wood.png\nnewmtl white\n",
+            &["box.mtl:1", "before any `newmtl`"],
+        ),
+        mtl_case(
+            "two map_Kd in one material",
+            "newmtl white\nmap_Kd a.png\nmap_Kd b.png\n",
+            &["box.mtl:3", "`white`", "second `map_Kd`", "line 2"],
+        ),
+        Case {
+            name: "textured material on faces without texture coordinates",
+            entries: vec![
+                file("box.mtl", "newmtl white\nmap_Kd t.png\n"),
+                file("t.png", png_bytes(2, 2)),
+            ],
+            args: render_args(&[]),
+            code: 2,
+            expect: vec!["box.obj:9", "`white`", "texture coordinates", "v/vt"],
+        },
+        obj_case(
+            "face mixing vertices with and without texture coordinates",
+            "v 0 0 0\nv 1 0 0\nv 1 0 1\nvt 0 0\nf 1/1 2 3\n",
+            &["box.obj:5", "mixes", "texture coordinates"],
         ),
         // ---- command-line values ----
         Case {

@@ -154,6 +154,7 @@ fn scene() -> impl Strategy<Value = Scene> {
                 source: "<proptest>".into(),
                 triangles,
                 materials,
+                textures: Default::default(),
                 camera,
                 lights,
                 settings,

@@ -43,7 +43,10 @@
 //!    position and shading normal are `sum b_k p_k` and `normalize(sum b_k n_k)`; the stored
 //!    position is thus the intersection of the pixel-centre ray with the triangle's plane,
 //!    to `f64` precision before the final rounding to `f32`. The normal is then turned to
-//!    face the viewpoint ([`Triangle::facing_normal`]).
+//!    face the viewpoint ([`Triangle::facing_normal`]). The albedo is
+//!    [`crate::scene::albedo`] at `(b_1, b_2)` (rounded to `f32`): the material's `Kd`,
+//!    times its texture at the interpolated texture coordinates, the same lookup the path
+//!    tracer makes at a ray's hit.
 //!
 //! Nothing here panics on any input: non-finite or huge coordinates are skipped or clipped,
 //! bounding boxes are clamped to the image, an out-of-range material index gives zero
@@ -52,10 +55,10 @@
 mod clip;
 mod setup;
 
-use glam::{DVec3, DVec4, Mat4, Vec3};
+use glam::{DVec3, DVec4, Mat4, Vec2, Vec3};
 use rayon::prelude::*;
 
-use crate::scene::{Material, Triangle};
+use crate::scene::{self, Material, Textures, Triangle};
 pub use setup::{BAND_ROWS, MAX_SIDE, SUBPIXEL_BITS};
 use setup::{Bins, Viewport, bin_triangles, scan};
 
@@ -118,9 +121,35 @@ impl SurfaceBuffer {
 /// view direction of an orthographic one). `materials` is indexed by
 /// [`Triangle::material`]. See the module documentation for the exact rules (clipping,
 /// fill rule, depth ties). The output is bit-identical for any number of threads.
+///
+/// Without textures: every material's albedo is its `Kd`. A scene's views use
+/// [`rasterize_textured`] with [`crate::scene::Scene::textures`].
 pub fn rasterize(
     triangles: &[Triangle],
     materials: &[Material],
+    view_projection: Mat4,
+    viewpoint: Viewpoint,
+    width: u32,
+    height: u32,
+) -> SurfaceBuffer {
+    rasterize_textured(
+        triangles,
+        materials,
+        &Textures::NONE,
+        view_projection,
+        viewpoint,
+        width,
+        height,
+    )
+}
+
+/// [`rasterize`] with diffuse textures: `textures` holds the materials' textures and the
+/// triangles' texture coordinates ([`Textures`]), and the albedo at each pixel is
+/// [`crate::scene::albedo`].
+pub fn rasterize_textured(
+    triangles: &[Triangle],
+    materials: &[Material],
+    textures: &Textures,
     view_projection: Mat4,
     viewpoint: Viewpoint,
     width: u32,
@@ -134,6 +163,7 @@ pub fn rasterize(
     let resolver = Resolver {
         triangles,
         materials,
+        textures,
         clip_rows: {
             let m = view_projection.as_dmat4();
             [m.row(0), m.row(1), m.row(3)]
@@ -251,6 +281,7 @@ struct Cached {
 struct Resolver<'a> {
     triangles: &'a [Triangle],
     materials: &'a [Material],
+    textures: &'a Textures,
     /// The rows of the view-projection matrix giving clip `x`, `y` and `w`.
     clip_rows: [DVec4; 3],
     viewpoint: Viewpoint,
@@ -306,10 +337,13 @@ impl Resolver<'_> {
             Viewpoint::Direction(d) => -d,
         };
         let (_, normal) = tri.facing_normal(shading, towards);
-        let albedo = self
-            .materials
-            .get(tri.material as usize)
-            .map_or(Vec3::ZERO, |m| m.albedo);
+        let albedo = scene::albedo(
+            self.materials,
+            self.textures,
+            index,
+            tri.material,
+            Vec2::new(b.y as f32, b.z as f32),
+        );
         Surface {
             position,
             normal,

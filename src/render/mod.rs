@@ -91,9 +91,10 @@ pub fn camera_matrices(scene: &Scene) -> CameraMatrices {
 /// rasterized with [`camera_matrices`].
 pub fn camera_gbuffer(scene: &Scene) -> SurfaceBuffer {
     let cam = &scene.camera;
-    raster::rasterize(
+    raster::rasterize_textured(
         &scene.triangles,
         &scene.materials,
+        &scene.textures,
         camera_matrices(scene).view_projection,
         Viewpoint::Point(cam.eye),
         cam.width,

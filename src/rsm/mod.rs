@@ -14,6 +14,24 @@
 //!
 //! The texel's own area and orientation never enter: storing flux is the paper's key
 //! choice. Empty texels have zero flux, zero normal and infinite depth.
+//!
+//! `rho(x_p)` is the albedo at the texel's point, texture included
+//! ([`crate::scene::albedo`], through the rasterizer).
+//!
+//! **Shading normals.** The flux above is `rho E A_p` with the irradiance `E` measured with
+//! the *geometric* cosine at the texel (`A_p = d^2 dOmega_p / cos_g`). The crate's
+//! convention is that every cosine uses the shading normal ([`crate::scene::shading_cosine_factor`],
+//! ARCHITECTURE.md), the same as the direct light and the path tracer, so the stored flux is
+//!
+//! ```text
+//! Phi_p = rho(x_p) * I(w_p) * dOmega_p * max(0, cos_s) / cos_g      (spot)
+//! Phi_p = rho(x_p) * E * A_p * max(0, cos_s) / cos_g                (directional)
+//! ```
+//!
+//! with `cos_s = n_p . l` (the interpolated shading normal, which is also the stored `n_p`)
+//! and `cos_g` the geometric normal's cosine, both toward the light `l`. On flat-shaded
+//! faces the factor is 1 (to rounding) and this is the paper's formula; on smooth-shaded
+//! meshes it makes the RSM converge to the same integral as the path tracer's `U`.
 
 pub mod frame;
 pub mod shadow;
@@ -57,9 +75,10 @@ impl Rsm {
             Light::Spot(s) => Viewpoint::Point(s.position),
             Light::Directional(d) => Viewpoint::Direction(d.direction),
         };
-        let buffer = raster::rasterize(
+        let buffer = raster::rasterize_textured(
             &scene.triangles,
             &scene.materials,
+            &scene.textures,
             frame.view_projection,
             viewpoint,
             size,
@@ -81,7 +100,7 @@ impl Rsm {
                     }
                     Light::Directional(_) => incident_flux(&frame, light, i, j),
                 };
-                buffer.albedo[k] * incident
+                buffer.albedo[k] * incident * shading_factor(scene, &buffer, k, viewpoint)
             })
             .collect();
         let depth = (0..n * n)
@@ -114,6 +133,24 @@ impl Rsm {
     pub fn covered_texels(&self) -> usize {
         self.triangle.iter().filter(|&&t| t != NO_TRIANGLE).count()
     }
+}
+
+/// The shading-normal factor of texel `k`'s flux: `max(0, cos_s) / cos_g` of the direction
+/// toward the light ([`crate::scene::shading_cosine_factor`]; 1 on flat faces).
+fn shading_factor(
+    scene: &Scene,
+    buffer: &raster::SurfaceBuffer,
+    k: usize,
+    viewpoint: Viewpoint,
+) -> f32 {
+    let Some(tri) = scene.triangles.get(buffer.triangle[k] as usize) else {
+        return 0.0;
+    };
+    let to_light = match viewpoint {
+        Viewpoint::Point(p) => p - buffer.position[k],
+        Viewpoint::Direction(d) => -d,
+    };
+    crate::scene::shading_cosine_factor(buffer.normal[k], tri.geometric_normal(), to_light)
 }
 
 /// The radiant flux [W] the light sends through texel `(i, j)` of its map, before

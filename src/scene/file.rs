@@ -415,6 +415,7 @@ pub(crate) fn parse_scene(
         source: source.to_owned(),
         triangles: geometry.triangles,
         materials: geometry.materials,
+        textures: geometry.textures,
         camera,
         lights,
         settings,

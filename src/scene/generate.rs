@@ -86,6 +86,7 @@ pub fn closed_room(n_triangles: usize) -> Scene {
             grey("sphere", Vec3::new(0.6, 0.6, 0.3)),
             grey("box", Vec3::new(0.3, 0.4, 0.7)),
         ],
+        textures: crate::scene::Textures::default(),
         camera: Camera {
             eye: p(w * 0.5, h * 0.55, 0.3),
             target: p(w * 0.5, h * 0.35, d),

@@ -11,8 +11,8 @@
 //! | --- | --- | --- |
 //! | `v x y z [w]` / `v x y z r g b` | a vertex position, metres | 3 finite numbers; an optional 4th is the homogeneous `w` (finite, non-zero; `x, y, z` are divided by it); 6 numbers are a position and a vertex colour (the colour is ignored) |
 //! | `vn x y z` | a vertex normal | exactly 3 finite numbers |
-//! | `vt u [v [w]]` | a texture coordinate | 1 to 3 finite numbers; checked, then ignored |
-//! | `f a b c ...` | a polygon | at least 3 vertex references `v`, `v/vt`, `v//vn` or `v/vt/vn`; every index a non-zero integer referring to an element defined *above* the line (negative indices count back from the last one, `-1` being the last); the vertices of one face either all have a normal or none has |
+//! | `vt u [v [w]]` | a texture coordinate (OBJ's `v` runs upward; see [`crate::scene::texture`]) | 1 to 3 finite numbers; a missing `v` is 0, `w` is ignored |
+//! | `f a b c ...` | a polygon | at least 3 vertex references `v`, `v/vt`, `v//vn` or `v/vt/vn`; every index a non-zero integer referring to an element defined *above* the line (negative indices count back from the last one, `-1` being the last); the vertices of one face either all have a normal or none has, and either all have a texture coordinate or none has; a face whose material has a texture must have texture coordinates |
 //! | `mtllib file` | a material library, relative to the OBJ file's directory | the rest of the line is one file name (it may contain spaces); the file must exist |
 //! | `usemtl name` | the material of the faces that follow | the material must be defined in a library named by an earlier `mtllib` |
 //!
@@ -27,11 +27,13 @@
 //! | `newmtl name` | starts a material | a non-empty name, unique across the libraries of one OBJ file |
 //! | `Kd r g b` | the diffuse albedo `rho`, linear RGB | exactly 3 finite numbers, each in [0, 1] |
 //! | `Ka`, `Ks`, `Ke` | ambient, specular, emitted colour | exactly 3 finite numbers; checked, then ignored (surfaces are Lambertian) |
-//!
-//! | `map_Kd file` | a diffuse texture | not supported: an error (ignoring it would give the wrong albedo) |
+//! | `map_Kd file` | a diffuse texture, PNG or JPEG, relative to the MTL file's directory | after a `newmtl`, at most one per material; the rest of the line is one file name (it may contain spaces); options (`-o`, `-s`, `-clamp`, `-mm`, `-bm`, any word starting with `-`) are refused, as they would change the albedo; the file must load ([`Texture::load`]: a missing, unreadable, empty, corrupt or non-image file is an error naming the MTL line, the material and the path) |
 //!
 //! Everything else (`Ns`, `illum`, the other `map_*`, ...) is ignored. A material without
-//! `Kd` has albedo [`DEFAULT_ALBEDO`].
+//! `Kd` has albedo [`DEFAULT_ALBEDO`], or 1 when it has a `map_Kd`: the albedo of a
+//! textured material is `Kd` times the texture (as the MTL format defines it), decoded from
+//! sRGB to linear at load ([`crate::scene::texture`]). A texture named by several materials
+//! of one library is loaded once and shared.
 //!
 //! Every malformed line is an [`Error::Mesh`] naming the file and the 1-based line, checked
 //! before the text reaches [`tobj`] (which panics on some malformed input; a panic there
@@ -48,15 +50,19 @@
 //!   all three normals are the geometric normal.
 //! * Degenerate triangles (a non-finite vertex, or `|cross| <= 1e-12 * l^2` with `l` the
 //!   longest edge) are skipped and counted in [`LoadedMesh::skipped`].
+//! * When some material has a texture, every triangle gets its three texture coordinates
+//!   in [`LoadedMesh::textures`] (zero for triangles of untextured materials); otherwise
+//!   none is stored.
 
 use std::collections::HashMap;
 use std::io::Cursor;
 use std::path::Path;
+use std::sync::Arc;
 
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 
 use crate::error::{Error, Result};
-use crate::scene::{Material, Triangle};
+use crate::scene::{Material, Texture, Textures, Triangle};
 
 /// The name of the material given to faces that have none.
 pub const DEFAULT_MATERIAL_NAME: &str = "default";
@@ -78,6 +84,10 @@ pub struct LoadedMesh {
     /// The materials of the file's libraries in `mtllib` order, then
     /// [`DEFAULT_MATERIAL_NAME`] if some face has no material.
     pub materials: Vec<Material>,
+    /// The materials' textures and the triangles' texture coordinates, indexed like
+    /// [`LoadedMesh::materials`] and [`LoadedMesh::triangles`] (empty when no material has
+    /// a texture).
+    pub textures: Textures,
     /// How many degenerate triangles were skipped.
     pub skipped: usize,
 }
@@ -92,6 +102,19 @@ impl LoadedMesh {
             line: None,
             message: "too many materials".to_owned(),
         })?;
+        // Texture coordinates: one per triangle as soon as either part has a texture.
+        let textured = !self.textures.texcoords.is_empty() || !other.textures.texcoords.is_empty();
+        if textured {
+            let pad = |t: &mut Vec<[Vec2; 3]>, n: usize| t.resize(n, [Vec2::ZERO; 3]);
+            pad(&mut self.textures.texcoords, self.triangles.len());
+            let mut theirs = other.textures.texcoords;
+            pad(&mut theirs, other.triangles.len());
+            self.textures.texcoords.extend(theirs);
+        }
+        if !other.textures.maps.is_empty() {
+            self.textures.maps.resize(self.materials.len(), None);
+            self.textures.maps.extend(other.textures.maps);
+        }
         self.triangles
             .extend(other.triangles.into_iter().map(|mut t| {
                 t.material += offset;
@@ -118,22 +141,38 @@ pub fn read_text(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).map_err(|e| Error::read(path, e))
 }
 
-/// Loads an OBJ file and its material libraries (relative to the OBJ file's directory).
+/// Reads a texture: given the `mtllib` file name and the `map_Kd` file name as written,
+/// returns the texture's name for messages (its path) and the texture or why it cannot be
+/// loaded. See [`load_obj_text_with_textures`].
+pub type TextureReader<'a> =
+    dyn Fn(&str, &str) -> (String, std::result::Result<Texture, String>) + 'a;
+
+/// Loads an OBJ file and its material libraries (relative to the OBJ file's directory) and
+/// their textures (relative to the MTL file's directory).
 ///
 /// Errors: [`Error::Read`] when the OBJ file or a library cannot be read, [`Error::Mesh`]
-/// (with the line) when either is malformed.
+/// (with the line) when either is malformed or a texture cannot be loaded.
 pub fn load_obj(path: &Path) -> Result<LoadedMesh> {
     let text = read_text(path)?;
     let dir = path.parent().unwrap_or(Path::new(""));
     let name = path.display().to_string();
-    load_obj_text(&name, &text, &|lib: &str| {
-        let lib_path = dir.join(lib);
-        let lib_text = read_text(&lib_path)?;
-        Ok((lib_path.display().to_string(), lib_text))
-    })
+    load_obj_text_with_textures(
+        &name,
+        &text,
+        &|lib: &str| {
+            let lib_path = dir.join(lib);
+            let lib_text = read_text(&lib_path)?;
+            Ok((lib_path.display().to_string(), lib_text))
+        },
+        &|lib: &str, file: &str| {
+            let lib_path = dir.join(lib);
+            let path = lib_path.parent().unwrap_or(Path::new("")).join(file);
+            (path.display().to_string(), Texture::load(&path))
+        },
+    )
 }
 
-/// Loads an OBJ file held in memory.
+/// Loads an OBJ file held in memory, without textures: a `map_Kd` is an error.
 ///
 /// `name` names the file in messages. `read_mtl` is given each `mtllib` file name as
 /// written and returns the library's name for messages and its text.
@@ -142,12 +181,35 @@ pub fn load_obj_text(
     text: &str,
     read_mtl: &dyn Fn(&str) -> Result<(String, String)>,
 ) -> Result<LoadedMesh> {
+    load_obj_text_with_textures(name, text, read_mtl, &|_: &str, file: &str| {
+        (
+            file.to_owned(),
+            Err("textures cannot be read for an OBJ file held in memory".to_owned()),
+        )
+    })
+}
+
+/// Loads an OBJ file held in memory, with its textures.
+///
+/// As [`load_obj_text`]; `read_texture` is given, for each distinct `(mtllib, map_Kd)`
+/// pair, the library's and the texture's file names as written (see [`TextureReader`]).
+/// A texture that cannot be loaded is an [`Error::Mesh`] at the `map_Kd` line naming the
+/// material and the texture's path. A face that uses a textured material but has no
+/// texture coordinates is an [`Error::Mesh`] at the face's line.
+pub fn load_obj_text_with_textures(
+    name: &str,
+    text: &str,
+    read_mtl: &dyn Fn(&str) -> Result<(String, String)>,
+    read_texture: &TextureReader<'_>,
+) -> Result<LoadedMesh> {
     let obj = check_obj(name, text)?;
 
     // Read and check every library, in order; remember which materials are defined by
     // the libraries loaded before each line.
     let mut libraries: HashMap<String, String> = HashMap::new();
     let mut defined: HashMap<String, (String, usize)> = HashMap::new();
+    let mut textures: HashMap<String, Arc<Texture>> = HashMap::new();
+    let mut loaded_textures: HashMap<(String, String), Arc<Texture>> = HashMap::new();
     let mut usemtl = obj.usemtl.iter().peekable();
     for (lib_line, lib) in &obj.mtllib {
         while let Some(u) = usemtl.next_if(|u| u.0 < *lib_line) {
@@ -174,11 +236,45 @@ pub fn load_obj_text(
                 });
             }
             defined.insert(m.name.clone(), (lib_name.clone(), m.line));
+            let Some((map_line, file)) = &m.map_kd else {
+                continue;
+            };
+            let key = (lib.clone(), file.clone());
+            let texture = match loaded_textures.get(&key) {
+                Some(t) => t.clone(),
+                None => {
+                    let (path, texture) = read_texture(lib, file);
+                    let texture = texture.map_err(|why| Error::Mesh {
+                        file: lib_name.clone(),
+                        line: Some(*map_line),
+                        message: format!(
+                            "`map_Kd` of material `{}`: cannot load the texture {path}: {why}",
+                            m.name
+                        ),
+                    })?;
+                    let texture = Arc::new(texture);
+                    loaded_textures.insert(key, texture.clone());
+                    texture
+                }
+            };
+            textures.insert(m.name.clone(), texture);
         }
         libraries.insert(lib.clone(), mtl.sanitised);
     }
     for u in usemtl {
         check_usemtl(name, u, &defined)?;
+    }
+    for (line, material) in &obj.faces_without_texcoords {
+        if let Some(m) = material.as_ref().filter(|m| textures.contains_key(*m)) {
+            return Err(Error::Mesh {
+                file: name.to_owned(),
+                line: Some(*line),
+                message: format!(
+                    "this face uses material `{m}`, which has a texture (`map_Kd`), but has no \
+                     texture coordinates (write its vertices as v/vt or v/vt/vn)"
+                ),
+            });
+        }
     }
 
     let options = tobj::LoadOptions {
@@ -204,7 +300,7 @@ pub fn load_obj_text(
         Err(_) => return Err(tobj_error("the OBJ reader failed (panicked)".to_owned())),
     };
     let materials = materials.map_err(|e| tobj_error(format!("MTL reader: {e}")))?;
-    convert(name, &models, &materials)
+    convert(name, &models, &materials, &textures)
 }
 
 /// Turns tobj's models into triangles and materials.
@@ -212,20 +308,32 @@ fn convert(
     name: &str,
     models: &[tobj::Model],
     tobj_materials: &[tobj::Material],
+    textures: &HashMap<String, Arc<Texture>>,
 ) -> Result<LoadedMesh> {
-    let mut out = LoadedMesh {
-        materials: tobj_materials
-            .iter()
-            .map(|m| Material {
-                name: m.name.clone(),
-                albedo: m
-                    .diffuse
-                    .map(Vec3::from_array)
-                    .unwrap_or(Vec3::splat(DEFAULT_ALBEDO)),
-            })
-            .collect(),
-        ..Default::default()
-    };
+    let maps: Vec<Option<Arc<Texture>>> = tobj_materials
+        .iter()
+        .map(|m| textures.get(&m.name).cloned())
+        .collect();
+    let textured = maps.iter().any(Option::is_some);
+    let mut out =
+        LoadedMesh {
+            materials: tobj_materials
+                .iter()
+                .zip(&maps)
+                .map(|(m, map)| Material {
+                    name: m.name.clone(),
+                    // Kd multiplies the texture; without Kd a texture is the albedo itself.
+                    albedo: m.diffuse.map(Vec3::from_array).unwrap_or(Vec3::splat(
+                        if map.is_some() { 1.0 } else { DEFAULT_ALBEDO },
+                    )),
+                })
+                .collect(),
+            textures: Textures {
+                maps: if textured { maps } else { Vec::new() },
+                texcoords: Vec::new(),
+            },
+            ..Default::default()
+        };
     let internal = |what: &str| Error::Mesh {
         file: name.to_owned(),
         line: None,
@@ -254,6 +362,10 @@ fn convert(
             },
         };
         let has_normals = !mesh.normals.is_empty() && mesh.normals.len() == mesh.positions.len();
+        let mesh_textured = out.textures.map(material).is_some();
+        if mesh_textured && 3 * mesh.texcoords.len() != 2 * mesh.positions.len() {
+            return Err(internal("texture coordinates missing"));
+        }
         let fetch = |data: &[f32], i: u32| -> Result<Vec3> {
             let i = i as usize;
             data.get(3 * i..3 * i + 3)
@@ -283,6 +395,20 @@ fn convert(
                 normals,
                 material,
             });
+            if textured {
+                let mut uv = [Vec2::ZERO; 3];
+                if mesh_textured {
+                    for (t, &i) in uv.iter_mut().zip(face) {
+                        let i = i as usize;
+                        *t = mesh
+                            .texcoords
+                            .get(2 * i..2 * i + 2)
+                            .map(Vec2::from_slice)
+                            .ok_or_else(|| internal("texture coordinate index out of range"))?;
+                    }
+                }
+                out.textures.texcoords.push(uv);
+            }
         }
     }
     Ok(out)
@@ -322,6 +448,8 @@ struct ObjCheck {
     mtllib: Vec<(usize, String)>,
     /// `(line, material name)` of each `usemtl`, in order.
     usemtl: Vec<(usize, String)>,
+    /// `(line, material in use)` of each face without texture coordinates.
+    faces_without_texcoords: Vec<(usize, Option<String>)>,
 }
 
 /// One material found by [`check_mtl`].
@@ -329,6 +457,8 @@ struct ObjCheck {
 struct MtlMaterial {
     name: String,
     line: usize,
+    /// `(line, file name as written)` of the material's `map_Kd`.
+    map_kd: Option<(usize, String)>,
 }
 
 /// The result of checking an MTL text.
@@ -458,11 +588,12 @@ fn check_obj(file: &str, text: &str) -> Result<ObjCheck> {
                         w.len() - 1
                     )));
                 }
-                finite_numbers(&w[1..], "texture coordinate").map_err(fail)?;
+                let uvw = finite_numbers(&w[1..], "texture coordinate").map_err(fail)?;
                 nvt += 1;
-                // Texture coordinates are not used: tobj does not see them (it would
-                // reject `vt` with one value).
-                String::new()
+                // tobj wants exactly `u v`: a missing `v` is 0 (the OBJ default), `w` is
+                // dropped. Written back from the parsed numbers, which print exactly.
+                let v = uvw.get(1).copied().unwrap_or(0.0);
+                format!("vt {:?} {v:?}", uvw[0])
             }
             Some("f") => {
                 if w.len() < 4 {
@@ -471,7 +602,7 @@ fn check_obj(file: &str, text: &str) -> Result<ObjCheck> {
                         w.len() - 1
                     )));
                 }
-                let mut with_normal = 0;
+                let (mut with_normal, mut with_texcoord) = (0, 0);
                 let mut refs = Vec::with_capacity(w.len() - 1);
                 for r in &w[1..] {
                     let parts: Vec<&str> = r.split('/').collect();
@@ -481,8 +612,11 @@ fn check_obj(file: &str, text: &str) -> Result<ObjCheck> {
                         )));
                     }
                     let v = resolve_index(parts[0], nv, "vertex").map_err(fail)?;
+                    let mut texcoord = String::new();
                     if let Some(t) = parts.get(1).filter(|t| !t.is_empty()) {
-                        resolve_index(t, nvt, "texture coordinate").map_err(fail)?;
+                        let t = resolve_index(t, nvt, "texture coordinate").map_err(fail)?;
+                        with_texcoord += 1;
+                        texcoord = (t + 1).to_string();
                     }
                     let mut reference = (v + 1).to_string();
                     if let Some(n) = parts.get(2) {
@@ -493,7 +627,9 @@ fn check_obj(file: &str, text: &str) -> Result<ObjCheck> {
                         }
                         let n = resolve_index(n, nvn, "normal").map_err(fail)?;
                         with_normal += 1;
-                        reference = format!("{reference}//{}", n + 1);
+                        reference = format!("{reference}/{texcoord}/{}", n + 1);
+                    } else if !texcoord.is_empty() {
+                        reference = format!("{reference}/{texcoord}");
                     }
                     refs.push(reference);
                 }
@@ -501,6 +637,15 @@ fn check_obj(file: &str, text: &str) -> Result<ObjCheck> {
                     return Err(fail(
                         "a face mixes vertices with and without normals".to_owned(),
                     ));
+                }
+                if with_texcoord != 0 && with_texcoord != refs.len() {
+                    return Err(fail(
+                        "a face mixes vertices with and without texture coordinates".to_owned(),
+                    ));
+                }
+                if with_texcoord == 0 {
+                    out.faces_without_texcoords
+                        .push((number, out.usemtl.last().map(|u| u.1.clone())));
                 }
                 format!("f {}", refs.join(" "))
             }
@@ -592,6 +737,7 @@ fn check_mtl(file: &str, text: &str) -> Result<MtlCheck> {
                 out.materials.push(MtlMaterial {
                     name: name.clone(),
                     line: number,
+                    map_kd: None,
                 });
                 format!("newmtl {name}")
             }
@@ -624,15 +770,29 @@ fn check_mtl(file: &str, text: &str) -> Result<MtlCheck> {
                 }
             }
             Some("map_Kd") => {
-                let of = out
-                    .materials
-                    .last()
-                    .map(|m| format!(" of material `{}`", m.name))
-                    .unwrap_or_default();
-                return Err(fail(format!(
-                    "`map_Kd`{of}: diffuse textures are not supported (the albedo would be \
-                     wrong); remove the line and give the material's albedo with `Kd`"
-                )));
+                let Some(material) = out.materials.last_mut() else {
+                    return Err(fail("`map_Kd` before any `newmtl`".to_owned()));
+                };
+                let of = format!("`map_Kd` of material `{}`", material.name);
+                if let Some((first, _)) = &material.map_kd {
+                    return Err(fail(format!(
+                        "{of}: a second `map_Kd` (the first is on line {first})"
+                    )));
+                }
+                if let Some(option) = w.get(1).filter(|o| o.starts_with('-')) {
+                    return Err(fail(format!(
+                        "{of}: the option `{option}` is not supported (options such as -o, \
+                         -s, -clamp, -mm or -bm would change the albedo; remove it and write \
+                         only the file name)"
+                    )));
+                }
+                let file = rest_after_keyword(line, "map_Kd");
+                if file.is_empty() {
+                    return Err(fail(format!("{of} needs a file name")));
+                }
+                material.map_kd = Some((number, file));
+                // tobj does not see the texture: this module loads it.
+                String::new()
             }
             _ => String::new(),
         };
@@ -788,7 +948,9 @@ mod tests {
             "Ke 1",
             "newmtl",
             "newmtl m",
-            "map_Kd wood.png",
+            "map_Kd -o 1 1 1 wood.png",
+            "map_Kd -clamp on wood.png",
+            "map_Kd",
         ] {
             let e = mtl_error(&format!("newmtl m\n{bad}\n"));
             assert_eq!(line_of(&e), Some(2), "{bad}: {e}");
@@ -832,6 +994,86 @@ mod tests {
         assert_eq!(mesh.materials.len(), 1);
         assert_eq!(mesh.materials[0].albedo, Vec3::X);
         assert_eq!(mesh.triangles[0].material, 0);
+    }
+
+    #[test]
+    fn texture_coordinates_and_maps() {
+        let mtl = |lib: &str| {
+            Ok((
+                lib.to_owned(),
+                "newmtl checker\nmap_Kd tex/c.png # comment\nnewmtl tinted\nKd 0.5 1 1\n\
+                 map_Kd tex/c.png\nnewmtl plain\nKd 0.2 0.2 0.2\n"
+                    .to_owned(),
+            ))
+        };
+        let calls = std::cell::Cell::new(0);
+        let texture = |lib: &str, file: &str| {
+            calls.set(calls.get() + 1);
+            assert_eq!((lib, file), ("m.mtl", "tex/c.png"));
+            (
+                file.to_owned(),
+                Texture::from_srgb8(1, 1, &[255, 0, 0]).ok_or_else(|| "bad".to_owned()),
+            )
+        };
+        let obj = "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0.25\nvt 0.5 0.75 1\nvt 1 1\n\
+                   vn 0 0 1\nusemtl checker\nf 1/1 2/2 3/-1\nusemtl plain\nf 1 2 3\n\
+                   usemtl tinted\nf 1/1/1 2/2/1 3/3/1\n";
+        let mesh = match load_obj_text_with_textures("o.obj", obj, &mtl, &texture) {
+            Ok(m) => m,
+            Err(e) => panic!("{e}"),
+        };
+        // One texture, loaded once and shared by the two materials that name it.
+        assert_eq!(calls.get(), 1);
+        let names: Vec<&str> = mesh.materials.iter().map(|m| m.name.as_str()).collect();
+        assert_eq!(names, ["checker", "tinted", "plain"]);
+        let maps = &mesh.textures.maps;
+        assert_eq!(maps.len(), 3);
+        match (&maps[0], &maps[1]) {
+            (Some(a), Some(b)) => assert!(Arc::ptr_eq(a, b)),
+            _ => panic!("maps: {maps:?}"),
+        }
+        assert!(maps[2].is_none());
+        // Without Kd a texture is the albedo itself; with Kd, Kd multiplies it.
+        assert_eq!(mesh.materials[0].albedo, Vec3::ONE);
+        assert_eq!(mesh.materials[1].albedo, Vec3::new(0.5, 1.0, 1.0));
+        assert_eq!(mesh.materials[2].albedo, Vec3::splat(0.2));
+        // Per triangle, in file order; `vt u` has v = 0, `w` is dropped; zero where untextured.
+        let uv = [Vec2::new(0.25, 0.0), Vec2::new(0.5, 0.75), Vec2::ONE];
+        assert_eq!(mesh.textures.texcoords, vec![uv, [Vec2::ZERO; 3], uv]);
+        let by_material: Vec<u32> = mesh.triangles.iter().map(|t| t.material).collect();
+        assert_eq!(by_material, [0, 2, 1]);
+
+        // Appending pads the texture coordinates of untextured parts.
+        let plain = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+        let mut all = match load_obj_text("p.obj", plain, &no_mtl) {
+            Ok(m) => m,
+            Err(e) => panic!("{e}"),
+        };
+        assert!(all.textures.texcoords.is_empty() && all.textures.maps.is_empty());
+        if let Err(e) = all.append(mesh.clone()) {
+            panic!("{e}");
+        }
+        assert_eq!(all.textures.texcoords.len(), 4);
+        assert_eq!(all.textures.texcoords[0], [Vec2::ZERO; 3]);
+        assert_eq!(all.textures.texcoords[1], uv);
+        assert_eq!(all.textures.maps.len(), 4);
+        assert!(all.textures.maps[0].is_none() && all.textures.maps[1].is_some());
+        if let Err(e) = all.append(match load_obj_text("p.obj", plain, &no_mtl) {
+            Ok(m) => m,
+            Err(e) => panic!("{e}"),
+        }) {
+            panic!("{e}");
+        }
+        assert_eq!(all.textures.texcoords.len(), 5);
+        assert_eq!(all.triangles.len(), 5);
+
+        // In memory without a texture reader, map_Kd is an error at its line.
+        let e = match load_obj_text("o.obj", obj, &mtl) {
+            Ok(_) => panic!("accepted"),
+            Err(e) => e,
+        };
+        assert_eq!(line_of(&e), Some(2), "{e}");
+        assert!(e.to_string().contains("`checker`"), "{e}");
     }
 
     #[test]

@@ -10,12 +10,16 @@ pub mod file;
 pub mod generate;
 pub mod light;
 pub mod mesh;
+pub mod texture;
 pub mod transform;
 
-use glam::Vec3;
+use std::sync::Arc;
+
+use glam::{Vec2, Vec3};
 
 pub use camera::Camera;
 pub use light::{DirectionalLight, Light, MapRegion, SpotLight};
+pub use texture::Texture;
 
 use crate::settings::Settings;
 
@@ -24,8 +28,76 @@ use crate::settings::Settings;
 pub struct Material {
     /// The material's name (from the MTL file).
     pub name: String,
-    /// Diffuse albedo `rho`, linear RGB in [0, 1] (the MTL file's `Kd`).
+    /// Diffuse albedo `rho`, linear RGB in [0, 1] (the MTL file's `Kd`). A material with a
+    /// texture ([`Textures::maps`]) has albedo `Kd * texture(uv)` ([`albedo`]).
     pub albedo: Vec3,
+}
+
+/// The diffuse textures of a scene and the texture coordinates that address them.
+///
+/// Kept beside [`Scene::materials`] and [`Scene::triangles`] rather than inside
+/// [`Material`] and [`Triangle`], so that untextured scenes (and code that builds scenes)
+/// carry nothing: [`Textures::default`] is empty. The textures themselves are immutable and
+/// shared ([`Arc`]), so a scene stays cheap to clone.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Textures {
+    /// The diffuse texture (`map_Kd`) of each material, indexed like [`Scene::materials`].
+    /// Shorter than the materials (empty for an untextured scene): the materials past its
+    /// end have no texture.
+    pub maps: Vec<Option<Arc<Texture>>>,
+    /// The texture coordinates `(u, v)` at the three vertices of each triangle, indexed
+    /// like [`Scene::triangles`]; empty when no material has a texture, else one entry per
+    /// triangle (zero for triangles of untextured materials).
+    pub texcoords: Vec<[Vec2; 3]>,
+}
+
+impl Textures {
+    /// No textures: every material's albedo is its `Kd`.
+    pub const NONE: Textures = Textures {
+        maps: Vec::new(),
+        texcoords: Vec::new(),
+    };
+
+    /// Whether no material has a texture.
+    pub fn is_empty(&self) -> bool {
+        self.maps.iter().all(Option::is_none)
+    }
+
+    /// The texture of material `material`, if it has one.
+    pub fn map(&self, material: u32) -> Option<&Texture> {
+        self.maps.get(material as usize)?.as_deref()
+    }
+}
+
+/// The diffuse albedo `rho` at barycentric coordinates `barycentric = (b1, b2)` of triangle
+/// `triangle` (the point `(1 - b1 - b2) p0 + b1 p1 + b2 p2`), whose material is `material`:
+/// the material's `Kd`, times its texture at the interpolated texture coordinates
+/// `(1 - b1 - b2) uv0 + b1 uv1 + b2 uv2` when it has one ([`Texture::sample`]).
+///
+/// The one albedo lookup of the crate: the camera G-buffer and the RSM (both through the
+/// rasterizer) and the path tracer's hits call it, so every stage sees the same albedo at
+/// the same point. A textured material on a triangle without texture coordinates (the
+/// loaders never produce one: a textured material on faces without `vt` is an error) uses
+/// `Kd` alone; an unknown material gives zero.
+pub fn albedo(
+    materials: &[Material],
+    textures: &Textures,
+    triangle: u32,
+    material: u32,
+    barycentric: Vec2,
+) -> Vec3 {
+    let Some(m) = materials.get(material as usize) else {
+        return Vec3::ZERO;
+    };
+    let Some(map) = textures.map(material) else {
+        return m.albedo;
+    };
+    let Some([uv0, uv1, uv2]) = textures.texcoords.get(triangle as usize) else {
+        return m.albedo;
+    };
+    let (b1, b2) = (barycentric.x, barycentric.y);
+    let uv = *uv0 * (1.0 - b1 - b2) + *uv1 * b1 + *uv2 * b2;
+    m.albedo * map.sample(uv)
 }
 
 /// One triangle with per-vertex shading normals.
@@ -70,6 +142,29 @@ impl Triangle {
     }
 }
 
+/// `max(0, n_s . w) / |n_g . w|`: the factor that turns a quantity measured with the
+/// geometric cosine toward `w` into the same quantity with the shading cosine, for a
+/// surface with unit shading normal `shading` (`n_s`) and unit geometric normal `geometric`
+/// (`n_g`). `w` need not be normalised. Zero where `n_g . w = 0` (the direction grazes the
+/// surface) or the shading normal faces away from `w`.
+///
+/// The crate's shading-normal convention (ARCHITECTURE.md): every cosine of the one-bounce
+/// integral (the light's incident cosine at the bouncing point, its outgoing cosine toward
+/// the receiver and the receiver's incident cosine) uses the shading normal, while areas and
+/// solid angles are measured on the geometric surface. Where a quantity comes with the
+/// geometric cosine built in (the RSM's flux `rho I dOmega`, a light ray's flux, the
+/// solid angle `dw = |cos_g| dA / r^2` of a traced direction), this factor converts it. It
+/// is 1 (to rounding) on flat-shaded faces.
+pub fn shading_cosine_factor(shading: Vec3, geometric: Vec3, w: Vec3) -> f32 {
+    let cos_g = geometric.dot(w).abs();
+    let cos_s = shading.dot(w);
+    if cos_g > 0.0 && cos_s > 0.0 {
+        cos_s / cos_g
+    } else {
+        0.0
+    }
+}
+
 /// A complete scene, ready to render.
 #[derive(Clone, Debug)]
 pub struct Scene {
@@ -79,6 +174,9 @@ pub struct Scene {
     pub triangles: Vec<Triangle>,
     /// The materials that [`Triangle::material`] indexes.
     pub materials: Vec<Material>,
+    /// The materials' diffuse textures and the triangles' texture coordinates
+    /// ([`Textures::default`] when the scene has none).
+    pub textures: Textures,
     /// The camera.
     pub camera: Camera,
     /// The lights (at least one).
@@ -107,8 +205,24 @@ impl Scene {
         }
     }
 
-    /// The albedo of a triangle.
+    /// The constant albedo `Kd` of a triangle's material (without its texture: see
+    /// [`Scene::albedo_at`]).
     pub fn albedo(&self, triangle: u32) -> Vec3 {
         self.materials[self.triangles[triangle as usize].material as usize].albedo
+    }
+
+    /// The albedo at barycentric coordinates `(b1, b2)` of triangle `triangle`, texture
+    /// included ([`albedo`]); zero for an unknown triangle.
+    pub fn albedo_at(&self, triangle: u32, barycentric: Vec2) -> Vec3 {
+        let Some(t) = self.triangles.get(triangle as usize) else {
+            return Vec3::ZERO;
+        };
+        albedo(
+            &self.materials,
+            &self.textures,
+            triangle,
+            t.material,
+            barycentric,
+        )
     }
 }

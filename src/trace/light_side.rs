@@ -5,8 +5,10 @@
 //! # The estimator
 //!
 //! A light sample is a ray from the light; its closest hit `y` (normal `n_y` turned toward
-//! the light, albedo `rho(y)`) reflects the flux the ray carries, `Phi_y = rho(y) Phi_s`, as
-//! a small Lambertian emitter: exactly an RSM texel ([`crate::gather::vpl`]). Per receiver
+//! the light, albedo `rho(y)`) reflects the flux the ray carries,
+//! `Phi_y = rho(y) Phi_s max(0, cos_s) / cos_g` (the shading-normal factor of the incident
+//! cosine, [`crate::scene::shading_cosine_factor`], 1 on flat faces), as a small Lambertian
+//! emitter: exactly an RSM texel ([`crate::gather::vpl`], [`crate::rsm`]). Per receiver
 //! `x` with normal `n` and albedo `rho(x)`, with `N` independent light samples per pixel:
 //!
 //! ```text
@@ -45,7 +47,7 @@ use crate::gather::vpl;
 use crate::progress::Progress;
 use crate::raster::SurfaceBuffer;
 use crate::rsm::frame::{LightFrame, MapKind};
-use crate::scene::{DirectionalLight, Light, Scene};
+use crate::scene::{DirectionalLight, Light, Scene, shading_cosine_factor};
 use crate::settings::SingularityGuard;
 use crate::trace::bvh::SceneBvh;
 use crate::trace::estimate::{self, Estimate};
@@ -158,7 +160,8 @@ impl LightSampler {
         let (origin, w) = self.ray(u1, u2);
         let hit = bvh.closest_hit(origin, w, 0.0, f32::INFINITY)?;
         let y = SurfacePoint::at_hit(scene, &hit, w)?;
-        let flux = y.albedo * self.flux();
+        // The incident cosine with the shading normal, as the RSM's flux.
+        let flux = y.albedo * self.flux() * shading_cosine_factor(y.normal, y.geometric, -w);
         Some((y, flux))
     }
 }

@@ -9,9 +9,13 @@
 //! ```
 //!
 //! where `y(w)` is the closest surface seen from `x` along `w` (normals at `y` turned toward
-//! `x`) and `E_d(y)` the light's irradiance at `y` with visibility by a shadow ray
-//! ([`crate::trace::surface::shadowed_irradiance`]); `L_1` is the light's directly
-//! reflected radiance, so the light has bounced exactly once before reaching `x`. Directions
+//! `x`) and `E_d(y)` the light's irradiance at `y` through its shading normal, with
+//! visibility by a shadow ray ([`crate::trace::surface::shadowed_irradiance`]); `L_1` is the
+//! light's directly reflected radiance, so the light has bounced exactly once before
+//! reaching `x`. With shading normals `L_1` carries the factor
+//! `c(y) = max(0, n_s . (-w)) / (n_g . (-w))` ([`crate::scene::shading_cosine_factor`]; 1 on
+//! flat faces), so that the outgoing cosine at `y` uses the shading normal like every other
+//! cosine (ARCHITECTURE.md). Directions
 //! are sampled with the cosine density `p(w) = cos(theta) / pi`, which cancels the cosine
 //! and one `pi`:
 //!
@@ -29,7 +33,7 @@ use glam::Vec3;
 use crate::error::Result;
 use crate::progress::Progress;
 use crate::raster::SurfaceBuffer;
-use crate::scene::{Light, Scene};
+use crate::scene::{Light, Scene, shading_cosine_factor};
 use crate::trace::bvh::SceneBvh;
 use crate::trace::estimate::{self, Estimate};
 use crate::trace::sampling::{SampleStream, cosine_hemisphere};
@@ -85,7 +89,10 @@ pub fn bounce_sample(
     if y.albedo == Vec3::ZERO {
         return Vec3::ZERO;
     }
-    y.albedo * shadowed_irradiance(bvh, light, &y) * std::f32::consts::FRAC_1_PI
+    // The outgoing cosine at y with the shading normal (the solid angle dw carries the
+    // geometric one): the crate's shading-normal convention.
+    let outgoing = shading_cosine_factor(y.normal, y.geometric, -w);
+    y.albedo * shadowed_irradiance(bvh, light, &y) * (outgoing * std::f32::consts::FRAC_1_PI)
 }
 
 /// The random-number tag of [`unoccluded_one_bounce_camera_side`].
@@ -98,8 +105,10 @@ pub const TAG_UNOCCLUDED: u64 = 0x400;
 /// From `x` a cosine direction `w` is traced through the whole scene and *every* surface
 /// `y_i` it crosses contributes, occluded from `x` or not: with `n_i` the normal at `y_i`
 /// facing the light (the RSM's `n_p`), a crossing with `x` on the lit side
-/// (`n_i . (x - y_i) > 0`) adds `rho(y_i) / pi * E_d(y_i, n_i)`, `E_d` the light's
-/// irradiance with visibility from the light by a shadow ray. In area form
+/// (`n_i . (x - y_i) > 0`) adds `rho(y_i) / pi * E_d(y_i, n_i) * c_i`, `E_d` the light's
+/// irradiance with visibility from the light by a shadow ray and
+/// `c_i = max(0, n_i . (x - y_i)) / |n_g . (x - y_i)|` the shading-normal factor of the
+/// outgoing cosine ([`crate::scene::shading_cosine_factor`]). In area form
 /// `dw = cos_i dA / r^2`, so this is the light-side integral
 /// `rho(x)/pi * sum over lit y of Phi_y/pi * G(x, y) ` with no `x`–`y` visibility:
 ///
@@ -157,9 +166,11 @@ pub fn unoccluded_one_bounce_camera_side(
             } else {
                 1.0
             };
+            // The outgoing cosine with the shading normal (see `bounce_sample`).
+            let outgoing = shading_cosine_factor(y.normal, y.geometric, x.position - y.position);
             sum += y.albedo
                 * shadowed_irradiance(bvh, light, &y)
-                * (guard_factor * std::f32::consts::FRAC_1_PI);
+                * (guard_factor * outgoing * std::f32::consts::FRAC_1_PI);
         });
         Some(x.albedo * sum)
     })

@@ -54,10 +54,7 @@ impl SurfacePoint {
         let tri = scene.triangles.get(hit.triangle as usize)?;
         let position = hit.point(tri);
         let (geometric, normal) = tri.facing_normal(hit.shading_normal(tri), -direction);
-        let albedo = scene
-            .materials
-            .get(tri.material as usize)
-            .map_or(Vec3::ZERO, |m| m.albedo);
+        let albedo = scene.albedo_at(hit.triangle, hit.barycentric);
         Some(SurfacePoint {
             position,
             normal,

@@ -44,6 +44,7 @@ pub fn scene(
         source: "<test>".into(),
         triangles,
         materials,
+        textures: Default::default(),
         camera,
         lights,
         settings: Settings::default(),
