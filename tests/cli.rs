@@ -301,3 +301,31 @@ fn bad_input_is_refused_with_a_message_exit_2_and_no_output() {
 fn the_built_in_scene_matches_the_files_in_scenes() {
     assert!(CORNELL_OBJ.lines().any(|l| l.starts_with("f ")));
 }
+
+#[test]
+fn the_scenes_in_the_repository_render() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for scene in ["scenes/cornell/scene.toml", "scenes/textured/scene.toml"] {
+        let out = tempfile::tempdir().expect("tempdir");
+        let out_dir = out.path().display().to_string();
+        let (code, _, stderr) = rsm(
+            &[
+                "render",
+                scene,
+                "--out",
+                &out_dir,
+                "--width",
+                "32",
+                "--height",
+                "24",
+                "--rsm-size",
+                "32",
+                "--samples",
+                "8",
+            ],
+            root,
+        );
+        assert_eq!(code, 0, "{scene}: {stderr}");
+        assert!(out.path().join("render.exr").is_file(), "{scene}");
+    }
+}

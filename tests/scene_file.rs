@@ -511,3 +511,38 @@ fn quads_and_polygons_are_triangulated() {
     let area: f32 = s.triangles.iter().map(|t| t.area()).sum();
     assert!((area - 2.5).abs() < 1e-6, "{area}");
 }
+
+#[test]
+fn the_textured_scene_loads_with_its_texture_and_smooth_sphere() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/textured/scene.toml");
+    let s = load_scene(&path).expect("scenes/textured/scene.toml");
+    // Floor (2), three walls (6), a UV sphere of 24 segments and 12 rings (24 * 2 cap
+    // triangles + 24 * 10 quads): 536 triangles.
+    assert_eq!(s.triangles.len(), 536);
+    assert_eq!(s.skipped_triangles, 0);
+    let names: Vec<&str> = s.materials.iter().map(|m| m.name.as_str()).collect();
+    assert_eq!(names, ["checker", "white", "sphere"]);
+    let checker = s.textures.map(0).expect("the floor is textured");
+    assert_eq!((checker.width(), checker.height()), (128, 128));
+    assert!(s.textures.map(1).is_none() && s.textures.map(2).is_none());
+    assert_eq!(s.textures.texcoords.len(), s.triangles.len());
+    // The floor's corners carry uv 0 and 2 (the texture repeats twice per side); its
+    // centre has uv (1, 1), a corner shared by four cells.
+    let floor: Vec<usize> = (0..s.triangles.len())
+        .filter(|&k| s.triangles[k].material == 0)
+        .collect();
+    assert_eq!(floor.len(), 2);
+    for &k in &floor {
+        for (p, uv) in s.triangles[k].positions.iter().zip(s.textures.texcoords[k]) {
+            assert_eq!(uv, glam::Vec2::new(p.x, p.z));
+        }
+    }
+    // The sphere is smooth-shaded: its triangles' vertex normals differ.
+    let sphere = s.triangles.iter().filter(|t| t.material == 2);
+    assert!(sphere.clone().count() == 528);
+    assert!(
+        sphere
+            .clone()
+            .all(|t| t.normals[0] != t.normals[1] || t.normals[1] != t.normals[2])
+    );
+}

@@ -18,7 +18,7 @@ use rsm_reference::gather::Gatherer;
 use rsm_reference::progress::Progress;
 use rsm_reference::raster::NO_TRIANGLE;
 use rsm_reference::render::camera_gbuffer;
-use rsm_reference::rsm::Rsm;
+use rsm_reference::rsm::{Rsm, incident_flux};
 use rsm_reference::scene::{Light, Scene, SpotLight, Triangle, shading_cosine_factor};
 use rsm_reference::settings::{Estimator, GatherSettings, SingularityGuard};
 use rsm_reference::trace::{
@@ -130,6 +130,27 @@ fn the_shading_factor_is_one_on_flat_faces_and_a_cosine_ratio_otherwise() {
     assert_eq!(shading_cosine_factor(s, n, Vec3::X), 0.0);
     // Scale-free in w.
     assert!((shading_cosine_factor(s, n, 7.0 * w) - expected).abs() < 1e-6);
+}
+
+#[test]
+fn flat_faces_keep_the_papers_flux_bit_for_bit() {
+    // The Cornell box has no vertex normals: every texel's flux is rho I dOmega exactly.
+    let scene = rsm_reference::scene::file::builtin_cornell().expect("cornell");
+    let light = &scene.lights[0];
+    let rsm = Rsm::render(&scene, light, 64);
+    let mut covered = 0;
+    for j in 0..64 {
+        for i in 0..64 {
+            let k = (j * 64 + i) as usize;
+            if rsm.triangle[k] == NO_TRIANGLE {
+                continue;
+            }
+            let paper = rsm.albedo[k] * incident_flux(&rsm.frame, light, i, j);
+            assert_eq!(rsm.flux[k], paper, "texel ({i}, {j})");
+            covered += 1;
+        }
+    }
+    assert!(covered > 1000);
 }
 
 #[test]

@@ -29,9 +29,9 @@ fn checker(cells: u32, a: [u8; 3], b: [u8; 3]) -> (Vec<u8>, Texture) {
     (rgb, t)
 }
 
-/// A floor at height 0, side `2 half`, with texture coordinates `uv = (x + half, half - z)
-/// * periods / (2 half)`: the texture repeats `periods` times along each side (v grows
-/// toward -z, u toward +x).
+/// A floor at height 0, side `2 half`, with texture coordinates
+/// `uv = (x + half, half - z) periods / (2 half)`: the texture repeats `periods` times
+/// along each side (v grows toward -z, u toward +x).
 fn textured_floor(half: f32, periods: f32) -> (Vec<Triangle>, Vec<[Vec2; 3]>) {
     let tris = common::floor(0.0, half, 0).to_vec();
     let uv = |p: Vec3| Vec2::new(p.x + half, half - p.z) * (periods / (2.0 * half));

@@ -323,10 +323,16 @@ impl Resolver<'_> {
         let [p0, p1, p2] = tri.positions.map(|p| p.as_dvec3());
         let [n0, n1, n2] = tri.normals.map(|n| n.as_dvec3());
         let position = (p0 * b.x + p1 * b.y + p2 * b.z).as_vec3();
-        // Normalised in f32: a unit vector needs no more.
-        let shading = (n0 * b.x + n1 * b.y + n2 * b.z)
-            .as_vec3()
-            .normalize_or_zero();
+        let [m0, m1, m2] = tri.normals;
+        let shading = if m0 == m1 && m1 == m2 && m0.is_normalized() {
+            // Flat shading: the vertex normal itself (re-normalising could move it by an ulp).
+            m0
+        } else {
+            // Normalised in f32: a unit vector needs no more.
+            (n0 * b.x + n1 * b.y + n2 * b.z)
+                .as_vec3()
+                .normalize_or_zero()
+        };
         let shading = if shading == Vec3::ZERO {
             tri.geometric_normal()
         } else {

@@ -30,7 +30,7 @@
 //!
 //! with `cos_s = n_p . l` (the interpolated shading normal, which is also the stored `n_p`)
 //! and `cos_g` the geometric normal's cosine, both toward the light `l`. On flat-shaded
-//! faces the factor is 1 (to rounding) and this is the paper's formula; on smooth-shaded
+//! faces the factor is exactly 1 and this is the paper's formula; on smooth-shaded
 //! meshes it makes the RSM converge to the same integral as the path tracer's `U`.
 
 pub mod frame;

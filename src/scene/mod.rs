@@ -154,8 +154,13 @@ impl Triangle {
 /// solid angles are measured on the geometric surface. Where a quantity comes with the
 /// geometric cosine built in (the RSM's flux `rho I dOmega`, a light ray's flux, the
 /// solid angle `dw = |cos_g| dA / r^2` of a traced direction), this factor converts it. It
-/// is 1 (to rounding) on flat-shaded faces.
+/// is exactly 1 where the shading normal is the geometric one (flat-shaded faces: the
+/// rasterizer and the path tracer then use the vertex normal as is, not re-normalised).
 pub fn shading_cosine_factor(shading: Vec3, geometric: Vec3, w: Vec3) -> f32 {
+    if shading == geometric || shading == -geometric {
+        // Flat shading: exactly the geometric quantity (the paper's formula, bit for bit).
+        return if shading.dot(w) > 0.0 { 1.0 } else { 0.0 };
+    }
     let cos_g = geometric.dot(w).abs();
     let cos_s = shading.dot(w);
     if cos_g > 0.0 && cos_s > 0.0 {

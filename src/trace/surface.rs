@@ -53,7 +53,14 @@ impl SurfacePoint {
     pub fn at_hit(scene: &Scene, hit: &Hit, direction: Vec3) -> Option<SurfacePoint> {
         let tri = scene.triangles.get(hit.triangle as usize)?;
         let position = hit.point(tri);
-        let (geometric, normal) = tri.facing_normal(hit.shading_normal(tri), -direction);
+        let [n0, n1, n2] = tri.normals;
+        let shading = if n0 == n1 && n1 == n2 && n0.is_normalized() {
+            // Flat shading: the vertex normal as is, as the rasterizer takes it.
+            n0
+        } else {
+            hit.shading_normal(tri)
+        };
+        let (geometric, normal) = tri.facing_normal(shading, -direction);
         let albedo = scene.albedo_at(hit.triangle, hit.barycentric);
         Some(SurfacePoint {
             position,
