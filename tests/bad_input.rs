@@ -542,7 +542,7 @@ fn cases() -> Vec<Case> {
             ],
             args: render_args(&[]),
             code: 2,
-            expect: vec!["box.mtl:2", "`white`", "empty.png"],
+            expect: vec!["box.mtl:2", "`white`", "empty.png", "empty (0 bytes)"],
         },
         Case {
             name: "texture is a PNG of zero width",

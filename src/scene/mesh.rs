@@ -264,8 +264,9 @@ pub fn load_obj_text_with_textures(
     for u in usemtl {
         check_usemtl(name, u, &defined)?;
     }
-    for (line, material) in &obj.faces_without_texcoords {
-        if let Some(m) = material.as_ref().filter(|m| textures.contains_key(*m)) {
+    for (line, usemtl) in &obj.faces_without_texcoords {
+        let material = usemtl.and_then(|u| obj.usemtl.get(u)).map(|u| &u.1);
+        if let Some(m) = material.filter(|m| textures.contains_key(*m)) {
             return Err(Error::Mesh {
                 file: name.to_owned(),
                 line: Some(*line),
@@ -448,8 +449,9 @@ struct ObjCheck {
     mtllib: Vec<(usize, String)>,
     /// `(line, material name)` of each `usemtl`, in order.
     usemtl: Vec<(usize, String)>,
-    /// `(line, material in use)` of each face without texture coordinates.
-    faces_without_texcoords: Vec<(usize, Option<String>)>,
+    /// `(line, index into usemtl of the material in use)` of the first face without texture
+    /// coordinates after each `usemtl` (and before the first).
+    faces_without_texcoords: Vec<(usize, Option<usize>)>,
 }
 
 /// One material found by [`check_mtl`].
@@ -643,9 +645,12 @@ fn check_obj(file: &str, text: &str) -> Result<ObjCheck> {
                         "a face mixes vertices with and without texture coordinates".to_owned(),
                     ));
                 }
-                if with_texcoord == 0 {
-                    out.faces_without_texcoords
-                        .push((number, out.usemtl.last().map(|u| u.1.clone())));
+                // Only the first such face after each `usemtl` is needed (for the message).
+                let current = out.usemtl.len().checked_sub(1);
+                if with_texcoord == 0
+                    && out.faces_without_texcoords.last().map(|f| f.1) != Some(current)
+                {
+                    out.faces_without_texcoords.push((number, current));
                 }
                 format!("f {}", refs.join(" "))
             }
@@ -1066,6 +1071,17 @@ mod tests {
         }
         assert_eq!(all.textures.texcoords.len(), 5);
         assert_eq!(all.triangles.len(), 5);
+
+        // A textured material on a face without texture coordinates: an error at the face,
+        // also after untextured faces of another material.
+        let bad = "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl plain\nf 1 2 3\nf 1 2 3\n\
+                   usemtl checker\nf 1 2 3\n";
+        let e = match load_obj_text_with_textures("o.obj", bad, &mtl, &texture) {
+            Ok(_) => panic!("accepted"),
+            Err(e) => e,
+        };
+        assert_eq!(line_of(&e), Some(9), "{e}");
+        assert!(e.to_string().contains("`checker`"), "{e}");
 
         // In memory without a texture reader, map_Kd is an error at its line.
         let e = match load_obj_text("o.obj", obj, &mtl) {

@@ -145,6 +145,9 @@ impl Texture {
             return Err("is a directory, not an image file".to_owned());
         }
         let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
+        if file.metadata().is_ok_and(|m| m.len() == 0) {
+            return Err("the file is empty (0 bytes)".to_owned());
+        }
         // No format from the file name: only the content decides.
         let reader = ImageReader::new(std::io::BufReader::new(file))
             .with_guessed_format()
