@@ -15,14 +15,32 @@
 //! The texel's own area and orientation never enter: storing flux is the paper's key
 //! choice. Empty texels have zero flux, zero normal and infinite depth.
 //!
-//! The stored normal `n_p` is the *face* normal of the triangle the texel sees, even on a
-//! smooth-shaded mesh. It enters the gather only as the emitter's cosine
-//! `n_p . (x - x_p)`, which converts the texel's projected area into solid angle seen
-//! from the receiver: that is a property of the actual (flat) surface, which is also what
-//! the path tracer's rays hit. An interpolated normal would make texels light receivers on
-//! their own facet (`n_p . (x - x_p) != 0` for coplanar points) with the `1/d^4` of nearby
-//! points: a convex tessellated sphere would light itself. With face normals a convex
-//! mesh never does, exactly.
+//! `rho(x_p)` is the albedo at the texel's point, texture included
+//! ([`crate::scene::albedo`], through the rasterizer).
+//!
+//! **Shading normals.** The flux above is `rho E A_p` with the irradiance `E` measured with
+//! the *geometric* cosine at the texel (`A_p = d^2 dOmega_p / cos_g`). The light's incident
+//! cosine uses the shading normal, as the direct light and the path tracer do
+//! ([`crate::scene::shading_cosine_factor`], ARCHITECTURE.md), so the stored flux is
+//!
+//! ```text
+//! Phi_p = rho(x_p) * I(w_p) * dOmega_p * max(0, cos_s) / cos_g      (spot)
+//! Phi_p = rho(x_p) * E * A_p * max(0, cos_s) / cos_g                (directional)
+//! ```
+//!
+//! with `cos_s` the interpolated shading normal's cosine and `cos_g` the geometric
+//! normal's, both toward the light. On flat-shaded faces the factor is exactly 1 and this
+//! is the paper's formula.
+//!
+//! The stored normal `n_p` is the *face* (geometric) normal of the triangle the texel sees,
+//! even on a smooth-shaded mesh. It enters the gather only as the emitter's cosine
+//! `n_p . (x - x_p)`, which converts the texel's area into the solid angle it subtends at
+//! the receiver: a property of the actual, flat surface (a Lambertian texel's radiance
+//! `Phi_p / (pi A_p)` is the same in every direction; there is no shading cosine on the way
+//! out). An interpolated normal would also make texels light receivers on their own facet
+//! (`n_p . (x - x_p) != 0` for coplanar points) with the `1/d^4` of nearby points: a
+//! convex tessellated sphere would light itself. With face normals a convex mesh never
+//! does, exactly.
 
 pub mod frame;
 pub mod shadow;
@@ -67,9 +85,10 @@ impl Rsm {
             Light::Spot(s) => Viewpoint::Point(s.position),
             Light::Directional(d) => Viewpoint::Direction(d.direction),
         };
-        let buffer = raster::rasterize(
+        let buffer = raster::rasterize_textured(
             &scene.triangles,
             &scene.materials,
+            &scene.textures,
             frame.view_projection,
             viewpoint,
             size,
@@ -91,7 +110,7 @@ impl Rsm {
                     }
                     Light::Directional(_) => incident_flux(&frame, light, i, j),
                 };
-                buffer.albedo[k] * incident
+                buffer.albedo[k] * incident * shading_factor(scene, &buffer, k, viewpoint)
             })
             .collect();
         let depth = (0..n * n)
@@ -141,6 +160,24 @@ impl Rsm {
     pub fn covered_texels(&self) -> usize {
         self.triangle.iter().filter(|&&t| t != NO_TRIANGLE).count()
     }
+}
+
+/// The shading-normal factor of texel `k`'s flux: `max(0, cos_s) / cos_g` of the direction
+/// toward the light ([`crate::scene::shading_cosine_factor`]; 1 on flat faces).
+fn shading_factor(
+    scene: &Scene,
+    buffer: &raster::SurfaceBuffer,
+    k: usize,
+    viewpoint: Viewpoint,
+) -> f32 {
+    let Some(tri) = scene.triangles.get(buffer.triangle[k] as usize) else {
+        return 0.0;
+    };
+    let to_light = match viewpoint {
+        Viewpoint::Point(p) => p - buffer.position[k],
+        Viewpoint::Direction(d) => -d,
+    };
+    crate::scene::shading_cosine_factor(buffer.normal[k], tri.geometric_normal(), to_light)
 }
 
 /// The radiant flux [W] the light sends through texel `(i, j)` of its map, before

@@ -9,9 +9,13 @@
 //! ```
 //!
 //! where `y(w)` is the closest surface seen from `x` along `w` (normals at `y` turned toward
-//! `x`) and `E_d(y)` the light's irradiance at `y` with visibility by a shadow ray
-//! ([`crate::trace::surface::shadowed_irradiance`]); `L_1` is the light's directly
-//! reflected radiance, so the light has bounced exactly once before reaching `x`. Directions
+//! `x`) and `E_d(y)` the light's irradiance at `y` through its shading normal, with
+//! visibility by a shadow ray ([`crate::trace::surface::shadowed_irradiance`]); `L_1` is the
+//! light's directly reflected radiance, so the light has bounced exactly once before
+//! reaching `x`. A Lambertian `y` reflects the same radiance in every direction, so `L_1`
+//! has no cosine at `y`: in area form the solid angle `dw = cos_g dA / r^2` carries `y`'s
+//! geometric cosine, which is the RSM's emitter cosine `n_p . (x - x_p)` with the face
+//! normal `n_p` (ARCHITECTURE.md). Directions
 //! are sampled with the cosine density `p(w) = cos(theta) / pi`, which cancels the cosine
 //! and one `pi`:
 //!
@@ -96,10 +100,11 @@ pub const TAG_UNOCCLUDED: u64 = 0x400;
 /// behaved near corners, where the light-side estimator's is heavy-tailed.
 ///
 /// From `x` a cosine direction `w` is traced through the whole scene and *every* surface
-/// `y_i` it crosses contributes, occluded from `x` or not: with `n_i` the normal at `y_i`
-/// facing the light (the RSM's `n_p`), a crossing with `x` on the lit side
-/// (`n_i . (x - y_i) > 0`) adds `rho(y_i) / pi * E_d(y_i, n_i)`, `E_d` the light's
-/// irradiance with visibility from the light by a shadow ray. In area form
+/// `y_i` it crosses contributes, occluded from `x` or not: with `g_i` the geometric normal
+/// at `y_i` facing the light (the RSM's `n_p`) and `n_i` the shading normal, a crossing
+/// with `x` on the lit side (`g_i . (x - y_i) > 0`) adds `rho(y_i) / pi * E_d(y_i, n_i)`,
+/// `E_d` the light's irradiance (through the shading normal) with visibility from the
+/// light by a shadow ray. In area form
 /// `dw = cos_i dA / r^2`, so this is the light-side integral
 /// `rho(x)/pi * sum over lit y of Phi_y/pi * G(x, y) ` with no `x`–`y` visibility:
 ///
@@ -148,7 +153,7 @@ pub fn unoccluded_one_bounce_camera_side(
             };
             let r2 = (x.position - y.position).length_squared();
             let coincident = crate::gather::vpl::COINCIDENT_DISTANCE;
-            if r2 <= coincident * coincident || y.normal.dot(x.position - y.position) <= 0.0 {
+            if r2 <= coincident * coincident || y.geometric.dot(x.position - y.position) <= 0.0 {
                 return;
             }
             let guard_factor = if d_min_sq > r2 {
