@@ -91,7 +91,9 @@ pub struct GatherOptions {
 pub struct GatherTimings {
     /// Creating the textures and buffers and uploading the frame.
     pub upload: Duration,
-    /// Compiling the shader and creating the pipeline.
+    /// Translating the shader, creating the pipeline and bind group, and waiting for the
+    /// uploads to finish. (A driver may compile the shader lazily, at the first dispatch:
+    /// lavapipe does; see [`GatherTimings::all_dispatches`].)
     pub pipeline: Duration,
     /// One dispatch plus the readback of the image (submit to mapped bytes); the minimum
     /// over [`GatherOptions::repeat`] runs.
@@ -541,6 +543,51 @@ mod tests {
             .trim_end_matches(';');
         let parsed: f32 = value.parse().expect("a number");
         assert_eq!(parsed.to_bits(), (1.0 / std::f32::consts::PI).to_bits());
+    }
+
+    /// The shader parses and validates without any GPU (naga, the translator wgpu uses),
+    /// so a broken shader fails here even where the GPU tests are skipped.
+    #[test]
+    fn the_shader_is_valid_wgsl() {
+        use wgpu::naga;
+        let module = naga::front::wgsl::parse_str(SHADER)
+            .unwrap_or_else(|e| panic!("{}", e.emit_to_string(SHADER)));
+        let mut validator = naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::default(),
+        );
+        if let Err(e) = validator.validate(&module) {
+            panic!("{}", e.emit_to_string(SHADER));
+        }
+        let entry: Vec<&str> = module
+            .entry_points
+            .iter()
+            .map(|e| e.name.as_str())
+            .collect();
+        assert_eq!(entry, ["gather"]);
+        assert_eq!(
+            module.entry_points[0].workgroup_size,
+            [WORKGROUP_SIDE, WORKGROUP_SIDE, 1]
+        );
+        let overrides: Vec<&str> = module
+            .overrides
+            .iter()
+            .filter_map(|(_, o)| o.name.as_deref())
+            .collect();
+        assert_eq!(overrides, ["LANES", "BUG_HALF_TEXEL", "BUG_NO_INV_PI"]);
+        // The uniform block is the eight 4-byte words `params_bytes` writes.
+        let params = module
+            .types
+            .iter()
+            .find(|(_, t)| t.name.as_deref() == Some("Params"))
+            .expect("the shader declares Params");
+        match &params.1.inner {
+            naga::TypeInner::Struct { members, span } => {
+                assert_eq!(*span, 32);
+                assert_eq!(members.len(), 8);
+            }
+            other => panic!("Params is {other:?}"),
+        }
     }
 
     #[test]
