@@ -92,8 +92,8 @@ pub struct GatherTimings {
     /// Creating the textures and buffers and uploading the frame.
     pub upload: Duration,
     /// Translating the shader, creating the pipeline and bind group, and waiting for the
-    /// uploads to finish. (A driver may compile the shader lazily, at the first dispatch:
-    /// lavapipe does; see [`GatherTimings::all_dispatches`].)
+    /// uploads to finish. (A driver may defer part of its shader compilation to the first
+    /// dispatch; [`GatherTimings::all_dispatches`] shows it.)
     pub pipeline: Duration,
     /// One dispatch plus the readback of the image (submit to mapped bytes); the minimum
     /// over [`GatherOptions::repeat`] runs.
