@@ -14,6 +14,10 @@
 # 5. compares both against the exported S at the documented gate (docs/validation.md);
 # 6. times the CPU gather of the same frame (`rsm render`, all cores) for comparison.
 #
+# The GPU must be visible to Vulkan: the NVIDIA driver's ICD (nvidia_icd.json; in a
+# container NVIDIA_DRIVER_CAPABILITIES must include `graphics`). If the adapter printed is
+# `llvmpipe`, the figures are lavapipe's (a CPU), not the GPU's.
+#
 # Everything goes to $OUT (default ./device-check-out): adapter.txt, gpu.json,
 # gpu-lanes8.json, compare.json, compare-lanes8.json, cpu.json, summary.txt. Exit status 0
 # when both comparisons pass. Takes about a minute after the build on a 16-core machine.
@@ -38,7 +42,8 @@ if command -v vulkaninfo >/dev/null 2>&1; then
     vulkaninfo --summary 2>/dev/null | grep -E "deviceName|driverName|driverInfo|apiVersion" | tee -a "$out/adapter.txt" || true
 fi
 command -v nvidia-smi >/dev/null 2>&1 && nvidia-smi -L | tee -a "$out/adapter.txt" || true
-"$bin/rsm-gpu" adapter 2>/dev/null | tee -a "$out/adapter.txt"
+# Exits 3 (and stops the script) when there is no adapter; the message says why.
+"$bin/rsm-gpu" adapter | tee -a "$out/adapter.txt"
 
 echo "== export 1280x720, RSM 512^2, 400 samples, unbiased"
 "$bin/rsm" export --out "$work/export" --width 1280 --height 720 --rsm-size 512 \
