@@ -7,7 +7,7 @@
 //! | file | contents |
 //! | --- | --- |
 //! | `params.json` | every parameter, the camera's and each light's matrices (column-major), the conventions |
-//! | `rsm.exr` (`rsm-K.exr` for light `K` of several) | the RSM, `N x N`: `position.X/Y/Z` (m), `normal.X/Y/Z`, `flux.R/G/B` (`Phi_p`, W), `depth.Z` (m along the light's axis, `inf` where empty) |
+//! | `rsm.exr` (`rsm-K.exr` for light `K` of several) | the RSM, `N x N` (a point light's cube map: `N x 6N`, the six faces stacked in face order, see [`crate::rsm::cube`]): `position.X/Y/Z` (m), `normal.X/Y/Z`, `flux.R/G/B` (`Phi_p`, W), `depth.Z` (m along the light's axis, `inf` where empty) |
 //! | `gbuffer.exr` | the camera's G-buffer: `position.X/Y/Z` (m), `normal.X/Y/Z`, `albedo.R/G/B`, `depth.Z` (m along the view axis, `inf` where empty), `ndc_depth.Z` (`z/w` in [0, 1], 1 where empty), `coverage.Z` (1 where a surface is seen, else 0) |
 //! | `pattern.bin` | the sample pattern, `K` little-endian f32 quadruples `(o.x, o.y, w, 0)`: offset in texels, weight in texels, in the order summed |
 //! | `pattern.json` | the same with the random numbers `(xi1, xi2)` of each sample |
@@ -28,7 +28,7 @@ use crate::progress::Progress;
 use crate::raster::NO_TRIANGLE;
 use crate::render::output::{self, rsm_file_name};
 use crate::render::{self, Frame};
-use crate::rsm::{LightFrame, MapKind};
+use crate::rsm::{LightFrame, MapKind, cube};
 use crate::scene::{Light, Scene};
 
 /// The format version written as `params.json`'s `version`; it changes when a file's
@@ -244,6 +244,11 @@ fn light_document(light: &Light, frame: &LightFrame, rsm_file: &str) -> Value {
             "cutoff_angle_degrees": s.cutoff_angle.to_degrees(),
             "falloff": "1 inside beam_angle, (cutoff - theta) / (cutoff - beam) between, 0 beyond cutoff",
         }),
+        Light::Point(p) => json!({
+            "type": "point",
+            "position": p.position.to_array(),
+            "intensity": p.intensity.to_array(),
+        }),
         Light::Directional(d) => json!({
             "type": "directional",
             "direction": d.direction.to_array(),
@@ -259,6 +264,28 @@ fn light_document(light: &Light, frame: &LightFrame, rsm_file: &str) -> Value {
         MapKind::Orthographic { size } => json!({
             "kind": "orthographic",
             "region_size": size,
+        }),
+        MapKind::Cube => json!({
+            "kind": "cube",
+            "layout": "six N x N faces stacked as one N x 6N image (N wide, 6N tall): face f in \
+                       rows [f N, (f + 1) N); texel (i, j) of face f at row-major index \
+                       f N^2 + j N + i",
+            "face_rule": "the face of direction d from the light is that of its component of \
+                          largest magnitude (ties: x, then y, then z), positive when >= 0",
+            "faces": (0..6).map(|f| {
+                let face = &cube::FACES[f];
+                let ff = frame.cube_face(f);
+                json!({
+                    "name": face.name,
+                    "axis": face.axis.to_array(),
+                    "s_direction": face.s.to_array(),
+                    "t_direction": face.t.to_array(),
+                    "tan_half": 1.0,
+                    "view": mat(&ff.view),
+                    "projection": mat(&ff.projection),
+                    "view_projection": mat(&ff.view_projection),
+                })
+            }).collect::<Vec<_>>(),
         }),
     };
     json!({

@@ -12,11 +12,17 @@
 //!   around `(s N, t N)`, weighted by the exact overlap area ([`disc`]).
 //! * `exhaustive-map`: every texel of the map, weight one.
 //!
+//! A point light's cube map: the receiver projects into the face its direction from the
+//! light falls in, and a disc crossing the face's edge is handled by re-projection into the
+//! neighbouring faces; [`cube`] states the rule and what `exhaustive-disc` does there.
+//! `r_max` is a fraction of one face's side.
+//!
 //! A receiver that has no projection (at or behind a spot light's map plane) gets nothing
 //! from the disc-based estimators: the disc is undefined there, which is one cause of the
 //! truncation error the study reports. Pixels are independent; each one's sum runs in a
 //! fixed order, so the image is bit-identical for any thread count.
 
+pub mod cube;
 pub mod disc;
 pub mod interpolate;
 pub mod kernel;
@@ -37,7 +43,8 @@ use crate::settings::{Estimator, GatherSettings};
 
 pub use pattern::SamplePattern;
 
-/// The RSM's planes as the gather reads them: structure of arrays, row-major.
+/// The RSM's planes as the gather reads them: structure of arrays, row-major (a cube map's
+/// `6 N^2` texels face-major, as in [`Rsm`]).
 #[derive(Clone, Debug)]
 pub struct RsmPlanes {
     /// Map side `N` in texels.
@@ -126,6 +133,7 @@ pub struct Gatherer<'a> {
     pattern: SamplePattern,
     packed: kernel::PackedPattern,
     compact: Option<kernel::CompactTexels>,
+    cube: Option<cube::CubeGather>,
     isa: kernel::Isa,
     settings: GatherSettings,
     min_distance_sq: f32,
@@ -145,10 +153,13 @@ impl<'a> Gatherer<'a> {
         let planes = RsmPlanes::new(rsm);
         let compact = (settings.estimator == Estimator::ExhaustiveMap)
             .then(|| kernel::CompactTexels::new(&planes));
+        let cube = (rsm.frame.kind == crate::rsm::MapKind::Cube)
+            .then(|| cube::CubeGather::new(&rsm.frame));
         Gatherer {
             rsm,
             planes,
             compact,
+            cube,
             packed: kernel::PackedPattern::new(&pattern),
             isa: kernel::Isa::detect(),
             pattern,
@@ -168,6 +179,33 @@ impl<'a> Gatherer<'a> {
         match self.settings.estimator {
             Estimator::ExhaustiveMap => self.exhaustive_map(x, n),
             estimator => {
+                if let Some(cube) = &self.cube {
+                    let Some((face, centre)) = cube.home(x) else {
+                        return Vec3::ZERO;
+                    };
+                    return if estimator == Estimator::ExhaustiveDisc {
+                        let r = f64::from(self.pattern.radius_texels);
+                        cube.exhaustive_disc(
+                            &self.planes,
+                            r,
+                            x,
+                            n,
+                            face,
+                            centre,
+                            self.min_distance_sq,
+                        )
+                    } else {
+                        cube.sampled(
+                            &self.planes,
+                            &self.packed,
+                            x,
+                            n,
+                            face,
+                            centre,
+                            self.min_distance_sq,
+                        )
+                    };
+                }
                 let Some(st) = self.rsm.frame.project(x) else {
                     return Vec3::ZERO;
                 };

@@ -4,7 +4,8 @@
 //! * `direct.png`, `indirect.png`, `combined.png`: previews (exposure, clamp, sRGB);
 //! * `rsm.exr` (`rsm-K.exr` for light `K` when the scene has several lights): the RSM's
 //!   `position.X/Y/Z` (m), `normal.X/Y/Z`, `flux.R/G/B` (W), `depth.Z` (m along the
-//!   light's axis; `inf` where empty).
+//!   light's axis; `inf` where empty). A point light's cube map is written as one image
+//!   `N` wide and `6N` tall, the faces stacked in face order ([`crate::rsm::cube`]).
 //!
 //! Every file is written atomically (a temporary name, then a rename).
 
@@ -78,10 +79,12 @@ pub fn rsm_file_name(k: usize, lights: usize) -> String {
 /// `depth.Z` (see the module documentation).
 pub fn write_rsm(path: &Path, rsm: &Rsm) -> Result<()> {
     let n = rsm.size();
+    // N x N for a planar map, N x 6N (the faces stacked) for a cube map.
+    let rows = (rsm.depth.len() / (n.max(1) as usize)) as u32;
     exr::write_layers(
         path,
         n,
-        n,
+        rows,
         &[
             exr::Layer {
                 name: "position",

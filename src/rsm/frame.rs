@@ -10,6 +10,11 @@
 //!   On the plane at unit distance along the axis the map spans `[-tan a, tan a]^2`.
 //! * Directional light: an orthographic map over a square region perpendicular to the
 //!   light (the scene file's `region`, or fitted to the scene's bounds).
+//! * Point light: a cube map ([`MapKind::Cube`]) of six faces, each a 90-degree perspective
+//!   map of `N x N` texels ([`LightFrame::cube_face`], face order and orientation in
+//!   [`crate::rsm::cube`]). A cube frame's texel `(i, j)` has `j` in `[0, 6 N)`: the faces
+//!   stacked as one `N x 6N` strip, face `f = j / N` at row `j % N`, so that the row-major
+//!   index `j N + i` is the face-major index of the RSM's planes.
 //!
 //! The light's view uses `up` = world `+y`, or world `+z` for a near-vertical light
 //! ([`transform::default_up`]).
@@ -17,6 +22,7 @@
 use glam::{Mat4, Vec2, Vec3, Vec4};
 use rayon::prelude::*;
 
+use crate::rsm::cube;
 use crate::scene::{Light, transform};
 
 /// The kind of projection of a light's map.
@@ -32,16 +38,21 @@ pub enum MapKind {
         /// The side of the square region, metres.
         size: f32,
     },
+    /// A cube map of six 90-degree perspective faces (point light); the frame's `view`,
+    /// `projection`, `axis`, `right` and `up` are those of face 0 (`+X`); see
+    /// [`LightFrame::cube_face`].
+    Cube,
 }
 
 /// The geometry of a light's map.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LightFrame {
-    /// Perspective (spot) or orthographic (directional).
+    /// Perspective (spot), orthographic (directional) or cube (point).
     pub kind: MapKind,
     /// The map's side in texels, `N`.
     pub size: u32,
-    /// The spot light's position, or a point on the directional map's near plane, metres.
+    /// The spot or point light's position, or a point on the directional map's near plane,
+    /// metres.
     pub origin: Vec3,
     /// Unit axis of the map (the spot's axis, the directional light's travel direction).
     pub axis: Vec3,
@@ -103,6 +114,17 @@ impl LightFrame {
                     far,
                 }
             }
+            Light::Point(point) => {
+                let far_corner = corners
+                    .iter()
+                    .map(|c| (*c - point.position).length())
+                    .fold(0.0f32, f32::max);
+                let near = 1e-4 * diagonal;
+                let far = far_corner * 1.01 + near;
+                let mut frame = cube::face_frame(point.position, 0, size, near, far);
+                frame.kind = MapKind::Cube;
+                frame
+            }
             Light::Directional(dir) => {
                 let axis = dir.direction.normalize();
                 let up_hint = transform::default_up(axis);
@@ -150,7 +172,11 @@ impl LightFrame {
 
     /// The texture coordinates `(s, t)` of world point `x` (outside `[0, 1]^2` when `x` is
     /// outside the map), or `None` when `x` has no projection (at or behind a spot light).
+    /// A cube map has no single plane: `None` (see [`crate::rsm::cube::project`]).
     pub fn project(&self, x: Vec3) -> Option<Vec2> {
+        if self.kind == MapKind::Cube {
+            return None;
+        }
         let c = self.view_projection * Vec4::new(x.x, x.y, x.z, 1.0);
         if c.w <= 0.0 || !c.is_finite() {
             return None;
@@ -160,9 +186,25 @@ impl LightFrame {
     }
 
     /// The linear depth of `x` along the map's axis from its origin, metres: the value the
-    /// RSM's depth buffer stores.
+    /// RSM's depth buffer stores. For a cube map, along the axis of the face that `x`'s
+    /// direction from the light falls in ([`crate::rsm::cube::face_of`]; 0 at the light).
     pub fn depth(&self, x: Vec3) -> f32 {
-        (x - self.origin).dot(self.axis)
+        let d = x - self.origin;
+        if self.kind == MapKind::Cube {
+            return cube::face_of(d).map_or(0.0, |f| d.dot(cube::FACES[f].axis));
+        }
+        d.dot(self.axis)
+    }
+
+    /// Face `f` (in `0..6`, taken modulo 6) of a cube map as a perspective frame of its own
+    /// (90-degree field of view, `tan_half = 1`), with the cube's size, near and far
+    /// distances; see [`crate::rsm::cube`] for the faces' orientation. For a frame that is
+    /// not a cube, a copy of the frame itself.
+    pub fn cube_face(&self, f: usize) -> LightFrame {
+        if self.kind != MapKind::Cube {
+            return self.clone();
+        }
+        cube::face_frame(self.origin, f % 6, self.size, self.near, self.far)
     }
 
     /// The world-space width of one texel at linear depth `depth`, metres (on the axis).
@@ -170,13 +212,19 @@ impl LightFrame {
         match self.kind {
             MapKind::Perspective { tan_half } => 2.0 * tan_half * depth / self.size as f32,
             MapKind::Orthographic { size } => size / self.size as f32,
+            MapKind::Cube => 2.0 * depth / self.size as f32,
         }
     }
 
     /// The unit direction from a spot light through the centre of texel `(i, j)` (or the
-    /// axis for an orthographic map).
+    /// axis for an orthographic map; for a cube map `j` is the strip row, see the module
+    /// documentation).
     pub fn texel_direction(&self, i: u32, j: u32) -> Vec3 {
         match self.kind {
+            MapKind::Cube => {
+                let n = self.size.max(1);
+                self.cube_face((j / n) as usize).texel_direction(i, j % n)
+            }
             MapKind::Perspective { tan_half } => {
                 let (u, v) = self.texel_centre_tangent(i, j, tan_half);
                 (self.axis + self.right * u as f32 + self.up * v as f32).normalize()
@@ -186,9 +234,18 @@ impl LightFrame {
     }
 
     /// The solid angle [sr] texel `(i, j)` subtends at a spot light, exact (see
-    /// [`rectangle_solid_angle`]). Zero for an orthographic map.
+    /// [`rectangle_solid_angle`]). Zero for an orthographic map. For a cube map `j` is the
+    /// strip row (each face is a perspective map with `tan_half = 1`).
     pub fn texel_solid_angle(&self, i: u32, j: u32) -> f64 {
         match self.kind {
+            MapKind::Cube => {
+                let n = self.size.max(1);
+                let face = LightFrame {
+                    kind: MapKind::Perspective { tan_half: 1.0 },
+                    ..self.clone()
+                };
+                face.texel_solid_angle(i, j % n)
+            }
             MapKind::Perspective { tan_half } => {
                 let t = f64::from(tan_half);
                 let n = f64::from(self.size);
@@ -205,10 +262,19 @@ impl LightFrame {
     /// The solid angles [sr] of every texel of a perspective map, row-major, equal to
     /// [`LightFrame::texel_solid_angle`] bit for bit, computed from the `(N + 1)^2` corner
     /// values of `F` (see [`rectangle_solid_angle`]) instead of four per texel. Empty for an
-    /// orthographic map.
+    /// orthographic map. For a cube map, `6 N^2` values, face-major: the six faces' texels
+    /// subtend the same solid angles, so the face's `N^2` values repeat six times.
     pub fn texel_solid_angles(&self) -> Vec<f64> {
-        let MapKind::Perspective { tan_half } = self.kind else {
-            return Vec::new();
+        let tan_half = match self.kind {
+            MapKind::Perspective { tan_half } => tan_half,
+            MapKind::Cube => {
+                let face = LightFrame {
+                    kind: MapKind::Perspective { tan_half: 1.0 },
+                    ..self.clone()
+                };
+                return face.texel_solid_angles().repeat(6);
+            }
+            MapKind::Orthographic { .. } => return Vec::new(),
         };
         let t = f64::from(tan_half);
         let n = self.size as usize;
@@ -235,7 +301,7 @@ impl LightFrame {
     /// perspective map.
     pub fn texel_area(&self) -> f64 {
         match self.kind {
-            MapKind::Perspective { .. } => 0.0,
+            MapKind::Perspective { .. } | MapKind::Cube => 0.0,
             MapKind::Orthographic { size } => {
                 let w = f64::from(size) / f64::from(self.size);
                 w * w

@@ -10,11 +10,14 @@
 //!   ([`frame::rectangle_solid_angle`]; it falls off roughly as `cos^3` of the angle to the
 //!   axis, so it is not constant over the map);
 //! * directional light: `Phi_p = rho(x_p) * E * A_p`, `A_p` the texel's area perpendicular
-//!   to the light.
+//!   to the light;
+//! * point light: a cube map of six `N x N` faces ([`cube`]; the planes hold `6 N^2`
+//!   texels, face-major), `Phi_p = rho(x_p) * I * dOmega_p`.
 //!
 //! The texel's own area and orientation never enter: storing flux is the paper's key
 //! choice. Empty texels have zero flux, zero normal and infinite depth.
 
+pub mod cube;
 pub mod frame;
 pub mod shadow;
 
@@ -30,7 +33,8 @@ pub use frame::{LightFrame, MapKind};
 /// rasterizer's buffer), used to refuse absurd sizes before allocating.
 pub const BYTES_PER_TEXEL: u64 = 96;
 
-/// A reflective shadow map: plain per-texel planes, row-major, row 0 at the top.
+/// A reflective shadow map: plain per-texel planes, row-major, row 0 at the top (for a
+/// cube map, six faces one after the other: see [`cube`]).
 #[derive(Clone, Debug)]
 pub struct Rsm {
     /// The map's geometry (projection, texel solid angles).
@@ -50,12 +54,14 @@ pub struct Rsm {
 }
 
 impl Rsm {
-    /// Renders the RSM of `light` over `scene` at `size x size` texels.
+    /// Renders the RSM of `light` over `scene` at `size x size` texels (per face of a point
+    /// light's cube map).
     pub fn render(scene: &Scene, light: &Light, size: u32) -> Rsm {
         let frame = LightFrame::new(light, scene.bounds(), size);
         let viewpoint = match light {
             Light::Spot(s) => Viewpoint::Point(s.position),
             Light::Directional(d) => Viewpoint::Direction(d.direction),
+            Light::Point(p) => return cube::render(scene, p, frame, size),
         };
         let buffer = raster::rasterize(
             &scene.triangles,
@@ -79,7 +85,7 @@ impl Rsm {
                         let w = frame.texel_direction(i, j);
                         spot.intensity_towards(w) * solid_angles[k] as f32
                     }
-                    Light::Directional(_) => incident_flux(&frame, light, i, j),
+                    Light::Directional(_) | Light::Point(_) => incident_flux(&frame, light, i, j),
                 };
                 buffer.albedo[k] * incident
             })
@@ -105,7 +111,7 @@ impl Rsm {
         }
     }
 
-    /// The map's side `N` in texels.
+    /// The map's side `N` in texels (of one face, for a cube map).
     pub fn size(&self) -> u32 {
         self.frame.size
     }
@@ -117,7 +123,8 @@ impl Rsm {
 }
 
 /// The radiant flux [W] the light sends through texel `(i, j)` of its map, before
-/// reflection: `I(w_p) dOmega_p` for a spot, `E A_p` for a directional light.
+/// reflection: `I(w_p) dOmega_p` for a spot, `E A_p` for a directional light, `I dOmega_p`
+/// for a point light (`j` the strip row of the cube, see [`frame`]).
 pub fn incident_flux(frame: &LightFrame, light: &Light, i: u32, j: u32) -> Vec3 {
     match light {
         Light::Spot(spot) => {
@@ -125,5 +132,6 @@ pub fn incident_flux(frame: &LightFrame, light: &Light, i: u32, j: u32) -> Vec3 
             spot.intensity_towards(w) * frame.texel_solid_angle(i, j) as f32
         }
         Light::Directional(dir) => dir.irradiance * frame.texel_area() as f32,
+        Light::Point(point) => point.intensity * frame.texel_solid_angle(i, j) as f32,
     }
 }

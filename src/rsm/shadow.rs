@@ -10,16 +10,23 @@
 //! count as unlit). Receivers outside the map (outside a spot's cone, outside a
 //! directional light's region, behind a spot) are unlit; a lookup point that the normal
 //! offset moves outside the map reads the nearest edge texel.
+//!
+//! A point light's cube map: the face the receiver's direction from the light falls in,
+//! with the same bias, normal offset and PCF; PCF taps that leave the face are re-projected
+//! into the neighbouring face (see [`crate::rsm::cube`]'s `visibility`).
 
 use glam::Vec3;
 
-use crate::rsm::Rsm;
+use crate::rsm::{MapKind, Rsm, cube};
 use crate::settings::ShadowSettings;
 
 /// The fraction in [0, 1] of the light that reaches receiver `x` with unit normal `n`;
 /// `to_light` is the unit direction from `x` toward the light.
 pub fn visibility(rsm: &Rsm, settings: &ShadowSettings, x: Vec3, n: Vec3, to_light: Vec3) -> f32 {
     let frame = &rsm.frame;
+    if frame.kind == MapKind::Cube {
+        return cube::visibility(rsm, settings, x, n, to_light);
+    }
     let size = frame.size as i64;
     let inside = |x: Vec3| {
         let st = frame.project(x)?;

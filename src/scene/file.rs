@@ -26,7 +26,7 @@
 //! [[mesh]]                 # one or more
 //! file = "cornell.obj"     # an OBJ file (see `scene::mesh`), relative to the scene file
 //!
-//! [[light]]                # one or more; `type` is "spot" or "directional"
+//! [[light]]                # one or more; `type` is "spot", "directional" or "point"
 //! type = "spot"
 //! position = [0.278, 0.538, 0.28]  # metres
 //! direction = [0, -1, 0]   # the cone's axis (normalised on load; non-zero) ...
@@ -44,6 +44,12 @@
 //! region = { center = [0.28, 0.27, 0.28], size = 1.0 }
 //!                          # optional: the square its map covers, centre and side in
 //!                          # metres (side > 0); default: fitted to the scene's bounds
+//!
+//! [[light]]
+//! type = "point"           # isotropic: the same intensity in every direction; its RSM is
+//!                          # a cube map of six rsm.size x rsm.size faces
+//! position = [0, 1.5, 0]   # metres; required, finite, not on a surface
+//! intensity = [2, 2, 2]    # radiant intensity, W/sr, >= 0; required (flux 4 pi I)
 //!
 //! [rsm]                    # optional
 //! size = 256               # side of the RSM, texels, 1..=8192; default 256
@@ -76,7 +82,7 @@
 //!                          # default 3
 //! ```
 //!
-//! The scene must hold at least one non-degenerate triangle, and no spot light may lie on
+//! The scene must hold at least one non-degenerate triangle, and no spot or point light may lie on
 //! a surface (within [`LIGHT_ON_SURFACE_TOLERANCE`] of the scene's diagonal of a
 //! triangle): such a light sits inside a wall, lighting both of its two-sided faces from
 //! distance zero, which is almost always a mistake in the file. Errors are
@@ -91,7 +97,7 @@ use serde::Deserialize;
 
 use crate::error::{Error, Result};
 use crate::scene::mesh::{self, LoadedMesh};
-use crate::scene::{Camera, DirectionalLight, Light, MapRegion, Scene, SpotLight};
+use crate::scene::{Camera, DirectionalLight, Light, MapRegion, PointLight, Scene, SpotLight};
 use crate::settings::{Estimator, Settings, SingularityGuard};
 
 /// [`Scene::source`] of the scene returned by [`builtin_cornell`].
@@ -203,6 +209,11 @@ enum LightDoc {
         direction: Vec3Array,
         irradiance: Vec3Array,
         region: Option<RegionDoc>,
+    },
+    #[serde(rename = "point")]
+    Point {
+        position: Vec3Array,
+        intensity: Vec3Array,
     },
 }
 
@@ -422,11 +433,12 @@ pub(crate) fn parse_scene(
     })
 }
 
-/// A spot light closer to a triangle than this fraction of the scene's bounding-box
+/// A spot or point light closer to a triangle than this fraction of the scene's bounding-box
 /// diagonal lies on that surface, and is refused (see the module docs).
 pub const LIGHT_ON_SURFACE_TOLERANCE: f64 = 1e-6;
 
-/// Refuses a spot light that lies on a triangle; the error is `light[i].position: ...`.
+/// Refuses a spot or point light that lies on a triangle; the error is
+/// `light[i].position: ...`.
 fn check_lights_off_surfaces(
     lights: &[Light],
     triangles: &[crate::scene::Triangle],
@@ -443,8 +455,10 @@ fn check_lights_off_surfaces(
     }
     let tolerance = LIGHT_ON_SURFACE_TOLERANCE * (hi - lo).length().max(1e-30);
     for (i, light) in lights.iter().enumerate() {
-        let Light::Spot(spot) = light else { continue };
-        let x = spot.position.as_dvec3();
+        let Some(position) = light.position() else {
+            continue;
+        };
+        let x = position.as_dvec3();
         for (k, t) in triangles.iter().enumerate() {
             let d = point_triangle_distance(x, t.positions.map(|p| p.as_dvec3()));
             if d <= tolerance {
@@ -452,7 +466,7 @@ fn check_lights_off_surfaces(
                     "light[{i}].position: {} lies on the surface of triangle {k} \
                      (distance {d:.1e} m): the light would sit inside a wall; move it off \
                      the surface",
-                    spot.position
+                    position
                 ));
             }
         }
@@ -564,6 +578,13 @@ fn convert_light(doc: LightDoc) -> std::result::Result<Light, String> {
                 center: Vec3::from_array(r.center),
                 size: r.size,
             }),
+        }),
+        LightDoc::Point {
+            position,
+            intensity,
+        } => Light::Point(PointLight {
+            position: Vec3::from_array(position),
+            intensity: Vec3::from_array(intensity),
         }),
     })
 }

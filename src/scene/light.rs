@@ -4,6 +4,8 @@
 //!   falloff from the beam angle to the cutoff angle.
 //! * [`DirectionalLight`]: a distant emitter of irradiance `E` [W/m^2] (measured on a plane
 //!   perpendicular to its direction).
+//! * [`PointLight`]: an isotropic point emitter of radiant intensity `I` [W/sr] in every
+//!   direction (radiant flux `4 pi I`); its RSM is a cube map ([`crate::rsm::cube`]).
 
 use glam::Vec3;
 
@@ -79,6 +81,19 @@ pub struct DirectionalLight {
     pub region: Option<MapRegion>,
 }
 
+/// An isotropic point light.
+///
+/// Its radiant intensity is `intensity` toward every direction, so its radiant flux is
+/// `4 pi intensity` and the irradiance it produces at distance `r` on a surface turned by
+/// `theta` from it is `intensity cos(theta) / r^2`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PointLight {
+    /// Position, metres.
+    pub position: Vec3,
+    /// Radiant intensity, the same in every direction, W/sr, linear RGB.
+    pub intensity: Vec3,
+}
+
 /// A light source.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Light {
@@ -86,6 +101,8 @@ pub enum Light {
     Spot(SpotLight),
     /// A directional light.
     Directional(DirectionalLight),
+    /// An isotropic point light.
+    Point(PointLight),
 }
 
 impl Light {
@@ -94,6 +111,26 @@ impl Light {
         match self {
             Light::Spot(_) => "spot",
             Light::Directional(_) => "directional",
+            Light::Point(_) => "point",
+        }
+    }
+
+    /// The position of a light at a point (spot, point), `None` for a directional light.
+    pub fn position(&self) -> Option<Vec3> {
+        match self {
+            Light::Spot(s) => Some(s.position),
+            Light::Point(p) => Some(p.position),
+            Light::Directional(_) => None,
+        }
+    }
+
+    /// The vector from `x` toward the light (not normalised): to the light's position, or
+    /// against a directional light's direction of travel.
+    pub fn towards_light(&self, x: Vec3) -> Vec3 {
+        match self {
+            Light::Spot(s) => s.position - x,
+            Light::Point(p) => p.position - x,
+            Light::Directional(d) => -d.direction,
         }
     }
 
@@ -139,6 +176,12 @@ impl Light {
                         ),
                     );
                 }
+            }
+            Light::Point(p) => {
+                if !p.position.is_finite() {
+                    return bad("position", format!("{} is not finite", p.position));
+                }
+                check_rgb("intensity", p.intensity)?;
             }
             Light::Directional(d) => {
                 if !d.direction.is_finite() || (d.direction.length() - 1.0).abs() > 1e-3 {

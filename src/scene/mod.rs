@@ -15,7 +15,7 @@ pub mod transform;
 use glam::Vec3;
 
 pub use camera::Camera;
-pub use light::{DirectionalLight, Light, MapRegion, SpotLight};
+pub use light::{DirectionalLight, Light, MapRegion, PointLight, SpotLight};
 
 use crate::settings::Settings;
 

@@ -5,7 +5,8 @@
 //!
 //! * spot light at `l`: `L = rho / pi * I(w) * max(0, n . w_x) / |l - x|^2 * V(x)`, with `w`
 //!   the direction from the light to `x`, `w_x = -w`, `I(w)` the intensity with falloff;
-//! * directional light travelling along `d`: `L = rho / pi * E * max(0, -n . d) * V(x)`.
+//! * directional light travelling along `d`: `L = rho / pi * E * max(0, -n . d) * V(x)`;
+//! * point light at `l` of intensity `I`: `L = rho / pi * I * max(0, n . w_x) / |l - x|^2 * V(x)`.
 //!
 //! `V` is the shadow map's visibility ([`crate::rsm::shadow::visibility`]).
 
@@ -37,6 +38,16 @@ pub fn irradiance(light: &Light, x: Vec3, n: Vec3) -> (Vec3, Vec3) {
         Light::Directional(dir) => {
             let to_light = -dir.direction.normalize();
             (dir.irradiance * n.dot(to_light).max(0.0), to_light)
+        }
+        Light::Point(point) => {
+            let d = point.position - x;
+            let dist2 = d.length_squared();
+            if dist2 <= 0.0 {
+                return (Vec3::ZERO, Vec3::Y);
+            }
+            let to_light = d / dist2.sqrt();
+            let cos = n.dot(to_light).max(0.0);
+            (point.intensity * (cos / dist2), to_light)
         }
     }
 }

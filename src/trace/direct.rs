@@ -54,10 +54,7 @@ pub fn light_visibility(
 ) -> Result<Vec<bool>> {
     per_pixel(gbuffer, progress, |k| {
         SurfacePoint::receiver(scene, gbuffer, k).is_some_and(|x| {
-            let to_light = match light {
-                Light::Spot(s) => s.position - x.position,
-                Light::Directional(d) => -d.direction,
-            };
+            let to_light = light.towards_light(x.position);
             x.geometric.dot(to_light) > 0.0 && light_visible(bvh, light, &x)
         })
     })

@@ -25,6 +25,8 @@
 //! * spot light: a direction with density proportional to the intensity over the cone,
 //!   `p(w) = falloff(w) / F` ([`SpotCone`]), so `Phi_s = I(w) / p(w) = I_axis * F`, the
 //!   spot's whole flux, the same for every sample;
+//! * point light: a direction uniform over the sphere, `p(w) = 1 / (4 pi)`
+//!   ([`uniform_sphere`]), so `Phi_s = I / p(w) = 4 pi I`, the light's whole flux;
 //! * directional light: a point uniform on a square perpendicular to the light that covers
 //!   the whole scene (the square a map with `region = None` would cover, whatever the
 //!   light's `region`: the ground truth lights the whole scene, while the RSM's map covers
@@ -49,7 +51,7 @@ use crate::scene::{DirectionalLight, Light, Scene};
 use crate::settings::SingularityGuard;
 use crate::trace::bvh::SceneBvh;
 use crate::trace::estimate::{self, Estimate};
-use crate::trace::sampling::{SampleStream, SpotCone};
+use crate::trace::sampling::{SampleStream, SpotCone, uniform_sphere};
 use crate::trace::surface::{SurfacePoint, mutually_visible};
 
 /// The random-number tag of the light-side estimator without visibility (`U`).
@@ -67,6 +69,13 @@ pub enum LightSampler {
         /// The cone.
         cone: SpotCone,
         /// The flux every sample carries, `I_axis * F` [W].
+        flux: Vec3,
+    },
+    /// A point light, its directions sampled uniformly over the sphere.
+    Point {
+        /// The light's position, metres.
+        position: Vec3,
+        /// The flux every sample carries, `4 pi I` [W].
         flux: Vec3,
     },
     /// A square perpendicular to a directional light, sampled uniformly.
@@ -106,7 +115,7 @@ impl LightSampler {
                 let frame = LightFrame::new(&whole, scene.bounds(), 1);
                 let size = match frame.kind {
                     MapKind::Orthographic { size } => size,
-                    MapKind::Perspective { .. } => 0.0,
+                    MapKind::Perspective { .. } | MapKind::Cube => 0.0,
                 };
                 LightSampler::Directional {
                     center: frame.origin,
@@ -117,13 +126,19 @@ impl LightSampler {
                     flux: d.irradiance * (size * size),
                 }
             }
+            Light::Point(p) => LightSampler::Point {
+                position: p.position,
+                flux: p.intensity * (4.0 * std::f64::consts::PI) as f32,
+            },
         }
     }
 
     /// The total flux [W] the samples stand for: the flux each carries.
     pub fn flux(&self) -> Vec3 {
         match self {
-            LightSampler::Spot { flux, .. } | LightSampler::Directional { flux, .. } => *flux,
+            LightSampler::Spot { flux, .. }
+            | LightSampler::Directional { flux, .. }
+            | LightSampler::Point { flux, .. } => *flux,
         }
     }
 
@@ -131,6 +146,7 @@ impl LightSampler {
     pub fn ray(&self, u1: f64, u2: f64) -> (Vec3, Vec3) {
         match self {
             LightSampler::Spot { position, cone, .. } => (*position, cone.sample(u1, u2)),
+            LightSampler::Point { position, .. } => (*position, uniform_sphere(u1, u2)),
             LightSampler::Directional {
                 center,
                 right,

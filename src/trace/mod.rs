@@ -25,8 +25,8 @@
 //! estimators' samples are bounded; prefer [`unoccluded_one_bounce_camera_side`] for a
 //! low-noise `U` near corners.
 //!
-//! The lights are the scene's: a spot light (intensity with its falloff) or a directional
-//! light, which for the ground truth lights the *whole* scene (its map `region` is an RSM
+//! The lights are the scene's: a spot light (intensity with its falloff), a point light
+//! (isotropic; light-side samples uniform over the sphere) or a directional light, which for the ground truth lights the *whole* scene (its map `region` is an RSM
 //! parameter, not part of the light).
 
 pub mod bvh;

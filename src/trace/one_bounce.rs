@@ -139,10 +139,7 @@ pub fn unoccluded_one_bounce_camera_side(
                 return;
             };
             let y_pos = hit.point(tri);
-            let to_light = match light {
-                Light::Spot(spot) => spot.position - y_pos,
-                Light::Directional(d) => -d.direction,
-            };
+            let to_light = light.towards_light(y_pos);
             let Some(y) = SurfacePoint::at_hit_facing(scene, &hit, to_light) else {
                 return;
             };

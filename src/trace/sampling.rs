@@ -1,6 +1,6 @@
 //! Sample generation: random numbers per (pixel, sample, dimension), directions on the
-//! hemisphere, directions in a spot light's cone and points on a directional light's
-//! square.
+//! hemisphere, directions in a spot light's cone, directions on the sphere (a point light)
+//! and points on a directional light's square.
 //!
 //! Every random number is [`crate::random::uniform_f64`] of `(seed, stream, index)` with
 //! `index = pixel << 32 | sample` and `stream = integrator tag + dimension`, so that a value
@@ -66,6 +66,18 @@ pub fn cosine_hemisphere(n: Vec3, u1: f64, u2: f64) -> Vec3 {
     let n = n.as_dvec3();
     let (t, b) = basis(n);
     (t * x + b * y + n * z).normalize().as_vec3()
+}
+
+/// A unit direction uniformly distributed over the sphere, pdf `1 / (4 pi)` per
+/// steradian (`cos(theta) = 1 - 2 u1`, `phi = 2 pi u2`), from two uniform numbers in
+/// `[0, 1)`.
+pub fn uniform_sphere(u1: f64, u2: f64) -> Vec3 {
+    let z = 1.0 - 2.0 * u1;
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    let phi = 2.0 * PI * u2;
+    DVec3::new(r * phi.cos(), r * phi.sin(), z)
+        .normalize()
+        .as_vec3()
 }
 
 /// The cone of a spot light as a distribution of directions with density proportional to

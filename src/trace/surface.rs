@@ -11,7 +11,7 @@
 use glam::Vec3;
 
 use crate::raster::{NO_TRIANGLE, SurfaceBuffer};
-use crate::scene::{Light, Scene};
+use crate::scene::{Light, PointLight, Scene, SpotLight};
 use crate::shading::direct;
 use crate::trace::bvh::{Hit, SceneBvh};
 
@@ -96,13 +96,13 @@ pub fn shadowed_irradiance(bvh: &SceneBvh, light: &Light, p: &SurfacePoint) -> V
 }
 
 /// Whether the light is visible from `p` (moved off its surface along its facing geometric
-/// normal): a shadow ray toward the spot light's position (stopping `epsilon` short of it)
+/// normal): a shadow ray toward the spot or point light's position (stopping `epsilon` short of it)
 /// or along the directional light's reverse direction, to infinity.
 pub fn light_visible(bvh: &SceneBvh, light: &Light, p: &SurfacePoint) -> bool {
     let origin = p.spawn(bvh);
     match light {
-        Light::Spot(s) => {
-            let d = s.position - origin;
+        Light::Spot(SpotLight { position, .. }) | Light::Point(PointLight { position, .. }) => {
+            let d = *position - origin;
             let dist = d.length();
             if dist <= bvh.epsilon() {
                 return true;

@@ -1,0 +1,488 @@
+//! The gather on a point light's cube map ([`crate::rsm::cube`]).
+//!
+//! **Home face.** A receiver `x` projects into the face its direction from the light falls
+//! in ([`cube::face_of`]: the largest component, ties to `x`, then `y`, then `z`), at
+//! `(s, t)` on that face (its view-projection matrix, as for a spot's map). The sampling
+//! disc, of radius `R = r_max N` texels with `N` the side of one face, lies in that face's
+//! plane around `(s N, t N)`.
+//!
+//! **Crossing a face edge: re-projection.** A sample whose offset point `(s N + o.x,
+//! t N + o.y)` lies inside the face reads that texel, exactly as on a planar map. One beyond
+//! the face's edge lies on the face's *extended plane*; the point defines a direction from
+//! the light, and that direction is looked up in the cube: the face it falls in, the texel
+//! it hits ([`cube::texel_of_direction`]). Every point of the extended plane has a positive
+//! component along the face's axis, so a sample reaches the home face or one of its four
+//! neighbours, never the opposite face. The disc is thus the same disc of the home face's
+//! plane; only the lookup of points beyond the edge changes.
+//!
+//! **`exhaustive-disc` (`Dr`).** Each texel is weighted by the area (in home-face texels
+//! squared) of the set of disc points that look it up, so that `Dr` is exactly the
+//! expectation of the `unbiased` estimator (whose samples are uniform over the disc's area):
+//!
+//! * texels of the home face: their square intersected with the disc
+//!   ([`disc::disc_rectangle_overlap`]), as on a planar map;
+//! * texels of a neighbouring face: the texel's square, projected through the light's
+//!   position onto the home face's plane (a convex quadrilateral: a central projection maps
+//!   the square's part in front of the light to a convex polygon), intersected with the disc
+//!   ([`disc::disc_polygon_overlap`], exact). Before the projection the square is clipped to
+//!   the half-space where its direction's component along the home axis is at least
+//!   `1 / (rho + 2)`, `rho` the largest distance of a disc point from the plane's centre
+//!   (in face units): the part removed projects outside the disc, so nothing is lost.
+//!
+//! The projected squares of the five reachable faces tile the home face's plane, so the
+//! weights of all texels sum to the disc's area `pi R^2` (a test checks this across an edge
+//! and a corner). `exhaustive-map` needs none of this: it sums every texel of all six faces
+//! with weight one.
+//!
+//! Summation order: the sampled loop accumulates exactly as the planar kernel
+//! ([`crate::gather::kernel`]: lane `l` takes samples `l, l + 8, ...`, then the fixed
+//! reduction), so that a disc inside its face gives the planar loop's bits; it is portable
+//! Rust only (no AVX2 version). `exhaustive-disc` adds home-face texels row by row, then the
+//! neighbouring faces in face order, row by row, in f64.
+
+use glam::{DVec3, Vec2, Vec3};
+
+use crate::gather::kernel::{LANES, PackedPattern};
+use crate::gather::vpl::{self, COINCIDENT_DISTANCE};
+use crate::gather::{RsmPlanes, disc};
+use crate::rsm::cube::{self, FACES};
+use crate::rsm::frame::LightFrame;
+
+/// A cube map's six face frames, for projecting receivers.
+#[derive(Clone, Debug)]
+pub struct CubeGather {
+    origin: Vec3,
+    size: u32,
+    faces: Vec<LightFrame>,
+}
+
+impl CubeGather {
+    /// The faces of the cube `frame` ([`crate::rsm::MapKind::Cube`]).
+    pub fn new(frame: &LightFrame) -> CubeGather {
+        CubeGather {
+            origin: frame.origin,
+            size: frame.size,
+            faces: (0..6).map(|f| frame.cube_face(f)).collect(),
+        }
+    }
+
+    /// The home face of receiver `x` and its projection `(s N, t N)` in texels of that
+    /// face; `None` at the light's position.
+    pub fn home(&self, x: Vec3) -> Option<(usize, Vec2)> {
+        let f = cube::face_of(x - self.origin)?;
+        let st = self.faces[f].project(x)?;
+        Some((f, st * self.size as f32))
+    }
+
+    /// The face-major texel index that the point `(s, t)` (texels) of face `f`'s extended
+    /// plane looks up (see the module documentation); `None` for a non-finite point.
+    #[inline]
+    pub fn lookup(&self, f: usize, s: f32, t: f32) -> Option<usize> {
+        let n = self.size as usize;
+        let side = self.size as f32;
+        if s >= 0.0 && t >= 0.0 && s < side && t < side {
+            return Some(f * n * n + (t as usize) * n + s as usize);
+        }
+        let (u, v) = (2.0 * s / side - 1.0, 2.0 * t / side - 1.0);
+        if !(u.is_finite() && v.is_finite()) {
+            return None;
+        }
+        cube::texel_of_direction(cube::plane_direction(f, u, v), self.size)
+    }
+
+    /// The sampled estimator (`paper`, `unbiased`): `sum_k w_k Phi_k / pi * G(x, n, k)`
+    /// over the pattern around `centre` (texels of face `f`), with re-projection beyond
+    /// the face's edges. `planes` are the RSM's face-major planes (`6 N^2` texels).
+    #[allow(clippy::too_many_arguments)]
+    pub fn sampled(
+        &self,
+        planes: &RsmPlanes,
+        pattern: &PackedPattern,
+        x: Vec3,
+        n: Vec3,
+        f: usize,
+        centre: Vec2,
+        min_distance_sq: f32,
+    ) -> Vec3 {
+        let packed = &planes.packed;
+        if packed.is_empty() {
+            return Vec3::ZERO;
+        }
+        let last = packed.len() - 1;
+        let coincident = COINCIDENT_DISTANCE * COINCIDENT_DISTANCE;
+        let mut acc_r = [0f32; LANES];
+        let mut acc_g = [0f32; LANES];
+        let mut acc_b = [0f32; LANES];
+        for ((ox, oy), w) in pattern
+            .ox
+            .chunks_exact(LANES)
+            .zip(pattern.oy.chunks_exact(LANES))
+            .zip(pattern.w.chunks_exact(LANES))
+        {
+            let mut index = [0usize; LANES];
+            let mut weight = [0f32; LANES];
+            for l in 0..LANES {
+                let s = centre.x + ox[l];
+                let t = centre.y + oy[l];
+                match self.lookup(f, s, t) {
+                    Some(k) => {
+                        index[l] = k.min(last);
+                        weight[l] = w[l];
+                    }
+                    None => {
+                        index[l] = 0;
+                        weight[l] = 0.0;
+                    }
+                }
+            }
+            // The planar kernel's arithmetic, operation for operation.
+            for l in 0..LANES {
+                let t = &packed[index[l]];
+                let [px, py, pz] = t.position;
+                let [nx, ny, nz] = t.normal;
+                let [fr, fg, fb] = t.flux_over_pi;
+                let dx = x.x - px;
+                let dy = x.y - py;
+                let dz = x.z - pz;
+                let d2 = dx * dx + dy * dy + dz * dz;
+                let c_p = (nx * dx + ny * dy + nz * dz).max(0.0);
+                let c_x = (-(n.x * dx + n.y * dy + n.z * dz)).max(0.0);
+                let den = d2.max(min_distance_sq);
+                let g = c_p * c_x / (den * den);
+                let g = if d2 > coincident { g } else { 0.0 };
+                let wg = weight[l] * g;
+                acc_r[l] += fr * wg;
+                acc_g[l] += fg * wg;
+                acc_b[l] += fb * wg;
+            }
+        }
+        let reduce =
+            |a: [f32; LANES]| ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
+        Vec3::new(reduce(acc_r), reduce(acc_g), reduce(acc_b))
+    }
+
+    /// The weights of `exhaustive-disc` for the disc of radius `r` texels around `centre`
+    /// (texels of face `f`): `(face-major texel index, area in texels^2)` for every texel
+    /// with a positive overlap, in summation order (see the module documentation).
+    pub fn disc_weights(&self, f: usize, centre: Vec2, r: f64) -> Vec<(usize, f64)> {
+        let n = self.size as usize;
+        let side = self.size as i64;
+        let nf = f64::from(self.size);
+        let (cx, cy) = (f64::from(centre.x), f64::from(centre.y));
+        let mut out = Vec::new();
+        if !(cx.is_finite() && cy.is_finite()) || r <= 0.0 {
+            return out;
+        }
+        // The home face.
+        let i0 = ((cx - r).floor() as i64).max(0);
+        let i1 = ((cx + r).ceil() as i64).min(side);
+        let j0 = ((cy - r).floor() as i64).max(0);
+        let j1 = ((cy + r).ceil() as i64).min(side);
+        for j in j0..j1 {
+            for i in i0..i1 {
+                let (x0, y0) = (i as f64, j as f64);
+                let a = disc::disc_rectangle_overlap(cx, cy, r, x0, x0 + 1.0, y0, y0 + 1.0);
+                if a > 0.0 {
+                    out.push((f * n * n + (j * side + i) as usize, a));
+                }
+            }
+        }
+        if cx - r >= 0.0 && cy - r >= 0.0 && cx + r <= nf && cy + r <= nf {
+            return out;
+        }
+        // The disc and its bounding box in face units of the home plane ([-1, 1] = face).
+        let to_unit = |v: f64| 2.0 * v / nf - 1.0;
+        let (u0, u1) = (to_unit(cx - r), to_unit(cx + r));
+        let (v0, v1) = (to_unit(cy - r), to_unit(cy + r));
+        let home = &FACES[f];
+        let (a_f, s_f, t_f) = (home.axis.as_dvec3(), home.s.as_dvec3(), home.t.as_dvec3());
+        let rho = [u0, u1]
+            .iter()
+            .flat_map(|&u| [v0, v1].map(|v| (u * u + v * v).sqrt()))
+            .fold(0.0f64, f64::max);
+        let delta = 1.0 / (rho + 2.0);
+        for (g, face) in FACES.iter().enumerate() {
+            let a_g = face.axis.as_dvec3();
+            if a_g.dot(a_f).abs() > 0.5 {
+                continue; // the home face itself, or the opposite face
+            }
+            // Points of the home plane in face g have a_g . d >= a_f . d = 1: clip the
+            // disc's box to that half-plane (a_g is +-s_f or +-t_f).
+            let (mut lo_u, mut hi_u, mut lo_v, mut hi_v) = (u0, u1, v0, v1);
+            let along_s = a_g.dot(s_f);
+            let along_t = a_g.dot(t_f);
+            if along_s > 0.5 {
+                lo_u = lo_u.max(1.0);
+            } else if along_s < -0.5 {
+                hi_u = hi_u.min(-1.0);
+            } else if along_t > 0.5 {
+                lo_v = lo_v.max(1.0);
+            } else {
+                hi_v = hi_v.min(-1.0);
+            }
+            if lo_u >= hi_u || lo_v >= hi_v {
+                continue;
+            }
+            // The clipped box's corners on face g's plane bound the candidate texels.
+            let (s_g, t_g) = (face.s.as_dvec3(), face.t.as_dvec3());
+            let (mut a0, mut a1, mut b0, mut b1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+            for (u, v) in [(lo_u, lo_v), (hi_u, lo_v), (hi_u, hi_v), (lo_u, hi_v)] {
+                let d = a_f + s_f * u + t_f * v;
+                let m = d.dot(a_g);
+                let (su, tv) = (d.dot(s_g) / m, d.dot(t_g) / m);
+                a0 = a0.min(su);
+                a1 = a1.max(su);
+                b0 = b0.min(tv);
+                b1 = b1.max(tv);
+            }
+            let texel = |w: f64| (w + 1.0) * 0.5 * nf;
+            let gi0 = (texel(a0).floor() as i64).clamp(0, side);
+            let gi1 = (texel(a1).ceil() as i64).clamp(0, side);
+            let gj0 = (texel(b0).floor() as i64).clamp(0, side);
+            let gj1 = (texel(b1).ceil() as i64).clamp(0, side);
+            for j in gj0..gj1 {
+                for i in gi0..gi1 {
+                    let corner = |a: i64, b: i64| {
+                        let su = 2.0 * a as f64 / nf - 1.0;
+                        let tv = 2.0 * b as f64 / nf - 1.0;
+                        a_g + s_g * su + t_g * tv
+                    };
+                    let quad = [
+                        corner(i, j),
+                        corner(i + 1, j),
+                        corner(i + 1, j + 1),
+                        corner(i, j + 1),
+                    ];
+                    let poly = project_onto_plane(&quad, a_f, s_f, t_f, delta, nf);
+                    let a = disc::disc_polygon_overlap(cx, cy, r, &poly);
+                    if a > 0.0 {
+                        out.push((g * n * n + (j * side + i) as usize, a));
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// The `exhaustive-disc` estimator: `sum_p a_p Phi_p / pi * G(x, n, p)` with the
+    /// weights of [`CubeGather::disc_weights`], in f64.
+    #[allow(clippy::too_many_arguments)]
+    pub fn exhaustive_disc(
+        &self,
+        planes: &RsmPlanes,
+        r: f64,
+        x: Vec3,
+        n: Vec3,
+        f: usize,
+        centre: Vec2,
+        min_distance_sq: f32,
+    ) -> Vec3 {
+        let mut sum = [0f64; 3];
+        for (k, a) in self.disc_weights(f, centre, r) {
+            let (x_p, n_p, flux) = planes.texel(k);
+            let g = f64::from(vpl::geometry_term(x, n, x_p, n_p, min_distance_sq));
+            let wg = a * g;
+            sum[0] += wg * f64::from(flux.x);
+            sum[1] += wg * f64::from(flux.y);
+            sum[2] += wg * f64::from(flux.z);
+        }
+        Vec3::new(sum[0] as f32, sum[1] as f32, sum[2] as f32)
+    }
+}
+
+/// The polygon (texels of the home plane) that the square with corner directions `quad`
+/// projects to through the light onto the home face's plane (axis `a`, `s`, `t`), after
+/// clipping it to `a . d >= delta` (Sutherland–Hodgman against one plane).
+fn project_onto_plane(
+    quad: &[DVec3; 4],
+    a: DVec3,
+    s: DVec3,
+    t: DVec3,
+    delta: f64,
+    nf: f64,
+) -> Vec<(f64, f64)> {
+    let mut clipped: Vec<DVec3> = Vec::with_capacity(5);
+    for k in 0..4 {
+        let (p, q) = (quad[k], quad[(k + 1) % 4]);
+        let (dp, dq) = (p.dot(a) - delta, q.dot(a) - delta);
+        if dp >= 0.0 {
+            clipped.push(p);
+        }
+        if (dp >= 0.0) != (dq >= 0.0) {
+            let w = dp / (dp - dq);
+            clipped.push(p + (q - p) * w);
+        }
+    }
+    clipped
+        .iter()
+        .map(|d| {
+            let m = d.dot(a);
+            let (u, v) = (d.dot(s) / m, d.dot(t) / m);
+            ((u + 1.0) * 0.5 * nf, (v + 1.0) * 0.5 * nf)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gather::SamplePattern;
+    use crate::gather::kernel::{self, Isa};
+    use crate::random::uniform_f32;
+    use crate::scene::{Light, PointLight};
+    use crate::settings::Estimator;
+    use std::f64::consts::PI;
+
+    fn cube(size: u32) -> CubeGather {
+        let light = Light::Point(PointLight {
+            position: Vec3::new(0.1, 0.2, -0.3),
+            intensity: Vec3::ONE,
+        });
+        CubeGather::new(&LightFrame::new(
+            &light,
+            (Vec3::splat(-2.0), Vec3::splat(2.0)),
+            size,
+        ))
+    }
+
+    /// Random face-major planes of a cube of `size`, some texels empty.
+    fn random_planes(size: u32) -> RsmPlanes {
+        let n = 6 * (size * size) as usize;
+        let r = |s: u64, k: usize| uniform_f32(77, s, k as u64) * 2.0 - 1.0;
+        let plane = |s: u64, scale: f32| (0..n).map(|k| r(s, k) * scale).collect::<Vec<_>>();
+        let mut p = RsmPlanes {
+            size,
+            position: [plane(0, 1.0), plane(1, 1.0), plane(2, 1.0)],
+            normal: [plane(3, 1.0), plane(4, 1.0), plane(5, 1.0)],
+            flux_over_pi: [plane(6, 1e-3), plane(7, 1e-3), plane(8, 1e-3)],
+            covered: (0..n as u32).collect(),
+            packed: Vec::new(),
+        };
+        p.pack();
+        p
+    }
+
+    #[test]
+    fn disc_weights_sum_to_the_disc_area_across_edges_and_corners() {
+        let c = cube(32);
+        let r = 6.4;
+        for (f, centre) in [
+            (0, Vec2::new(16.0, 16.0)),  // inside
+            (0, Vec2::new(30.5, 12.3)),  // across the s = 1 edge
+            (2, Vec2::new(1.2, 17.0)),   // across s = 0
+            (3, Vec2::new(29.7, 31.1)),  // across a corner
+            (5, Vec2::new(0.4, 0.9)),    // across the other corner
+            (4, Vec2::new(15.0, -0.01)), // centre just beyond the edge (rounding)
+        ] {
+            let w = c.disc_weights(f, centre, r);
+            let total: f64 = w.iter().map(|&(_, a)| a).sum();
+            let faces: std::collections::BTreeSet<usize> =
+                w.iter().map(|&(k, _)| k / (32 * 32)).collect();
+            println!("face {f} centre {centre}: {total} on faces {faces:?}");
+            assert!(
+                (total - PI * r * r).abs() < 1e-9 * PI * r * r,
+                "face {f} centre {centre}: {total} vs {}",
+                PI * r * r
+            );
+            assert!(!faces.contains(&(f ^ 1)), "never the opposite face");
+        }
+        // A large disc (r_max = 0.75) over a corner reaches two neighbours.
+        let w = c.disc_weights(0, Vec2::new(31.0, 31.0), 24.0);
+        let total: f64 = w.iter().map(|&(_, a)| a).sum();
+        assert!((total - PI * 576.0).abs() < 1e-9 * PI * 576.0, "{total}");
+    }
+
+    #[test]
+    fn disc_weights_are_the_measure_of_the_disc_points_that_look_each_texel_up() {
+        // Brute-force twin: a fine grid of points over the disc, each looked up by the
+        // sampled estimator's rule, counts the area per texel.
+        let c = cube(8);
+        let (f, centre, r) = (1, Vec2::new(7.1, 6.6), 2.3f64);
+        let exact = c.disc_weights(f, centre, r);
+        let m = 1200;
+        let cell = 2.0 * r / m as f64;
+        let mut counted = std::collections::BTreeMap::<usize, f64>::new();
+        for a in 0..m {
+            for b in 0..m {
+                let dx = -r + (a as f64 + 0.5) * cell;
+                let dy = -r + (b as f64 + 0.5) * cell;
+                if dx * dx + dy * dy > r * r {
+                    continue;
+                }
+                let s = (f64::from(centre.x) + dx) as f32;
+                let t = (f64::from(centre.y) + dy) as f32;
+                if let Some(k) = c.lookup(f, s, t) {
+                    *counted.entry(k).or_default() += cell * cell;
+                }
+            }
+        }
+        let exact: std::collections::BTreeMap<usize, f64> = exact.into_iter().collect();
+        let faces: std::collections::BTreeSet<usize> = exact.keys().map(|k| k / 64).collect();
+        assert_eq!(faces.len(), 3, "the disc reaches two neighbours: {faces:?}");
+        let keys: std::collections::BTreeSet<usize> =
+            exact.keys().chain(counted.keys()).copied().collect();
+        for k in keys {
+            let a = exact.get(&k).copied().unwrap_or(0.0);
+            let b = counted.get(&k).copied().unwrap_or(0.0);
+            // Only grid cells the region's boundary touches are misclassified: at most
+            // 4 (L / cell + 1) of them for a boundary of length L (each texel's projected
+            // outline is under 4 * 2 texels here, the circle's share at most its length).
+            let tol = 4.0 * (8.0 + 2.0 * PI * r + cell) * cell;
+            assert!((a - b).abs() < tol, "texel {k}: exact {a} vs counted {b}");
+        }
+    }
+
+    #[test]
+    fn a_disc_inside_its_face_gives_the_planar_kernels_bits() {
+        let size = 16;
+        let planes = random_planes(size);
+        let c = cube(size);
+        let pattern = SamplePattern::new(64, 0.1, size, Estimator::Unbiased, 3);
+        let packed = PackedPattern::new(&pattern);
+        for f in 0..6 {
+            // Face f's planes alone, as a planar map.
+            let n2 = (size * size) as usize;
+            let take = |p: &[Vec<f32>; 3]| p.clone().map(|v| v[f * n2..(f + 1) * n2].to_vec());
+            let mut face = RsmPlanes {
+                size,
+                position: take(&planes.position),
+                normal: take(&planes.normal),
+                flux_over_pi: take(&planes.flux_over_pi),
+                covered: (0..n2 as u32).collect(),
+                packed: Vec::new(),
+            };
+            face.pack();
+            for k in 0..20u64 {
+                let x = Vec3::new(uniform_f32(5, 0, k), uniform_f32(5, 1, k), 0.3);
+                let nn = Vec3::new(0.2, uniform_f32(5, 2, k) - 0.5, 1.0).normalize();
+                let centre = Vec2::new(
+                    2.0 + 12.0 * uniform_f32(5, 3, k),
+                    2.0 + 12.0 * uniform_f32(5, 4, k),
+                );
+                let a = c.sampled(&planes, &packed, x, nn, f, centre, 0.0);
+                let b = kernel::sampled(Isa::Portable, &face, &packed, x, nn, centre, 0.0);
+                assert_eq!(
+                    a.to_array().map(f32::to_bits),
+                    b.to_array().map(f32::to_bits)
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn samples_beyond_an_edge_read_the_neighbouring_face() {
+        let c = cube(8);
+        // Just beyond +X's s = 1 edge (s grows toward -z): the -Z face, at its s = 0 edge
+        // (-Z's s grows toward -x).
+        let k = c.lookup(0, 8.2, 3.5).unwrap();
+        assert_eq!(k / 64, 5);
+        assert_eq!(k % 8, 0);
+        assert_eq!((k % 64) / 8, 3);
+        // Beyond +X's t = 0 edge (t grows toward -y): +Y, whose t grows toward +z and
+        // whose s = 1 edge is +x.
+        let k = c.lookup(0, 4.5, -0.3).unwrap();
+        assert_eq!(k / 64, 2);
+        assert_eq!(k % 8, 7);
+        assert_eq!(c.lookup(0, f32::NAN, 0.0), None);
+    }
+}

@@ -1,0 +1,388 @@
+//! The point light's omnidirectional RSM: a cube map of six `N x N` faces.
+//!
+//! Each face is a 90-degree perspective map from the light's position (`tan_half = 1`),
+//! rasterized with the ordinary rasterizer ([`face_frame`]). The RSM's planes hold the six
+//! faces one after the other, `6 N^2` texels, **face-major**: face `f` occupies the
+//! indices `[f N^2, (f + 1) N^2)`, each face row-major with row 0 at `t = 0`. Seen as one
+//! image, the planes are an `N x 6N` strip (`N` wide, `6N` tall) with face `f` in rows
+//! `[f N, (f + 1) N)`; `rsm.exr` stores exactly that strip.
+//!
+//! # Faces: order and orientation
+//!
+//! The faces and their `(s, t)` axes are those of OpenGL and Direct3D cube maps (OpenGL 4.6,
+//! table 8.19), with row 0 of each face at `t = 0`. For a direction `d` from the light whose
+//! face is `f` (major axis `A`, `s`-direction `S`, `t`-direction `T` below):
+//!
+//! ```text
+//! s = (S.d / A.d + 1) / 2,   t = (T.d / A.d + 1) / 2          (both in [0, 1] on the face)
+//!
+//! face  f   A     S (s grows)   T (t grows, down the face's image)
+//! +X    0   +x    -z            -y
+//! -X    1   -x    +z            -y
+//! +Y    2   +y    +x            +z
+//! -Y    3   -y    +x            -z
+//! +Z    4   +z    +x            -y
+//! -Z    5   -z    -x            -y
+//! ```
+//!
+//! Texel `(i, j)` of a face covers `s` in `[i/N, (i+1)/N]`, `t` in `[j/N, (j+1)/N]`, as in a
+//! planar map ([`crate::rsm::frame`]). A face's frame has `axis = A`, `right = S`,
+//! `up = -T`; its view matrix has the rows `S`, `-T`, `-A` (a mirrored, left-handed view:
+//! the rasterizer draws both windings, so this changes nothing), its projection is
+//! [`crate::scene::transform::perspective`] with `tan_half = 1`.
+//!
+//! **Which face** ([`face_of`]): the one of the component of `d` with the largest
+//! magnitude, ties going to the lowest axis (`x` before `y` before `z`); the positive face
+//! when that component is `>= 0`. Directions exactly on a face edge thus go to the
+//! `x` faces, then the `y` faces; texel centres never lie on an edge.
+//!
+//! **Flux**: every texel's solid angle `dOmega_p` is exact
+//! ([`crate::rsm::frame::rectangle_solid_angle`], the same `N^2` values on every face); the
+//! six faces' solid angles sum to `4 pi`, and `Phi_p = rho(x_p) I dOmega_p`. The depth plane
+//! holds the linear depth along the face's axis `A . (x_p - light)`.
+
+use glam::{Mat4, Vec2, Vec3, Vec4};
+use rayon::prelude::*;
+
+use crate::raster::{self, NO_TRIANGLE, Viewpoint};
+use crate::rsm::Rsm;
+use crate::rsm::frame::{LightFrame, MapKind};
+use crate::scene::{PointLight, Scene, transform};
+use crate::settings::ShadowSettings;
+
+/// One face of the cube: its axis and the directions of increasing `s` and `t`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Face {
+    /// The face's name (`+X`, ...).
+    pub name: &'static str,
+    /// Unit axis `A` (the face's centre direction).
+    pub axis: Vec3,
+    /// Unit direction `S` of increasing `s` (texel column `i`).
+    pub s: Vec3,
+    /// Unit direction `T` of increasing `t` (texel row `j`).
+    pub t: Vec3,
+}
+
+/// The six faces in order (see the module documentation).
+pub const FACES: [Face; 6] = [
+    Face {
+        name: "+X",
+        axis: Vec3::X,
+        s: Vec3::NEG_Z,
+        t: Vec3::NEG_Y,
+    },
+    Face {
+        name: "-X",
+        axis: Vec3::NEG_X,
+        s: Vec3::Z,
+        t: Vec3::NEG_Y,
+    },
+    Face {
+        name: "+Y",
+        axis: Vec3::Y,
+        s: Vec3::X,
+        t: Vec3::Z,
+    },
+    Face {
+        name: "-Y",
+        axis: Vec3::NEG_Y,
+        s: Vec3::X,
+        t: Vec3::NEG_Z,
+    },
+    Face {
+        name: "+Z",
+        axis: Vec3::Z,
+        s: Vec3::X,
+        t: Vec3::NEG_Y,
+    },
+    Face {
+        name: "-Z",
+        axis: Vec3::NEG_Z,
+        s: Vec3::NEG_X,
+        t: Vec3::NEG_Y,
+    },
+];
+
+/// The face that direction `d` (from the light) falls in, by the rule of the module
+/// documentation; `None` for a zero or non-finite `d`.
+#[inline]
+pub fn face_of(d: Vec3) -> Option<usize> {
+    if !d.is_finite() {
+        return None;
+    }
+    let a = d.abs();
+    let (axis, value) = if a.x >= a.y && a.x >= a.z {
+        (0, d.x)
+    } else if a.y >= a.z {
+        (1, d.y)
+    } else {
+        (2, d.z)
+    };
+    if value == 0.0 {
+        return None;
+    }
+    Some(2 * axis + usize::from(value < 0.0))
+}
+
+/// The face coordinates `(S.d / A.d, T.d / A.d)` of direction `d` on face `f`: in
+/// `[-1, 1]^2` when `d` falls in the face, beyond it on the face's extended plane.
+/// Meaningful for `A.d > 0`.
+#[inline]
+pub fn face_coordinates(d: Vec3, f: usize) -> Vec2 {
+    let face = &FACES[f];
+    let m = d.dot(face.axis);
+    Vec2::new(d.dot(face.s) / m, d.dot(face.t) / m)
+}
+
+/// The direction (not normalised, component 1 along the axis) through the point of face
+/// `f`'s extended plane at face coordinates `(u, v)` (see [`face_coordinates`]).
+#[inline]
+pub fn plane_direction(f: usize, u: f32, v: f32) -> Vec3 {
+    let face = &FACES[f];
+    face.axis + face.s * u + face.t * v
+}
+
+/// The face-major texel index (`f N^2 + j N + i`) of the texel direction `d` falls in, on a
+/// cube of `size` texels per side; `None` for a zero or non-finite `d`. Coordinates that
+/// rounding puts on the face's far edge are clamped into the face.
+#[inline]
+pub fn texel_of_direction(d: Vec3, size: u32) -> Option<usize> {
+    let f = face_of(d)?;
+    let uv = face_coordinates(d, f);
+    let n = size as f32;
+    let last = size.saturating_sub(1) as f32;
+    let i = ((uv.x + 1.0) * 0.5 * n).floor().clamp(0.0, last) as usize;
+    let j = ((uv.y + 1.0) * 0.5 * n).floor().clamp(0.0, last) as usize;
+    let n = size as usize;
+    Some(f * n * n + j * n + i)
+}
+
+/// The face that world point `x` falls in and its texture coordinates `(s, t)` on that
+/// face (in `[0, 1]^2` up to rounding), computed with the face's view-projection matrix as
+/// for a planar map; `None` at the light's position. `frame` is a cube frame.
+pub fn project(frame: &LightFrame, x: Vec3) -> Option<(usize, Vec2)> {
+    let f = face_of(x - frame.origin)?;
+    let face = face_frame(frame.origin, f, frame.size, frame.near, frame.far);
+    face.project(x).map(|st| (f, st))
+}
+
+/// The perspective frame of face `f` (in `0..6`) of a cube at `origin` with `size` texels
+/// per side and the given near and far distances (metres).
+pub fn face_frame(origin: Vec3, f: usize, size: u32, near: f32, far: f32) -> LightFrame {
+    let face = &FACES[f % 6];
+    let (s, u, a) = (face.s, -face.t, face.axis);
+    let view = Mat4::from_cols(
+        Vec4::new(s.x, u.x, -a.x, 0.0),
+        Vec4::new(s.y, u.y, -a.y, 0.0),
+        Vec4::new(s.z, u.z, -a.z, 0.0),
+        Vec4::new(-s.dot(origin), -u.dot(origin), a.dot(origin), 1.0),
+    );
+    let projection = transform::perspective(1.0, 1.0, near, far);
+    LightFrame {
+        kind: MapKind::Perspective { tan_half: 1.0 },
+        size,
+        origin,
+        axis: a,
+        right: s,
+        up: u,
+        view,
+        projection,
+        view_projection: projection * view,
+        near,
+        far,
+    }
+}
+
+/// Renders the cube RSM of `light` over `scene`, `size x size` texels per face (see the
+/// module documentation for the layout). `frame` is the light's cube frame.
+pub(crate) fn render(scene: &Scene, light: &PointLight, frame: LightFrame, size: u32) -> Rsm {
+    let n = size as usize;
+    let texels = 6 * n * n;
+    let mut position = Vec::with_capacity(texels);
+    let mut normal = Vec::with_capacity(texels);
+    let mut albedo = Vec::with_capacity(texels);
+    let mut triangle = Vec::with_capacity(texels);
+    for f in 0..6 {
+        let face = frame.cube_face(f);
+        let buffer = raster::rasterize(
+            &scene.triangles,
+            &scene.materials,
+            face.view_projection,
+            Viewpoint::Point(light.position),
+            size,
+            size,
+        );
+        position.extend_from_slice(&buffer.position);
+        normal.extend_from_slice(&buffer.normal);
+        albedo.extend_from_slice(&buffer.albedo);
+        triangle.extend_from_slice(&buffer.triangle);
+    }
+    let solid_angles = frame.texel_solid_angles();
+    let flux: Vec<Vec3> = (0..texels)
+        .into_par_iter()
+        .map(|k| {
+            if triangle[k] == NO_TRIANGLE {
+                return Vec3::ZERO;
+            }
+            albedo[k] * (light.intensity * solid_angles[k] as f32)
+        })
+        .collect();
+    let depth: Vec<f32> = (0..texels)
+        .into_par_iter()
+        .map(|k| {
+            if triangle[k] == NO_TRIANGLE {
+                f32::INFINITY
+            } else {
+                (position[k] - light.position).dot(FACES[k / (n * n)].axis)
+            }
+        })
+        .collect();
+    Rsm {
+        frame,
+        position,
+        normal,
+        flux,
+        depth,
+        albedo,
+        triangle,
+    }
+}
+
+/// The shadow test of [`crate::rsm::shadow::visibility`] on a cube RSM.
+///
+/// The receiver's face is the one its direction from the light falls in; the texel width
+/// `w = 2 z / N` is taken at its depth `z` along that face's axis. The lookup point
+/// `x' = x + normal_offset * w * n` is looked up in the face *its* direction falls in
+/// (nearest texel, clamped into the face against rounding) and compared with its depth along
+/// that face's axis. PCF taps that leave the face are re-projected: the tap's texel centre
+/// on the face's extended plane defines a direction from the light, which is looked up in
+/// the face it falls in, with the lookup point's depth along that face's axis.
+pub(crate) fn visibility(
+    rsm: &Rsm,
+    settings: &ShadowSettings,
+    x: Vec3,
+    n: Vec3,
+    to_light: Vec3,
+) -> f32 {
+    let frame = &rsm.frame;
+    let origin = frame.origin;
+    let size = frame.size;
+    let Some(home) = face_of(x - origin) else {
+        return 0.0;
+    };
+    let z_home = (x - origin).dot(FACES[home].axis);
+    let w = frame.texel_width(z_home).abs();
+    let x = x + n * (settings.normal_offset * w);
+    let d = x - origin;
+    let Some(g) = face_of(d) else {
+        return 0.0;
+    };
+    let uv = face_coordinates(d, g);
+    let nf = size as f32;
+    let side = i64::from(size);
+    let texel = |v: f32| (((v + 1.0) * 0.5 * nf).floor() as i64).clamp(0, side - 1);
+    let (ci, cj) = (texel(uv.x), texel(uv.y));
+    let cos = n.dot(to_light).clamp(1e-4, 1.0);
+    let tan = ((1.0 - cos * cos).sqrt() / cos).min(100.0);
+    let bias = (settings.constant_bias + settings.slope_bias * tan) * w;
+    let r = i64::from(settings.pcf_radius);
+    let n2 = (side * side) as usize;
+    let mut lit = 0u32;
+    for dj in -r..=r {
+        for di in -r..=r {
+            let (i, j) = (ci + di, cj + dj);
+            let (k, z) = if i >= 0 && j >= 0 && i < side && j < side {
+                (g * n2 + (j * side + i) as usize, d.dot(FACES[g].axis))
+            } else {
+                let u = 2.0 * (i as f32 + 0.5) / nf - 1.0;
+                let v = 2.0 * (j as f32 + 0.5) / nf - 1.0;
+                let dir = plane_direction(g, u, v);
+                let (Some(h), Some(k)) = (face_of(dir), texel_of_direction(dir, size)) else {
+                    continue;
+                };
+                (k, d.dot(FACES[h].axis))
+            };
+            if z <= rsm.depth[k] + bias {
+                lit += 1;
+            }
+        }
+    }
+    let taps = (2 * r + 1) * (2 * r + 1);
+    lit as f32 / taps as f32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn faces_are_orthonormal_and_follow_the_table() {
+        for (f, face) in FACES.iter().enumerate() {
+            assert_eq!(face.s.dot(face.t), 0.0);
+            assert_eq!(face.s.dot(face.axis), 0.0);
+            assert_eq!(face.t.dot(face.axis), 0.0);
+            // The face's own axis falls in it; so does a point near each corner.
+            assert_eq!(face_of(face.axis), Some(f));
+            for (u, v) in [(-0.99, -0.99), (0.99, -0.99), (0.99, 0.99), (-0.99, 0.99)] {
+                assert_eq!(face_of(plane_direction(f, u, v)), Some(f));
+                let uv = face_coordinates(plane_direction(f, u, v), f);
+                assert!((uv - Vec2::new(u, v)).length() < 1e-6);
+            }
+        }
+        // OpenGL's table: +X at (s, t) = (0, 0) looks toward +z and +y.
+        let d = plane_direction(0, -1.0, -1.0);
+        assert_eq!(d, Vec3::new(1.0, 1.0, 1.0));
+        // Ties go to the lowest axis, the sign to the positive face for +0.
+        assert_eq!(face_of(Vec3::new(1.0, 1.0, 1.0)), Some(0));
+        assert_eq!(face_of(Vec3::new(0.5, -1.0, 1.0)), Some(3));
+        assert_eq!(face_of(Vec3::new(0.0, 0.0, -2.0)), Some(5));
+        assert_eq!(face_of(Vec3::ZERO), None);
+    }
+
+    #[test]
+    fn the_face_frames_project_like_the_table() {
+        let origin = Vec3::new(0.3, -0.2, 0.5);
+        for f in 0..6 {
+            let frame = face_frame(origin, f, 16, 1e-3, 10.0);
+            for (u, v) in [(-0.5f32, 0.25f32), (0.7, -0.9), (0.0, 0.0)] {
+                let x = origin + plane_direction(f, u, v) * 1.7;
+                let st = frame.project(x).unwrap();
+                let expected = Vec2::new((u + 1.0) / 2.0, (v + 1.0) / 2.0);
+                assert!(
+                    (st - expected).length() < 1e-5,
+                    "face {f}: {st} vs {expected}"
+                );
+                // The frame's texel direction is the table's, and the texel lookup finds it.
+                let (i, j) = ((st.x * 16.0) as u32, (st.y * 16.0) as u32);
+                let w = frame.texel_direction(i, j);
+                assert_eq!(
+                    texel_of_direction(w, 16),
+                    Some(f * 256 + j as usize * 16 + i as usize)
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_six_faces_solid_angles_sum_to_four_pi() {
+        for size in [1, 2, 7, 64] {
+            let light = crate::scene::Light::Point(PointLight {
+                position: Vec3::ZERO,
+                intensity: Vec3::ONE,
+            });
+            let frame = LightFrame::new(&light, (Vec3::splat(-1.0), Vec3::splat(1.0)), size);
+            let omega = frame.texel_solid_angles();
+            assert_eq!(omega.len(), 6 * (size * size) as usize);
+            let total: f64 = omega.iter().sum();
+            assert!((total - 4.0 * PI).abs() < 1e-12, "{size}: {total}");
+            // Per texel, the grid equals the per-texel formula (strip rows).
+            for j in 0..6 * size {
+                for i in 0..size {
+                    let k = (j * size + i) as usize;
+                    assert_eq!(omega[k], frame.texel_solid_angle(i, j));
+                }
+            }
+        }
+    }
+}
