@@ -379,6 +379,38 @@ fn cases() -> Vec<Case> {
             ),
             &["light[0].position", "inside a wall"],
         ),
+        scene_case(
+            "point light on the floor (inside a wall)",
+            format!(
+                "{}\n[[light]]\ntype = \"point\"\nposition = [0.5, 0.0, 0.5]\nintensity = [1, 1, 1]\n",
+                s
+            ),
+            &["scene.toml", "light[1].position", "inside a wall"],
+        ),
+        scene_case(
+            "point light with an unknown key",
+            format!(
+                "{}\n[[light]]\ntype = \"point\"\nposition = [0.5, 0.5, 0.5]\nintensity = [1, 1, 1]\ndirection = [0, -1, 0]\n",
+                s
+            ),
+            &["scene.toml", "direction"],
+        ),
+        scene_case(
+            "point light with a negative intensity",
+            format!(
+                "{}\n[[light]]\ntype = \"point\"\nposition = [0.5, 0.5, 0.5]\nintensity = [1, -1, 1]\n",
+                s
+            ),
+            &["scene.toml", "light[1].intensity", "non-negative"],
+        ),
+        scene_case(
+            "point light without a position",
+            format!(
+                "{}\n[[light]]\ntype = \"point\"\nintensity = [1, 1, 1]\n",
+                s
+            ),
+            &["scene.toml", "position"],
+        ),
         Case {
             name: "mesh path is a directory",
             entries: vec![Entry::Dir("meshes")],

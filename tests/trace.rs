@@ -1,6 +1,7 @@
 //! The reference integrators: two independent estimators of `T` agree, `T = U` where
 //! nothing occludes, `T` against a closed form, `D` converges to `U`, traced direct light
-//! against the shadow-mapped one, determinism and cancellation.
+//! against the shadow-mapped one, determinism and cancellation. The tests of the ground
+//! truth run for each light type (spot, directional, point).
 //!
 //! Tolerances come from the estimates' own noise: two quantities `a, b` with standard
 //! errors `se_a, se_b` (from the two-halves estimate, see `rsm_reference::trace::estimate`)
@@ -20,7 +21,7 @@ use rsm_reference::progress::Progress;
 use rsm_reference::raster::NO_TRIANGLE;
 use rsm_reference::render::camera_gbuffer;
 use rsm_reference::rsm::Rsm;
-use rsm_reference::scene::{DirectionalLight, Light, Scene, SpotLight, Triangle};
+use rsm_reference::scene::{DirectionalLight, Light, PointLight, Scene, SpotLight, Triangle};
 use rsm_reference::settings::{Estimator, GatherSettings, ShadowSettings, SingularityGuard};
 use rsm_reference::shading::direct::direct_image;
 use rsm_reference::trace::{
@@ -38,6 +39,35 @@ fn spot(position: Vec3, direction: Vec3, beam_deg: f32, cutoff_deg: f32) -> Ligh
         beam_angle: beam_deg.to_radians(),
         cutoff_angle: cutoff_deg.to_radians(),
     })
+}
+
+/// The three light types for the open box of [`open_box_scene`]: its spot, a directional
+/// light from above (through the open top) and a point light hanging inside.
+fn open_box_lights() -> [Light; 3] {
+    [
+        spot(
+            Vec3::new(0.05, 0.95, 0.0),
+            Vec3::new(0.0, -1.0, 0.1),
+            35.0,
+            55.0,
+        ),
+        Light::Directional(DirectionalLight {
+            direction: Vec3::new(0.15, -1.0, 0.1).normalize(),
+            irradiance: Vec3::new(1.0, 2.0, 3.0),
+            region: None,
+        }),
+        Light::Point(PointLight {
+            position: Vec3::new(0.05, 0.8, 0.05),
+            intensity: Vec3::new(0.6, 0.8, 1.0),
+        }),
+    ]
+}
+
+/// [`open_box_scene`] lit by `light` instead of its spot.
+fn open_box_scene_with(light: &Light, with_block: bool, width: u32, height: u32) -> Scene {
+    let mut scene = open_box_scene(with_block, width, height);
+    scene.lights = vec![light.clone()];
+    scene
 }
 
 /// An axis-aligned block from `lo` to `hi` (five faces: no bottom).
@@ -191,7 +221,14 @@ fn assert_agree(name_a: &str, a: &Estimate, name_b: &str, b: &Estimate, mask: &[
 
 #[test]
 fn two_independent_estimators_of_t_agree_in_an_occluded_box() {
-    let scene = open_box_scene(true, 32, 24);
+    for light in open_box_lights() {
+        println!("{} light:", light.kind());
+        two_estimators_of_t_agree(&open_box_scene_with(&light, true, 32, 24));
+    }
+}
+
+fn two_estimators_of_t_agree(scene: &Scene) {
+    let scene = scene.clone();
     let bvh = SceneBvh::new(&scene.triangles);
     let g = camera_gbuffer(&scene);
     let light = &scene.lights[0];
@@ -244,7 +281,14 @@ fn t_equals_u_where_nothing_occludes() {
     // Inside an open box (a convex room without its ceiling) nothing stands between two
     // surfaces: T = U. The camera-side U is compared everywhere; the light-side U (the
     // RSM's continuous limit) away from corners, where its noise estimate holds.
-    let scene = open_box_scene(false, 32, 24);
+    for light in open_box_lights() {
+        println!("{} light:", light.kind());
+        t_equals_u(&open_box_scene_with(&light, false, 32, 24));
+    }
+}
+
+fn t_equals_u(scene: &Scene) {
+    let scene = scene.clone();
     let bvh = SceneBvh::new(&scene.triangles);
     let g = camera_gbuffer(&scene);
     let light = &scene.lights[0];
@@ -353,41 +397,129 @@ fn exact_floor_bounce(
     rho_f / PI * (gauss(0.0, rb, m, radial) + gauss(rb, rc, m, radial)) / PI
 }
 
+/// The exact one-bounce radiance at a receiver `x` facing straight down above the square
+/// floor `[-half, half]^2` (albedo `rho_f`) whose irradiance is `e_floor(y_x, y_z)`, minus
+/// the square `hole` (a shadow, where the floor receives nothing): `rho_f / pi^2 *
+/// integral E_f(y) h^2 / r^4 dA` by composite 5-point Gauss–Legendre quadrature with `m`
+/// panels per side (the integrand is smooth: `x` is above the floor).
+fn exact_square_floor_bounce(
+    x: DVec3,
+    e_floor: &dyn Fn(f64, f64) -> f64,
+    half: f64,
+    hole: Option<[f64; 4]>,
+    rho_f: f64,
+    m: usize,
+) -> f64 {
+    let h = x.y;
+    let over = |x0: f64, x1: f64, z0: f64, z1: f64| {
+        gauss(x0, x1, m, |yx| {
+            gauss(z0, z1, m, |yz| {
+                let r2 = (yx - x.x).powi(2) + (yz - x.z).powi(2) + h * h;
+                e_floor(yx, yz) * h * h / (r2 * r2)
+            })
+        })
+    };
+    let mut total = over(-half, half, -half, half);
+    if let Some([x0, x1, z0, z1]) = hole {
+        total -= over(x0, x1, z0, z1);
+    }
+    rho_f / PI * total / PI
+}
+
 #[test]
 fn t_agrees_with_a_closed_form_floor_bounce() {
-    // A spot (height 1, beam 30, cutoff 45 degrees) lights a floor of albedo 0.5 larger
-    // than its footprint (radius 1); a small patch (albedo 0.8) facing down at height 0.5,
-    // outside the cone (it neither receives direct light nor shadows the floor), receives
-    // the floor's one bounce. Nothing else is in the scene.
+    // A light above a floor of albedo 0.5; a small patch (albedo 0.8) facing down at
+    // height 0.5 receives the floor's one bounce. Nothing else is in the scene.
+    // * spot (height 1, beam 30, cutoff 45 degrees): its footprint (radius 1) lies inside
+    //   the floor (half-side 1.5) and the patch lies outside the cone;
+    // * point light at height 1: the patch's shadow falls beyond the floor's edge;
+    // * directional light straight down: the patch's shadow is the square below it.
     let (big_h, beam, cutoff, intensity) = (1.0f32, 30f32, 45f32, 2.0f32);
-    let light = Light::Spot(SpotLight {
+    let (px, h, half) = (1.2f32, 0.5f32, 0.1f32);
+    let spot = Light::Spot(SpotLight {
         position: Vec3::new(0.0, big_h, 0.0),
         direction: Vec3::NEG_Y,
         intensity: Vec3::splat(intensity),
         beam_angle: beam.to_radians(),
         cutoff_angle: cutoff.to_radians(),
     });
-    let (px, h, half) = (1.2f32, 0.5f32, 0.1f32);
-    let mut tris = common::floor(0.0, 1.5, 0).to_vec();
-    let patch_first = tris.len() as u32;
-    // Facing down (clockwise seen from above).
-    tris.extend(common::quad(
-        Vec3::new(px - half, h, -half),
-        Vec3::new(px + half, h, -half),
-        Vec3::new(px + half, h, half),
-        Vec3::new(px - half, h, half),
-        1,
-    ));
-    let mut cam = common::camera(Vec3::new(px, 0.2, 0.25), Vec3::new(px, h, 0.0), 24, 24);
-    cam.fov_y_degrees = 50.0;
-    let scene = common::scene(
-        tris,
-        vec![common::grey(0.5), common::grey(0.8)],
-        cam,
-        vec![light.clone()],
-    );
+    let point = Light::Point(PointLight {
+        position: Vec3::new(0.0, big_h, 0.0),
+        intensity: Vec3::splat(intensity),
+    });
+    let directional = Light::Directional(DirectionalLight {
+        direction: Vec3::NEG_Y,
+        irradiance: Vec3::splat(1.5),
+        region: None,
+    });
+    let floor_half = 1.5f64;
+    let exact_at = |light: &Light, x: DVec3, fine: bool| -> f64 {
+        let (m, m_phi) = if fine { (40, 256) } else { (20, 128) };
+        match light {
+            Light::Spot(_) => exact_floor_bounce(
+                x,
+                1.0,
+                2.0,
+                30f64.to_radians(),
+                45f64.to_radians(),
+                0.5,
+                m,
+                m_phi,
+            ),
+            Light::Point(_) => exact_square_floor_bounce(
+                x,
+                &|yx, yz| {
+                    let d2 = yx * yx + yz * yz + 1.0;
+                    2.0 * 1.0 / (d2 * d2.sqrt())
+                },
+                floor_half,
+                None,
+                0.5,
+                if fine { 60 } else { 30 },
+            ),
+            Light::Directional(_) => exact_square_floor_bounce(
+                x,
+                &|_, _| 1.5,
+                floor_half,
+                Some([
+                    f64::from(px - half),
+                    f64::from(px + half),
+                    f64::from(-half),
+                    f64::from(half),
+                ]),
+                0.5,
+                if fine { 60 } else { 30 },
+            ),
+        }
+    };
+    for light in [spot, point, directional] {
+        let mut tris = common::floor(0.0, floor_half as f32, 0).to_vec();
+        let patch_first = tris.len() as u32;
+        // Facing down (clockwise seen from above).
+        tris.extend(common::quad(
+            Vec3::new(px - half, h, -half),
+            Vec3::new(px + half, h, -half),
+            Vec3::new(px + half, h, half),
+            Vec3::new(px - half, h, half),
+            1,
+        ));
+        let mut cam = common::camera(Vec3::new(px, 0.2, 0.25), Vec3::new(px, h, 0.0), 24, 24);
+        cam.fov_y_degrees = 50.0;
+        let scene = common::scene(
+            tris,
+            vec![common::grey(0.5), common::grey(0.8)],
+            cam,
+            vec![light.clone()],
+        );
+        closed_form_case(&scene, patch_first, &|x, fine| exact_at(&light, x, fine));
+    }
+}
+
+/// Compares the three one-bounce estimators with `exact` on the patch's pixels.
+fn closed_form_case(scene: &Scene, patch_first: u32, exact: &dyn Fn(DVec3, bool) -> f64) {
+    let light = scene.lights[0].clone();
     let bvh = SceneBvh::new(&scene.triangles);
-    let g = camera_gbuffer(&scene);
+    let g = camera_gbuffer(scene);
     let none = Progress::none();
     let on_patch: Vec<bool> = g
         .triangle
@@ -402,45 +534,42 @@ fn t_agrees_with_a_closed_form_floor_bounce() {
 
     // The exact mean over the patch's pixels, with its quadrature error shown negligible
     // by halving the panels.
-    let exact = |m: usize, m_phi: usize| {
+    let mean = |fine: bool| {
         let mut sum = 0.0;
         for (k, _) in on_patch.iter().enumerate().filter(|(_, b)| **b) {
-            let x = g.position[k].as_dvec3();
-            sum += 0.8
-                * exact_floor_bounce(
-                    x,
-                    1.0,
-                    2.0,
-                    30f64.to_radians(),
-                    45f64.to_radians(),
-                    0.5,
-                    m,
-                    m_phi,
-                );
+            sum += 0.8 * exact(g.position[k].as_dvec3(), fine);
         }
         sum / count as f64
     };
-    let (fine, coarse) = (exact(40, 256), exact(20, 128));
+    let (fine, coarse) = (mean(true), mean(false));
     println!(
-        "exact {fine:.8e}, quadrature change on halving {:.1e}",
+        "{} light: exact {fine:.8e}, quadrature change on halving {:.1e}",
+        light.kind(),
         (fine - coarse).abs() / fine
     );
     assert!((fine - coarse).abs() < 1e-7 * fine);
 
     let at = |i: u32, j: u32| on_patch[(j * g.width + i) as usize];
+    // Light-side samples of a point light go everywhere, a quarter of them to the floor:
+    // more of them for the same precision.
+    let light_spp = if matches!(light, Light::Point(_)) {
+        8192
+    } else {
+        2048
+    };
     for (name, e) in [
         (
             "T camera-side",
-            true_one_bounce(&scene, &bvh, &g, &light, 2048, 31, &none).unwrap(),
+            true_one_bounce(scene, &bvh, &g, &light, 2048, 31, &none).unwrap(),
         ),
         (
             "T light-side",
             light_side_one_bounce(
-                &scene,
+                scene,
                 &bvh,
                 &g,
                 &light,
-                2048,
+                light_spp,
                 32,
                 true,
                 SingularityGuard::None,
@@ -451,11 +580,11 @@ fn t_agrees_with_a_closed_form_floor_bounce() {
         (
             "U light-side",
             unoccluded_one_bounce(
-                &scene,
+                scene,
                 &bvh,
                 &g,
                 &light,
-                2048,
+                light_spp,
                 33,
                 SingularityGuard::None,
                 &none,
@@ -466,12 +595,14 @@ fn t_agrees_with_a_closed_form_floor_bounce() {
         let r = e.region(at);
         let (m, se) = (f64::from(r.mean.x), f64::from(r.standard_error.x));
         println!(
-            "{name}: {m:.6e} +- {se:.1e} vs exact {fine:.6e}: {:+.2} sigma",
+            "{} light, {name}: {m:.6e} +- {se:.1e} vs exact {fine:.6e}: {:+.2} sigma",
+            light.kind(),
             (m - fine) / se
         );
         assert!(
             (m - fine).abs() < SIGMAS * se,
-            "{name}: {m} +- {se} vs {fine}"
+            "{} light, {name}: {m} +- {se} vs {fine}",
+            light.kind()
         );
         assert!(
             se < 0.01 * fine,
@@ -483,6 +614,11 @@ fn t_agrees_with_a_closed_form_floor_bounce() {
 /// A floor lit by a spot and a wall beside the cone that does not touch the floor: the
 /// wall receives the floor's bounce with no singular corner.
 fn floor_and_wall_scene() -> Scene {
+    floor_and_wall_scene_with(None)
+}
+
+/// [`floor_and_wall_scene`], lit by `light` in place of its spot when given.
+fn floor_and_wall_scene_with(light: Option<Light>) -> Scene {
     let mut tris = common::floor(0.0, 2.0, 0).to_vec();
     let wall_first = tris.len();
     tris.extend(common::quad(
@@ -493,12 +629,14 @@ fn floor_and_wall_scene() -> Scene {
         1,
     ));
     assert_eq!(wall_first, 2);
-    let light = spot(
-        Vec3::new(0.0, 0.9, 0.2),
-        Vec3::new(0.0, -0.9, -0.9),
-        25.0,
-        40.0,
-    );
+    let light = light.unwrap_or_else(|| {
+        spot(
+            Vec3::new(0.0, 0.9, 0.2),
+            Vec3::new(0.0, -0.9, -0.9),
+            25.0,
+            40.0,
+        )
+    });
     let mut cam = common::camera(Vec3::new(0.0, 0.4, 1.0), Vec3::new(0.0, 0.2, -0.9), 32, 24);
     cam.fov_y_degrees = 45.0;
     common::scene(
@@ -516,7 +654,27 @@ fn exhaustive_rsm_converges_to_u_as_the_map_grows() {
     // The wall's bottom edge is 2 cm above the lit floor: a near field that the RSM's
     // texels resolve only once they are smaller than the gap, but no corner (no guard is
     // needed). U is the camera-side estimator, whose noise estimate is reliable here.
-    let scene = floor_and_wall_scene();
+    // For each light type: the scene's spot, a point light at the spot's position and a
+    // directional light slanting toward the wall.
+    for light in [
+        None,
+        Some(Light::Point(PointLight {
+            position: Vec3::new(0.0, 0.9, 0.2),
+            intensity: Vec3::new(1.0, 0.8, 0.6),
+        })),
+        Some(Light::Directional(DirectionalLight {
+            direction: Vec3::new(0.0, -1.0, -0.4).normalize(),
+            irradiance: Vec3::new(1.0, 0.8, 0.6),
+            region: None,
+        })),
+    ] {
+        d_converges_to_u(&floor_and_wall_scene_with(light));
+    }
+}
+
+fn d_converges_to_u(scene: &Scene) {
+    let scene = scene.clone();
+    println!("{} light:", scene.lights[0].kind());
     let light = &scene.lights[0];
     let bvh = SceneBvh::new(&scene.triangles);
     let g = camera_gbuffer(&scene);
@@ -577,17 +735,17 @@ fn traced_direct_light_equals_the_shadow_mapped_one_away_from_shadow_edges() {
     let bvh = SceneBvh::new(&scene.triangles);
     let g = camera_gbuffer(&scene);
     let none = Progress::none();
-    for light in [
-        scene.lights[0].clone(),
-        Light::Directional(DirectionalLight {
-            direction: Vec3::new(0.15, -1.0, 0.1).normalize(),
-            irradiance: Vec3::new(1.0, 2.0, 3.0),
-            region: None,
-        }),
-    ] {
+    for light in open_box_lights() {
         let traced = direct_traced(&scene, &bvh, &g, &light, &none).unwrap();
         let visible = light_visibility(&scene, &bvh, &g, &light, &none).unwrap();
-        let rsm = Rsm::render(&scene, &light, 2048);
+        // The point light's cube has six faces of 90 degrees: 768^2 per face resolves
+        // about as finely per steradian as the spot's 2048^2 over its 110-degree map.
+        let size = if matches!(light, Light::Point(_)) {
+            768
+        } else {
+            2048
+        };
+        let rsm = Rsm::render(&scene, &light, size);
         let mapped = direct_image(&g, &light, &rsm, &ShadowSettings::default());
         let (w, h) = (g.width as i32, g.height as i32);
         // A pixel is near a shadow edge when the traced visibility differs anywhere in its
