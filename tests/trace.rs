@@ -708,9 +708,18 @@ fn d_converges_to_u(scene: &Scene) {
         ..GatherSettings::default()
     };
     let mut errors = Vec::new();
-    // Measured: |D - U| = 2.4e-4, 1.4e-4, 1.8e-5 for N = 32, 64, 128 (U's se 6e-6); at
-    // N = 16 it is 1.9e-4 (not yet asymptotic) and at N = 256 7.8e-6, within U's noise.
-    for size in [32, 64, 128] {
+    // Measured (spot): |D - U| = 2.4e-4, 1.4e-4, 1.8e-5 for N = 32, 64, 128 (U's se 6e-6);
+    // at N = 16 it is 1.9e-4 (not yet asymptotic) and at N = 256 7.8e-6, within U's noise.
+    // Point light (N per cube face): 2.4e-4, 8.4e-5, 2.1e-5 (se 9e-6). The directional
+    // light's map covers the whole scene's bounds (4.3 m): at N = 32, 64, 128 its texels
+    // are 2 to 8 times the spot's near the wall and the error oscillates as texel rows
+    // cross the 2 cm gap (2.3e-4, 4.0e-5, 1.8e-4, se 1.4e-5); from N = 256 it is within
+    // U's noise (9.3e-6, then 2.5e-5 at 512), so only 128 -> 256 is a measurable step.
+    let sizes: &[u32] = match light {
+        Light::Directional(_) => &[128, 256],
+        _ => &[32, 64, 128],
+    };
+    for &size in sizes {
         let rsm = Rsm::render(&scene, light, size);
         let d = Gatherer::new(&rsm, &settings)
             .radiance_image(&g, &none)
