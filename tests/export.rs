@@ -365,3 +365,61 @@ fn a_bad_export_option_exits_2_and_writes_nothing() {
     assert_eq!(code, 2, "{stderr}");
     assert!(!dir.path().join("e").exists());
 }
+
+#[test]
+fn a_point_lights_cube_map_is_exported_as_an_n_by_6n_strip() {
+    let (t, m) = common::open_box(1.0, 0.6);
+    let cam = common::camera(Vec3::new(0.0, 0.5, 0.45), Vec3::new(0.0, 0.1, -0.5), 24, 16);
+    let light = Light::Point(rsm_reference::scene::PointLight {
+        position: Vec3::new(0.05, 0.4, 0.0),
+        intensity: Vec3::new(1.0, 0.9, 0.8),
+    });
+    let mut scene = common::scene(t, m, cam, vec![light]);
+    scene.settings.rsm.size = 8;
+    scene.settings.gather.samples = 16;
+    let dir = tempfile::tempdir().unwrap();
+    let out = export::export(&scene, dir.path(), &Progress::none(), false).unwrap();
+    let p = params(dir.path());
+    let l = &p["lights"][0];
+    assert_eq!(l["light"]["type"], "point");
+    assert_eq!(l["map"]["kind"], "cube");
+    let faces = l["map"]["faces"].as_array().unwrap();
+    assert_eq!(faces.len(), 6);
+    // Each face's matrix projects its own axis to the face's centre, (s, t) = (1/2, 1/2),
+    // and its s and t directions as the table says.
+    let origin = Vec3::new(0.05, 0.4, 0.0);
+    for face in faces {
+        let vp = matrix(&face["view_projection"]);
+        let v3 = |k: &str| {
+            let a = face[k].as_array().unwrap();
+            Vec3::new(
+                a[0].as_f64().unwrap() as f32,
+                a[1].as_f64().unwrap() as f32,
+                a[2].as_f64().unwrap() as f32,
+            )
+        };
+        let (axis, s_dir, t_dir) = (v3("axis"), v3("s_direction"), v3("t_direction"));
+        let st = |x: Vec3| {
+            let c = vp * Vec4::new(x.x, x.y, x.z, 1.0);
+            (0.5 * (c.x / c.w + 1.0), 0.5 * (1.0 - c.y / c.w))
+        };
+        let (s0, t0) = st(origin + axis);
+        assert!((s0 - 0.5).abs() < 1e-6 && (t0 - 0.5).abs() < 1e-6);
+        let (s1, t1) = st(origin + axis + s_dir * 0.5 + t_dir * 0.25);
+        assert!(
+            (s1 - 0.75).abs() < 1e-6 && (t1 - 0.625).abs() < 1e-6,
+            "{s1} {t1}"
+        );
+    }
+    // The RSM file: N wide, 6N tall, the planes in face-major order.
+    let rsm_path = &out.files.rsm[0];
+    let flux = exr::read_rgb(rsm_path, Some("flux")).unwrap();
+    assert_eq!((flux.width, flux.height), (8, 48));
+    assert_eq!(flux.pixels, out.frame.rsms[0].flux);
+    // The independent example refuses cube maps, saying why.
+    let err = match gather::gather(dir.path(), gather::Variant::Correct) {
+        Ok(_) => panic!("the example accepted a cube map"),
+        Err(e) => e,
+    };
+    assert!(err.contains("cube map"), "{err}");
+}

@@ -256,8 +256,8 @@ fn unknown_key_is_an_error_naming_it_and_the_file() {
         &["zoom", "line 4"],
     );
     contains(
-        &scene_error(&format!("{CAMERA}{MESH}[[light]]\ntype = \"point\"\n")),
-        &["point", "spot", "directional"],
+        &scene_error(&format!("{CAMERA}{MESH}[[light]]\ntype = \"area\"\n")),
+        &["area", "spot", "directional", "point"],
     );
 }
 
@@ -510,4 +510,47 @@ fn quads_and_polygons_are_triangulated() {
     assert_eq!(s.triangles.len(), 5);
     let area: f32 = s.triangles.iter().map(|t| t.area()).sum();
     assert!((area - 2.5).abs() < 1e-6, "{area}");
+}
+
+#[test]
+fn the_point_light_scene_loads_and_point_lights_are_parsed() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/point/scene.toml");
+    let scene = load_scene(&path).expect("scenes/point/scene.toml");
+    assert_eq!(scene.triangles.len(), 32);
+    assert_eq!(scene.settings.rsm.size, 128);
+    match &scene.lights[..] {
+        [Light::Point(p)] => {
+            assert_eq!(p.position, Vec3::new(0.0, 2.2, -0.3));
+            assert_eq!(p.intensity, Vec3::splat(4.0));
+        }
+        other => panic!("expected one point light, got {other:?}"),
+    }
+    // In a small file: both keys required, nothing else allowed.
+    let point = "[[light]]\ntype = \"point\"\nposition = [0.5, 0.5, 2.0]\nintensity = [1, 2, 3]\n";
+    let d = Dir::new(&format!("{CAMERA}{MESH}{point}"), OBJ, MTL);
+    let scene = d.load().unwrap();
+    assert_eq!(scene.lights[0].kind(), "point");
+    let d = Dir::new(
+        &format!("{CAMERA}{MESH}{point}beam_angle = 30.0\n"),
+        OBJ,
+        MTL,
+    );
+    let e = d.error();
+    assert!(e.contains("beam_angle"), "{e}");
+    let d = Dir::new(
+        &format!("{CAMERA}{MESH}[[light]]\ntype = \"point\"\nposition = [0.5, 0.5, 2.0]\n"),
+        OBJ,
+        MTL,
+    );
+    let e = d.error();
+    assert!(e.contains("intensity"), "{e}");
+    let d = Dir::new(
+        &format!(
+            "{CAMERA}{MESH}[[light]]\ntype = \"point\"\nposition = [0.5, 0.5, nan]\nintensity = [1, 1, 1]\n"
+        ),
+        OBJ,
+        MTL,
+    );
+    let e = d.error();
+    assert!(e.contains("light[0].position"), "{e}");
 }

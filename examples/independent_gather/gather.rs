@@ -189,6 +189,13 @@ pub fn gather_in_order(dir: &Path, variant: Variant, order: Order) -> Result<Gat
         let file = light["rsm_file"]
             .as_str()
             .ok_or("params.json: a light has no rsm_file")?;
+        if light["map"]["kind"].as_str() == Some("cube") {
+            return Err(format!(
+                "{file}: a point light's cube map is not supported by this example \
+                 (it implements the planar maps of spot and directional lights only; \
+                 docs/validation.md describes the cube's layout and edge rule)"
+            ));
+        }
         let (w, h, set) = read_exr(&dir.join(file))?;
         if w != size || h != size {
             return Err(format!("{file}: {w}x{h}, expected {size}x{size}"));
