@@ -2,7 +2,8 @@
 //!
 //! Scenes: a floor quad and one to three random triangles inside the unit box, random grey
 //! or coloured albedos; a random camera outside the box looking at it; a random spot light
-//! (inside the box, aimed at a random point) or directional light (from above); random RSM
+//! (inside the box, aimed at a random point), directional light (from above) or point light
+//! (inside the box, its RSM a cube map); random RSM
 //! size, sample count, `r_max`, estimator, singularity guard, tiny resolutions.
 //!
 //! * every pixel of the direct, indirect and combined images is finite and non-negative,
@@ -23,7 +24,9 @@ use rsm_reference::progress::Progress;
 use rsm_reference::raster::NO_TRIANGLE;
 use rsm_reference::render;
 use rsm_reference::rsm::Rsm;
-use rsm_reference::scene::{Camera, DirectionalLight, Light, Material, Scene, SpotLight, Triangle};
+use rsm_reference::scene::{
+    Camera, DirectionalLight, Light, Material, PointLight, Scene, SpotLight, Triangle,
+};
 use rsm_reference::settings::{Estimator, GatherSettings, Settings, SingularityGuard};
 
 fn v3() -> impl Strategy<Value = Vec3> {
@@ -67,6 +70,10 @@ fn light() -> impl Strategy<Value = Light> {
             direction: Vec3::new(d.x, -0.2 - d.y.abs(), d.z).normalize(),
             irradiance: Vec3::splat(e),
             region: None,
+        })),
+        (v3(), 0.0f32..3.0).prop_map(|(p, i)| Light::Point(PointLight {
+            position: Vec3::new(p.x, 0.2 + 0.75 * p.y, p.z),
+            intensity: Vec3::new(i, 0.5 * i, 0.25 * i),
         })),
     ]
 }
