@@ -263,6 +263,7 @@ fn load(args: &RenderArgs) -> Result<Scene> {
     }
     scene.camera.validate()?;
     scene.settings.validate()?;
+    rsm_reference::rsm::cube::check_size(&scene.lights, scene.settings.rsm.size)?;
     // An output directory that can never be written fails now, not after the work.
     rsm_reference::image::atomic::check_dir(&args.out)?;
     Ok(scene)
@@ -399,7 +400,18 @@ fn print_parameters(scene: &Scene, threads: usize) {
         "  camera     {}x{}, fov {} deg",
         c.width, c.height, c.fov_y_degrees
     );
-    println!("  rsm        {0}x{0} texels", s.rsm.size);
+    if scene
+        .lights
+        .iter()
+        .any(|l| matches!(l, rsm_reference::scene::Light::Point(_)))
+    {
+        println!(
+            "  rsm        {0}x{0} texels (per face of a point light's cube map)",
+            s.rsm.size
+        );
+    } else {
+        println!("  rsm        {0}x{0} texels", s.rsm.size);
+    }
     println!(
         "  gather     {} estimator, {} samples, r_max {}, seed {}, guard {}",
         s.gather.estimator,

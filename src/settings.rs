@@ -105,7 +105,9 @@ impl SingularityGuard {
 /// Parameters of the RSM pass (pass 1).
 #[derive(Clone, Debug, PartialEq)]
 pub struct RsmSettings {
-    /// Side of the square RSM in texels. Default 256. Range 1..=[`MAX_RSM_SIZE`].
+    /// Side of the square RSM in texels (of each of the six faces of a point light's cube
+    /// map). Default 256. Range 1..=[`MAX_RSM_SIZE`]; with a point light at most
+    /// [`crate::rsm::cube::MAX_CUBE_FACE_SIZE`].
     pub size: u32,
 }
 

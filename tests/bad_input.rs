@@ -412,6 +412,18 @@ fn cases() -> Vec<Case> {
             &["scene.toml", "position"],
         ),
         Case {
+            name: "cube map too large for a point light",
+            entries: vec![file(
+                "scene.toml",
+                format!(
+                    "{s}\n[[light]]\ntype = \"point\"\nposition = [0.5, 0.5, 0.5]\nintensity = [1, 1, 1]\n"
+                ),
+            )],
+            args: render_args(&["--rsm-size", "4000"]),
+            code: 2,
+            expect: vec!["rsm.size", "cube map", "3344"],
+        },
+        Case {
             name: "mesh path is a directory",
             entries: vec![Entry::Dir("meshes")],
             args: render_args(&[]),

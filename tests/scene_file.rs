@@ -517,7 +517,7 @@ fn the_point_light_scene_loads_and_point_lights_are_parsed() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/point/scene.toml");
     let scene = load_scene(&path).expect("scenes/point/scene.toml");
     assert_eq!(scene.triangles.len(), 32);
-    assert_eq!(scene.settings.rsm.size, 128);
+    assert_eq!(scene.settings.rsm.size, 96);
     match &scene.lights[..] {
         [Light::Point(p)] => {
             assert_eq!(p.position, Vec3::new(0.0, 2.2, -0.3));

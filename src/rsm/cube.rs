@@ -44,11 +44,35 @@
 use glam::{Mat4, Vec2, Vec3, Vec4};
 use rayon::prelude::*;
 
+use crate::error::{Error, Result};
 use crate::raster::{self, NO_TRIANGLE, Viewpoint};
 use crate::rsm::Rsm;
 use crate::rsm::frame::{LightFrame, MapKind};
-use crate::scene::{PointLight, Scene, transform};
+use crate::scene::{Light, PointLight, Scene, transform};
+use crate::settings::MAX_RSM_SIZE;
 use crate::settings::ShadowSettings;
+
+/// The largest face side a point light's cube map may have, texels: `6 N^2` texels at most
+/// as many as the largest planar map, [`MAX_RSM_SIZE`]`^2` (so `6 * 3344^2 <= 8192^2`).
+pub const MAX_CUBE_FACE_SIZE: u32 = 3344;
+
+/// Refuses an RSM side `size` (the setting `rsm.size`) too large for the cube map of a
+/// point light among `lights`; the error names `rsm.size` and the memory it would need.
+pub fn check_size(lights: &[Light], size: u32) -> Result<()> {
+    debug_assert!(6 * u64::from(MAX_CUBE_FACE_SIZE).pow(2) <= u64::from(MAX_RSM_SIZE).pow(2));
+    if size > MAX_CUBE_FACE_SIZE && lights.iter().any(|l| matches!(l, Light::Point(_))) {
+        let bytes = 6 * u64::from(size) * u64::from(size) * crate::rsm::BYTES_PER_TEXEL;
+        return Err(Error::parameter(
+            "rsm.size",
+            format!(
+                "{size} is too large for a point light's cube map: six {size}x{size} faces \
+                 would need {:.1} GiB; at most {MAX_CUBE_FACE_SIZE} per face",
+                bytes as f64 / (1u64 << 30) as f64
+            ),
+        ));
+    }
+    Ok(())
+}
 
 /// One face of the cube: its axis and the directions of increasing `s` and `t`.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -52,7 +52,8 @@
 //! intensity = [2, 2, 2]    # radiant intensity, W/sr, >= 0; required (flux 4 pi I)
 //!
 //! [rsm]                    # optional
-//! size = 256               # side of the RSM, texels, 1..=8192; default 256
+//! size = 256               # side of the RSM, texels, 1..=8192; default 256; for a point
+//!                          # light the side of each cube face, at most 3344
 //!
 //! [gather]                 # optional
 //! samples = 400            # samples per receiver, 1..=1048576; default 400
@@ -404,6 +405,7 @@ pub(crate) fn parse_scene(
         settings.interpolation.min_suitable = m;
     }
     settings.validate().map_err(in_file)?;
+    crate::rsm::cube::check_size(&lights, settings.rsm.size).map_err(in_file)?;
 
     let mut geometry = LoadedMesh::default();
     for (i, m) in doc.mesh.iter().enumerate() {
