@@ -32,6 +32,7 @@ fn make_rays(scene: &Scene, bvh: &SceneBvh) -> Rays {
     }
     let light = match &scene.lights[0] {
         Light::Spot(s) => s.position,
+        Light::Point(p) => p.position,
         Light::Directional(d) => -d.direction * 1e3,
     };
     let (mut bounce, mut shadow) = (Vec::new(), Vec::new());

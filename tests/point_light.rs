@@ -56,18 +56,17 @@ fn cube_rsm_flux_in_a_closed_room_is_four_pi_times_the_intensity() {
             sum[1] += f64::from(f.y) / f64::from(a.y);
             sum[2] += f64::from(f.z) / f64::from(a.z);
         }
-        for c in 0..3 {
+        for (c, &total) in sum.iter().enumerate() {
             let exact = 4.0 * PI * f64::from(point.intensity[c]);
             // Each term is I dOmega rounded to f32 (dOmega, then the product), times rho,
             // then divided by rho in f64: at most three f32 roundings, 3 * 2^-24 relative;
             // all terms are positive, so the sum's relative error is within the same bound.
             let bound = 3.0 * f64::from(f32::EPSILON) / 2.0 * exact;
             println!(
-                "N = {size}, channel {c}: {} vs {exact}: {:.1e} (bound {bound:.1e})",
-                sum[c],
-                sum[c] - exact
+                "N = {size}, channel {c}: {total} vs {exact}: {:.1e} (bound {bound:.1e})",
+                total - exact
             );
-            assert!((sum[c] - exact).abs() <= bound);
+            assert!((total - exact).abs() <= bound);
         }
         // The depth plane is the distance along each face's axis: positive, and at most
         // the texel's distance from the light.
@@ -285,8 +284,8 @@ fn exhaustive_map_sums_all_six_faces() {
                 rsm.normal[p],
                 0.0,
             ));
-            for c in 0..3 {
-                twin[c] += gt * f64::from(rsm.flux[p][c]) / PI;
+            for (c, t) in twin.iter_mut().enumerate() {
+                *t += gt * f64::from(rsm.flux[p][c]) / PI;
             }
         }
         for c in 0..3 {

@@ -620,11 +620,7 @@ fn closed_form_case(scene: &Scene, patch_first: u32, exact: &dyn Fn(DVec3, bool)
 
 /// A floor lit by a spot and a wall beside the cone that does not touch the floor: the
 /// wall receives the floor's bounce with no singular corner.
-fn floor_and_wall_scene() -> Scene {
-    floor_and_wall_scene_with(None)
-}
-
-/// [`floor_and_wall_scene`], lit by `light` in place of its spot when given.
+/// Lit by `light` in place of the spot when given.
 fn floor_and_wall_scene_with(light: Option<Light>) -> Scene {
     let mut tris = common::floor(0.0, 2.0, 0).to_vec();
     let wall_first = tris.len();

@@ -244,7 +244,8 @@ mod tests {
 
     #[test]
     fn polygon_overlap_agrees_with_a_brute_force_count() {
-        let cases: [(f64, f64, f64, Vec<(f64, f64)>); 4] = [
+        type Case = (f64, f64, f64, Vec<(f64, f64)>);
+        let cases: [Case; 4] = [
             (
                 0.0,
                 0.0,
