@@ -1,7 +1,8 @@
 //! The point light: its cube-map RSM conserves flux, its direct light has the closed form
 //! `rho / pi * I cos / r^2`, the cube's shadows are lit where nothing blocks, across face
 //! edges too, and the sampled gather's expectation is the disc-limited exhaustive sum where
-//! discs cross face edges. (The ground-truth tests for every light type are in
+//! discs cross face edges, and results do not depend on the thread count. (The
+//! ground-truth tests for every light type are in
 //! `tests/trace.rs`.)
 
 mod common;
@@ -299,4 +300,42 @@ fn exhaustive_map_sums_all_six_faces() {
             );
         }
     }
+}
+
+#[test]
+fn point_light_frames_and_references_do_not_depend_on_the_thread_count() {
+    use rsm_reference::render;
+    use rsm_reference::trace::{SceneBvh, true_one_bounce, unoccluded_one_bounce};
+    let (mut scene, _) = room_with_point_light(24, 18);
+    scene.settings.rsm.size = 16;
+    scene.settings.gather.samples = 64;
+    scene.settings.gather.r_max = 0.3;
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let none = Progress::none();
+            let mut images = Vec::new();
+            for estimator in Estimator::ALL {
+                let mut s = scene.clone();
+                s.settings.gather.estimator = estimator;
+                let frame = render::render(&s, &none, false).unwrap();
+                images.push(frame.combined);
+            }
+            let bvh = SceneBvh::new(&scene.triangles);
+            let g = camera_gbuffer(&scene);
+            let light = &scene.lights[0];
+            let t = true_one_bounce(&scene, &bvh, &g, light, 4, 9, &none).unwrap();
+            let u =
+                unoccluded_one_bounce(&scene, &bvh, &g, light, 4, 9, SingularityGuard::None, &none)
+                    .unwrap();
+            (images, t, u)
+        })
+    };
+    let (one, two) = (run(1), run(2));
+    assert!(one.0 == two.0, "frames bit-identical for 1 and 2 threads");
+    assert!(one.1 == two.1 && one.2 == two.2, "T and U bit-identical");
+    assert!(one.0.iter().all(|i| i.mean().max_element() > 0.0));
 }
