@@ -1,9 +1,8 @@
 //! The point light: its cube-map RSM conserves flux, its direct light has the closed form
-//! `rho / pi * I cos / r^2`, the cube's shadows are lit where nothing blocks, across face
-//! edges too, and the sampled gather's expectation is the disc-limited exhaustive sum where
-//! discs cross face edges, and results do not depend on the thread count. (The
-//! ground-truth tests for every light type are in
-//! `tests/trace.rs`.)
+//! `rho / pi * I cos / r^2`, the cube's shadows are lit where nothing blocks (across face
+//! edges too), the sampled gather's expectation is the disc-limited exhaustive sum where
+//! discs cross face edges, and results do not depend on the thread count. The ground-truth
+//! tests for every light type are in `tests/trace.rs`.
 
 mod common;
 
