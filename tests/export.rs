@@ -54,6 +54,22 @@ fn directional_box() -> Scene {
     scene
 }
 
+/// The open box lit by a point light inside it (a cube map of 12^2 per face, discs
+/// crossing face edges).
+fn point_box() -> Scene {
+    let (t, m) = common::open_box(1.0, 0.6);
+    let cam = common::camera(Vec3::new(0.0, 0.5, 0.45), Vec3::new(0.0, 0.1, -0.5), 40, 30);
+    let light = Light::Point(rsm_reference::scene::PointLight {
+        position: Vec3::new(0.05, 0.4, 0.0),
+        intensity: Vec3::new(1.0, 0.9, 0.8),
+    });
+    let mut scene = common::scene(t, m, cam, vec![light]);
+    scene.settings.rsm.size = 12;
+    scene.settings.gather.samples = 48;
+    scene.settings.gather.r_max = 0.3;
+    scene
+}
+
 fn to_image(g: &gather::Gathered) -> Image {
     Image {
         width: g.width,
@@ -228,7 +244,7 @@ fn independent(scene: &Scene, variant: gather::Variant) -> Report {
 
 #[test]
 fn the_independent_gather_matches_s_at_a_tight_tolerance() {
-    for scene in [small_cornell(), directional_box()] {
+    for scene in [small_cornell(), directional_box(), point_box()] {
         let report = independent(&scene, gather::Variant::Correct);
         assert!(report.passed(), "{}", report.summary());
         // Measured: the two implementations agree to a few f32 ulps (max relative error
@@ -244,7 +260,8 @@ fn the_independent_gather_matches_s_at_a_tight_tolerance() {
 fn summed_in_the_reference_order_the_independent_gather_is_bit_identical() {
     // The order is documented in docs/validation.md (and src/gather/kernel.rs); if the
     // reference's summation order changes, the documentation and this test change with it.
-    for scene in [small_cornell(), directional_box()] {
+    // The point light's cube map too: home face and re-projection across face edges.
+    for scene in [small_cornell(), directional_box(), point_box()] {
         let dir = tempfile::tempdir().unwrap();
         export::export(&scene, dir.path(), &Progress::none(), false).unwrap();
         let g =
@@ -368,15 +385,7 @@ fn a_bad_export_option_exits_2_and_writes_nothing() {
 
 #[test]
 fn a_point_lights_cube_map_is_exported_as_an_n_by_6n_strip() {
-    let (t, m) = common::open_box(1.0, 0.6);
-    let cam = common::camera(Vec3::new(0.0, 0.5, 0.45), Vec3::new(0.0, 0.1, -0.5), 24, 16);
-    let light = Light::Point(rsm_reference::scene::PointLight {
-        position: Vec3::new(0.05, 0.4, 0.0),
-        intensity: Vec3::new(1.0, 0.9, 0.8),
-    });
-    let mut scene = common::scene(t, m, cam, vec![light]);
-    scene.settings.rsm.size = 8;
-    scene.settings.gather.samples = 16;
+    let scene = point_box();
     let dir = tempfile::tempdir().unwrap();
     let out = export::export(&scene, dir.path(), &Progress::none(), false).unwrap();
     let p = params(dir.path());
@@ -414,12 +423,17 @@ fn a_point_lights_cube_map_is_exported_as_an_n_by_6n_strip() {
     // The RSM file: N wide, 6N tall, the planes in face-major order.
     let rsm_path = &out.files.rsm[0];
     let flux = exr::read_rgb(rsm_path, Some("flux")).unwrap();
-    assert_eq!((flux.width, flux.height), (8, 48));
+    assert_eq!((flux.width, flux.height), (12, 72));
     assert_eq!(flux.pixels, out.frame.rsms[0].flux);
-    // The independent example refuses cube maps, saying why.
-    let err = match gather::gather(dir.path(), gather::Variant::Correct) {
-        Ok(_) => panic!("the example accepted a cube map"),
-        Err(e) => e,
-    };
-    assert!(err.contains("cube map"), "{err}");
+    // Most receivers' discs cross a face edge: the bit-exact test above covers the
+    // re-projection, not only the in-face lookups.
+    let cube = rsm_reference::gather::cube::CubeGather::new(&out.frame.rsms[0].frame);
+    let g = &out.frame.gbuffer;
+    let r = out.pattern.radius_texels;
+    let crossing = (0..g.triangle.len())
+        .filter(|&k| g.triangle[k] != NO_TRIANGLE)
+        .filter_map(|k| cube.home(g.position[k]))
+        .filter(|(_, c)| c.x < r || c.y < r || c.x + r > 12.0 || c.y + r > 12.0)
+        .count();
+    assert!(crossing > 400, "{crossing} receivers' discs cross an edge");
 }

@@ -5,7 +5,9 @@
 //! that agreement with the exported `S` is evidence that the export documents everything.
 //!
 //! It is plain scalar `f32` code in the order a shader would run it: per pixel, per light,
-//! per sample in the pattern's order. [`Variant`] plants the usual GPU bugs, to show that
+//! per sample in the pattern's order. A point light's cube map (`map.kind = "cube"`) is
+//! handled as docs/validation.md describes: the home face, then re-projection of samples
+//! that leave it. [`Variant`] plants the usual GPU bugs, to show that
 //! `rsm compare` catches them.
 
 // Written the way a shader reads: index loops over the three channels, and comparisons
@@ -124,7 +126,99 @@ fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
+/// One face of a cube map, from `params.json`'s `map.faces`.
+struct CubeFace {
+    view_projection: [f32; 16],
+    axis: [f32; 3],
+    s: [f32; 3],
+    t: [f32; 3],
+}
+
+/// A point light's cube: its position and six faces.
+struct Cube {
+    origin: [f32; 3],
+    faces: Vec<CubeFace>,
+}
+
+fn vector(v: &Value, what: &str) -> Result<[f32; 3], String> {
+    let a = v
+        .as_array()
+        .filter(|a| a.len() == 3)
+        .ok_or_else(|| format!("params.json: {what} is not 3 numbers"))?;
+    let mut out = [0f32; 3];
+    for (k, x) in a.iter().enumerate() {
+        out[k] =
+            x.as_f64()
+                .ok_or_else(|| format!("params.json: {what} is not 3 numbers"))? as f32;
+    }
+    Ok(out)
+}
+
+fn cube_faces(light: &Value) -> Result<Cube, String> {
+    let faces = light["map"]["faces"]
+        .as_array()
+        .filter(|f| f.len() == 6)
+        .ok_or("params.json: a cube map without six faces")?;
+    Ok(Cube {
+        origin: vector(&light["origin"], "origin")?,
+        faces: faces
+            .iter()
+            .map(|f| {
+                Ok(CubeFace {
+                    view_projection: matrix(&f["view_projection"])?,
+                    axis: vector(&f["axis"], "a face's axis")?,
+                    s: vector(&f["s_direction"], "a face's s_direction")?,
+                    t: vector(&f["t_direction"], "a face's t_direction")?,
+                })
+            })
+            .collect::<Result<_, String>>()?,
+    })
+}
+
+/// The face of direction `d` (docs/validation.md): the largest component, ties to x, then
+/// y, then z; positive when `>= 0`. `None` for a zero direction.
+fn face_of(d: [f32; 3]) -> Option<usize> {
+    let a = d.map(f32::abs);
+    let (axis, v) = if a[0] >= a[1] && a[0] >= a[2] {
+        (0, d[0])
+    } else if a[1] >= a[2] {
+        (1, d[1])
+    } else {
+        (2, d[2])
+    };
+    if !(v != 0.0) {
+        return None;
+    }
+    Some(2 * axis + usize::from(v < 0.0))
+}
+
+/// The texel (face-major index) that the point `(qs, qt)` (texels) of face `f`'s plane
+/// reads: inside the face directly, outside by re-projection.
+fn cube_texel(cube: &Cube, f: usize, qs: f32, qt: f32, size: usize) -> Option<usize> {
+    let n = size as f32;
+    let fi = qs.floor();
+    let fj = qt.floor();
+    if fi >= 0.0 && fj >= 0.0 && fi < n && fj < n {
+        return Some(f * size * size + fj as usize * size + fi as usize);
+    }
+    let (u, v) = (2.0 * qs / n - 1.0, 2.0 * qt / n - 1.0);
+    if !(u.is_finite() && v.is_finite()) {
+        return None;
+    }
+    let face = &cube.faces[f];
+    let d: [f32; 3] = std::array::from_fn(|c| face.axis[c] + face.s[c] * u + face.t[c] * v);
+    let g = face_of(d)?;
+    let h = &cube.faces[g];
+    let m = dot(d, h.axis);
+    let (sc, tc) = (dot(d, h.s) / m, dot(d, h.t) / m);
+    let last = (size - 1) as f32;
+    let i = ((sc + 1.0) * 0.5 * n).floor().clamp(0.0, last) as usize;
+    let j = ((tc + 1.0) * 0.5 * n).floor().clamp(0.0, last) as usize;
+    Some(g * size * size + j * size + i)
+}
+
 struct LightMap {
+    cube: Option<Cube>,
     view_projection: [f32; 16],
     position: Vec<[f32; 3]>,
     normal: Vec<[f32; 3]>,
@@ -189,18 +283,18 @@ pub fn gather_in_order(dir: &Path, variant: Variant, order: Order) -> Result<Gat
         let file = light["rsm_file"]
             .as_str()
             .ok_or("params.json: a light has no rsm_file")?;
-        if light["map"]["kind"].as_str() == Some("cube") {
-            return Err(format!(
-                "{file}: a point light's cube map is not supported by this example \
-                 (it implements the planar maps of spot and directional lights only; \
-                 docs/validation.md describes the cube's layout and edge rule)"
-            ));
-        }
+        let cube = if light["map"]["kind"].as_str() == Some("cube") {
+            Some(cube_faces(light)?)
+        } else {
+            None
+        };
+        let rows = if cube.is_some() { 6 * size } else { size };
         let (w, h, set) = read_exr(&dir.join(file))?;
-        if w != size || h != size {
-            return Err(format!("{file}: {w}x{h}, expected {size}x{size}"));
+        if w != size || h != rows {
+            return Err(format!("{file}: {w}x{h}, expected {size}x{rows}"));
         }
         lights.push(LightMap {
+            cube,
             view_projection: matrix(&light["view_projection"])?,
             position: vec3s(&set, "position", ["X", "Y", "Z"], file)?,
             normal: vec3s(&set, "normal", ["X", "Y", "Z"], file)?,
@@ -233,7 +327,19 @@ pub fn gather_in_order(dir: &Path, variant: Variant, order: Order) -> Result<Gat
         }
         let (x, n, rho) = (position[k], normal[k], albedo[k]);
         for light in &lights {
-            let m = &light.view_projection;
+            // A cube map: the face the receiver's direction falls in.
+            let home = match &light.cube {
+                Some(cube) => {
+                    let d: [f32; 3] = std::array::from_fn(|c| x[c] - cube.origin[c]);
+                    let Some(f) = face_of(d) else { continue };
+                    Some(f)
+                }
+                None => None,
+            };
+            let m = match (&light.cube, home) {
+                (Some(cube), Some(f)) => &cube.faces[f].view_projection,
+                _ => &light.view_projection,
+            };
             // clip = M (x, 1), M column-major: element (r, c) at 4 c + r.
             let clip: [f32; 4] = std::array::from_fn(|r| {
                 m[r] * x[0] + m[4 + r] * x[1] + m[8 + r] * x[2] + m[12 + r]
@@ -250,12 +356,19 @@ pub fn gather_in_order(dir: &Path, variant: Variant, order: Order) -> Result<Gat
                     Order::Sequential => &mut lanes[0],
                     Order::Lanes8 => &mut lanes[k % 8],
                 };
-                let fi = (cs + ox + shift).floor();
-                let fj = (ct + oy + shift).floor();
-                if !(fi >= 0.0 && fj >= 0.0 && fi < n_f && fj < n_f) {
-                    continue;
-                }
-                let p = fj as usize * size + fi as usize;
+                let p = if let (Some(cube), Some(f)) = (&light.cube, home) {
+                    match cube_texel(cube, f, cs + ox + shift, ct + oy + shift, size) {
+                        Some(p) => p,
+                        None => continue,
+                    }
+                } else {
+                    let fi = (cs + ox + shift).floor();
+                    let fj = (ct + oy + shift).floor();
+                    if !(fi >= 0.0 && fj >= 0.0 && fi < n_f && fj < n_f) {
+                        continue;
+                    }
+                    fj as usize * size + fi as usize
+                };
                 let (xp, np) = (light.position[p], light.normal[p]);
                 let d = [x[0] - xp[0], x[1] - xp[1], x[2] - xp[2]];
                 let d2 = dot(d, d);
