@@ -36,24 +36,34 @@
 //!
 //! Summation order: the sampled loop accumulates exactly as the planar kernel
 //! ([`crate::gather::kernel`]: lane `l` takes samples `l, l + 8, ...`, then the fixed
-//! reduction), so that a disc inside its face gives the planar loop's bits; it is portable
-//! Rust only (no AVX2 version). `exhaustive-disc` adds home-face texels row by row, then the
+//! reduction), so that a disc inside its face gives the planar loop's bits. A disc that
+//! lies inside its face (with a margin of [`INSIDE_MARGIN`] texels) is therefore gathered
+//! by the planar kernel itself on that face's texels (its AVX2 version where the CPU has
+//! one); a disc that crosses an edge by the portable loop with re-projection. Both give
+//! the same bits, which a test checks. `exhaustive-disc` adds home-face texels row by row, then the
 //! neighbouring faces in face order, row by row, in f64.
 
 use glam::{DVec3, Vec2, Vec3};
 
-use crate::gather::kernel::{LANES, PackedPattern};
+use crate::gather::kernel::{self, Isa, LANES, PackedPattern};
 use crate::gather::vpl::{self, COINCIDENT_DISTANCE};
 use crate::gather::{RsmPlanes, disc};
 use crate::rsm::cube::{self, FACES};
 use crate::rsm::frame::LightFrame;
 
-/// A cube map's six face frames, for projecting receivers.
+/// The margin [texels] by which a disc must stay inside its face for the planar kernel to
+/// gather it: more than the rounding of a sample's offset (`|o_k| <= R (1 + 2^-23)`) and of
+/// `s N + o.x` in f32 for any map side up to 8192.
+pub const INSIDE_MARGIN: f32 = 0.01;
+
+/// A cube map's six face frames, for projecting receivers, and optionally each face's
+/// texels packed for the planar kernel.
 #[derive(Clone, Debug)]
 pub struct CubeGather {
     origin: Vec3,
     size: u32,
     faces: Vec<LightFrame>,
+    face_planes: Vec<RsmPlanes>,
 }
 
 impl CubeGather {
@@ -63,6 +73,57 @@ impl CubeGather {
             origin: frame.origin,
             size: frame.size,
             faces: (0..6).map(|f| frame.cube_face(f)).collect(),
+            face_planes: Vec::new(),
+        }
+    }
+
+    /// Keeps each face's packed texels of the face-major `planes` (`6 N^2` texels), so
+    /// that [`CubeGather::sampled_with`] can hand discs inside a face to the planar kernel.
+    pub fn with_face_planes(mut self, planes: &RsmPlanes) -> CubeGather {
+        let n2 = (self.size as usize) * (self.size as usize);
+        if n2 > 0 && planes.packed.len() == 6 * n2 {
+            self.face_planes = planes
+                .packed
+                .chunks_exact(n2)
+                .map(|face| RsmPlanes {
+                    size: self.size,
+                    position: [Vec::new(), Vec::new(), Vec::new()],
+                    normal: [Vec::new(), Vec::new(), Vec::new()],
+                    flux_over_pi: [Vec::new(), Vec::new(), Vec::new()],
+                    covered: Vec::new(),
+                    packed: face.to_vec(),
+                })
+                .collect();
+        }
+        self
+    }
+
+    /// [`CubeGather::sampled`], with a disc of radius `radius` texels that lies inside its
+    /// face (by [`INSIDE_MARGIN`]) gathered by the planar kernel's version `isa` on that
+    /// face (needs [`CubeGather::with_face_planes`]); the same bits either way.
+    #[allow(clippy::too_many_arguments)]
+    pub fn sampled_with(
+        &self,
+        isa: Isa,
+        planes: &RsmPlanes,
+        pattern: &PackedPattern,
+        radius: f32,
+        x: Vec3,
+        n: Vec3,
+        f: usize,
+        centre: Vec2,
+        min_distance_sq: f32,
+    ) -> Vec3 {
+        let (lo, hi) = (
+            radius + INSIDE_MARGIN,
+            self.size as f32 - radius - INSIDE_MARGIN,
+        );
+        let inside = centre.x > lo && centre.y > lo && centre.x < hi && centre.y < hi;
+        match self.face_planes.get(f) {
+            Some(face) if inside => {
+                kernel::sampled(isa, face, pattern, x, n, centre, min_distance_sq)
+            }
+            _ => self.sampled(planes, pattern, x, n, f, centre, min_distance_sq),
         }
     }
 
@@ -327,7 +388,6 @@ fn project_onto_plane(
 mod tests {
     use super::*;
     use crate::gather::SamplePattern;
-    use crate::gather::kernel::{self, Isa};
     use crate::random::uniform_f32;
     use crate::scene::{Light, PointLight};
     use crate::settings::Estimator;
@@ -465,6 +525,26 @@ mod tests {
                     a.to_array().map(f32::to_bits),
                     b.to_array().map(f32::to_bits)
                 );
+                // And the dispatching version, whichever loop it picks (the pattern's disc
+                // of radius 1.6 is inside here; one of radius 8 would cross an edge).
+                let fast = c.clone().with_face_planes(&planes);
+                for radius in [pattern.radius_texels, 8.0] {
+                    let d = fast.sampled_with(
+                        Isa::detect(),
+                        &planes,
+                        &packed,
+                        radius,
+                        x,
+                        nn,
+                        f,
+                        centre,
+                        0.0,
+                    );
+                    assert_eq!(
+                        a.to_array().map(f32::to_bits),
+                        d.to_array().map(f32::to_bits)
+                    );
+                }
             }
         }
     }

@@ -154,7 +154,7 @@ impl<'a> Gatherer<'a> {
         let compact = (settings.estimator == Estimator::ExhaustiveMap)
             .then(|| kernel::CompactTexels::new(&planes));
         let cube = (rsm.frame.kind == crate::rsm::MapKind::Cube)
-            .then(|| cube::CubeGather::new(&rsm.frame));
+            .then(|| cube::CubeGather::new(&rsm.frame).with_face_planes(&planes));
         Gatherer {
             rsm,
             planes,
@@ -195,9 +195,11 @@ impl<'a> Gatherer<'a> {
                             self.min_distance_sq,
                         )
                     } else {
-                        cube.sampled(
+                        cube.sampled_with(
+                            self.isa,
                             &self.planes,
                             &self.packed,
+                            self.pattern.radius_texels,
                             x,
                             n,
                             face,
