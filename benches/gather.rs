@@ -8,7 +8,10 @@
 //! The same gather on a generated closed room of 1M triangles
 //! ([`rsm_reference::scene::generate::closed_room`]) shows the paper's central claim: the
 //! gather's cost does not depend on the scene's complexity. The `rsm_1m` group times pass
-//! 1 (the RSM, 1024x1024) for that room.
+//! 1 (the RSM, 1024x1024) for that room. The closed room has more pixels to gather than the
+//! Cornell box (its camera sees no background); `scenes/large` is the Cornell box itself
+//! with three tessellated spheres, 1,005,754 triangles, same camera and light: the direct
+//! comparison of issue 3's target 3.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 
@@ -66,6 +69,12 @@ fn gather(c: &mut Criterion) {
         c,
         "closed_room_1m_1280x720_rsm512_unbiased_400",
         generate::closed_room(1_002_000),
+    );
+    let large = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/large/scene.toml");
+    frame(
+        c,
+        "large_cornell_1m_1280x720_rsm512_unbiased_400",
+        file::load_scene(&large).expect("scenes/large/scene.toml"),
     );
 }
 

@@ -202,3 +202,56 @@ fn closed_room_camera_rays_visit_few_nodes() {
         "{padded} nodes per camera ray (unpadded: {unpadded})"
     );
 }
+
+#[test]
+fn axis_aligned_rays_with_negative_zero_components_hit() {
+    // A direction such as `-Vec3::NEG_Y` is (-0, 1, -0): its reciprocal has -inf components,
+    // which a slab test must treat as +inf's mirror, not as a miss. A sun straight down, or
+    // a shadow ray straight up toward it, is such a ray.
+    let quad = [
+        Vec3::new(-1.0, 0.5, -1.0),
+        Vec3::new(3.0, 0.5, -1.0),
+        Vec3::new(3.0, 0.5, 1.0),
+        Vec3::new(-1.0, 0.5, 1.0),
+    ];
+    let n = Vec3::Y;
+    let tris = vec![
+        Triangle {
+            positions: [quad[0], quad[1], quad[2]],
+            normals: [n; 3],
+            material: 0,
+        },
+        Triangle {
+            positions: [quad[0], quad[2], quad[3]],
+            normals: [n; 3],
+            material: 0,
+        },
+    ];
+    let bvh = SceneBvh::new(&tris);
+    let origin = Vec3::new(1.2, 5.8e-5, 0.0);
+    for d in [
+        -Vec3::NEG_Y,
+        Vec3::Y,
+        Vec3::new(-0.0, 1.0, 0.0),
+        Vec3::new(0.0, 1.0, -0.0),
+    ] {
+        let hit = bvh.closest_hit(origin, d, 0.0, f32::INFINITY);
+        assert_eq!(
+            hit.map(|h| h.t),
+            bvh.closest_hit_brute_force(origin, d, 0.0, f32::INFINITY)
+                .map(|h| h.t),
+            "direction {d:?}"
+        );
+        assert!(hit.is_some(), "direction {d:?} misses");
+        assert!(bvh.occluded(origin, d, 0.0, 1.0), "direction {d:?}");
+    }
+    // And straight down onto it from above.
+    let above = Vec3::new(1.2, 2.0, 0.0);
+    for d in [Vec3::NEG_Y, -Vec3::Y, Vec3::new(-0.0, -1.0, -0.0)] {
+        assert!(
+            bvh.closest_hit(above, d, 0.0, f32::INFINITY).is_some(),
+            "{d:?}"
+        );
+        assert!(bvh.occluded(above, d, 0.0, 10.0), "{d:?}");
+    }
+}

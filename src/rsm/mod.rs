@@ -10,7 +10,9 @@
 //!   ([`frame::rectangle_solid_angle`]; it falls off roughly as `cos^3` of the angle to the
 //!   axis, so it is not constant over the map);
 //! * directional light: `Phi_p = rho(x_p) * E * A_p`, `A_p` the texel's area perpendicular
-//!   to the light.
+//!   to the light;
+//! * point light: a cube map of six `N x N` faces ([`cube`]; the planes hold `6 N^2`
+//!   texels, face-major), `Phi_p = rho(x_p) * I * dOmega_p`.
 //!
 //! The texel's own area and orientation never enter: storing flux is the paper's key
 //! choice. Empty texels have zero flux, zero normal and infinite depth.
@@ -42,6 +44,7 @@
 //! convex tessellated sphere would light itself. With face normals a convex mesh never
 //! does, exactly.
 
+pub mod cube;
 pub mod frame;
 pub mod shadow;
 
@@ -57,7 +60,8 @@ pub use frame::{LightFrame, MapKind};
 /// rasterizer's buffer), used to refuse absurd sizes before allocating.
 pub const BYTES_PER_TEXEL: u64 = 96;
 
-/// A reflective shadow map: plain per-texel planes, row-major, row 0 at the top.
+/// A reflective shadow map: plain per-texel planes, row-major, row 0 at the top (for a
+/// cube map, six faces one after the other: see [`cube`]).
 #[derive(Clone, Debug)]
 pub struct Rsm {
     /// The map's geometry (projection, texel solid angles).
@@ -78,12 +82,14 @@ pub struct Rsm {
 }
 
 impl Rsm {
-    /// Renders the RSM of `light` over `scene` at `size x size` texels.
+    /// Renders the RSM of `light` over `scene` at `size x size` texels (per face of a point
+    /// light's cube map).
     pub fn render(scene: &Scene, light: &Light, size: u32) -> Rsm {
         let frame = LightFrame::new(light, scene.bounds(), size);
         let viewpoint = match light {
             Light::Spot(s) => Viewpoint::Point(s.position),
             Light::Directional(d) => Viewpoint::Direction(d.direction),
+            Light::Point(p) => return cube::render(scene, p, frame, size),
         };
         let buffer = raster::rasterize_textured(
             &scene.triangles,
@@ -108,7 +114,7 @@ impl Rsm {
                         let w = frame.texel_direction(i, j);
                         spot.intensity_towards(w) * solid_angles[k] as f32
                     }
-                    Light::Directional(_) => incident_flux(&frame, light, i, j),
+                    Light::Directional(_) | Light::Point(_) => incident_flux(&frame, light, i, j),
                 };
                 buffer.albedo[k] * incident * shading_factor(scene, &buffer, k, viewpoint)
             })
@@ -123,22 +129,9 @@ impl Rsm {
                 }
             })
             .collect();
-        // The face normal, not the interpolated one (module docs).
         let normal = (0..n * n)
             .into_par_iter()
-            .map(|k| {
-                let t = buffer.triangle[k];
-                if t == NO_TRIANGLE {
-                    return Vec3::ZERO;
-                }
-                let towards = match viewpoint {
-                    Viewpoint::Point(p) => p - buffer.position[k],
-                    Viewpoint::Direction(d) => -d,
-                };
-                scene.triangles[t as usize]
-                    .facing_normal(buffer.normal[k], towards)
-                    .0
-            })
+            .map(|k| face_normal(scene, &buffer, k, viewpoint))
             .collect();
         Rsm {
             frame,
@@ -151,7 +144,7 @@ impl Rsm {
         }
     }
 
-    /// The map's side `N` in texels.
+    /// The map's side `N` in texels (of one face, for a cube map).
     pub fn size(&self) -> u32 {
         self.frame.size
     }
@@ -162,9 +155,27 @@ impl Rsm {
     }
 }
 
+/// The normal `n_p` stored for texel `k`: the face normal of the triangle it sees, facing
+/// the light, not the interpolated one (module docs); zero where empty.
+pub(crate) fn face_normal(
+    scene: &Scene,
+    buffer: &raster::SurfaceBuffer,
+    k: usize,
+    viewpoint: Viewpoint,
+) -> Vec3 {
+    let Some(tri) = scene.triangles.get(buffer.triangle[k] as usize) else {
+        return Vec3::ZERO;
+    };
+    let towards = match viewpoint {
+        Viewpoint::Point(p) => p - buffer.position[k],
+        Viewpoint::Direction(d) => -d,
+    };
+    tri.facing_normal(buffer.normal[k], towards).0
+}
+
 /// The shading-normal factor of texel `k`'s flux: `max(0, cos_s) / cos_g` of the direction
 /// toward the light ([`crate::scene::shading_cosine_factor`]; 1 on flat faces).
-fn shading_factor(
+pub(crate) fn shading_factor(
     scene: &Scene,
     buffer: &raster::SurfaceBuffer,
     k: usize,
@@ -181,7 +192,8 @@ fn shading_factor(
 }
 
 /// The radiant flux [W] the light sends through texel `(i, j)` of its map, before
-/// reflection: `I(w_p) dOmega_p` for a spot, `E A_p` for a directional light.
+/// reflection: `I(w_p) dOmega_p` for a spot, `E A_p` for a directional light, `I dOmega_p`
+/// for a point light (`j` the strip row of the cube, see [`frame`]).
 pub fn incident_flux(frame: &LightFrame, light: &Light, i: u32, j: u32) -> Vec3 {
     match light {
         Light::Spot(spot) => {
@@ -189,5 +201,6 @@ pub fn incident_flux(frame: &LightFrame, light: &Light, i: u32, j: u32) -> Vec3 
             spot.intensity_towards(w) * frame.texel_solid_angle(i, j) as f32
         }
         Light::Directional(dir) => dir.irradiance * frame.texel_area() as f32,
+        Light::Point(point) => point.intensity * frame.texel_solid_angle(i, j) as f32,
     }
 }

@@ -19,7 +19,7 @@ use std::sync::Arc;
 use glam::{Vec2, Vec3};
 
 pub use camera::Camera;
-pub use light::{DirectionalLight, Light, MapRegion, SpotLight};
+pub use light::{DirectionalLight, Light, MapRegion, PointLight, SpotLight};
 pub use texture::Texture;
 
 use crate::settings::Settings;

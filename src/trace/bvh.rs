@@ -477,6 +477,10 @@ fn make_ray(origin: Vec3, direction: Vec3, t_min: f32, t_max: f32) -> Option<Ray
     {
         return None;
     }
+    // `+ 0.0` turns a -0 component into +0: obvhs derives the traversal octant from the
+    // direction's sign bits and its reciprocal's infinities, and misses every node along an
+    // axis-aligned ray whose zero components are negative (say `-Vec3::NEG_Y`).
+    let direction = direction + Vec3::ZERO;
     Some(Ray::new(origin.into(), direction.into(), t_min, t_max))
 }
 
