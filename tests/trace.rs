@@ -434,9 +434,9 @@ fn t_agrees_with_a_closed_form_floor_bounce() {
     //   the floor (half-side 1.5) and the patch lies outside the cone;
     // * point light at height 1: the patch's shadow falls beyond the floor's edge;
     // * directional light nearly straight down: the patch's shadow is the square below it,
-    //   shifted along the light. (Not exactly straight down: the shadow ray would then be
-    //   (-0, 1, -0), and the BVH's traversal misses rays with negative-zero components,
-    //   which the brute-force twin does not: a known bug, reported.)
+    //   shifted along the light. (Not exactly straight down, so that the shadow is not
+    //   aligned with the floor's texel grid; rays with negative-zero components, which
+    //   exactly vertical light gives, are covered in tests/trace_bvh.rs.)
     let (big_h, beam, cutoff, intensity) = (1.0f32, 30f32, 45f32, 2.0f32);
     let (px, h, half) = (1.2f32, 0.5f32, 0.1f32);
     let spot = Light::Spot(SpotLight {
