@@ -97,11 +97,11 @@ impl SurfaceBuffer {
         SurfaceBuffer {
             width,
             height,
-            triangle: vec![NO_TRIANGLE; n],
-            ndc_depth: vec![1.0; n],
-            position: vec![Vec3::ZERO; n],
-            normal: vec![Vec3::ZERO; n],
-            albedo: vec![Vec3::ZERO; n],
+            triangle: filled(n, NO_TRIANGLE),
+            ndc_depth: filled(n, 1.0),
+            position: filled(n, Vec3::ZERO),
+            normal: filled(n, Vec3::ZERO),
+            albedo: filled(n, Vec3::ZERO),
         }
     }
 
@@ -109,6 +109,12 @@ impl SurfaceBuffer {
     pub fn index(&self, i: u32, j: u32) -> usize {
         j as usize * self.width as usize + i as usize
     }
+}
+
+/// `n` copies of `value`, written in parallel (a large map's planes are tens of
+/// megabytes, and their first touch is what costs).
+fn filled<T: Copy + Send + Sync>(n: usize, value: T) -> Vec<T> {
+    (0..n).into_par_iter().map(|_| value).collect()
 }
 
 /// Rasterizes `triangles` seen through `view_projection` into a `width` x `height` buffer.

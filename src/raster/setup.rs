@@ -131,16 +131,29 @@ pub fn bin_triangles(triangles: &[Triangle], view_projection: Mat4, viewport: Vi
         .par_chunks(CHUNK_TRIANGLES)
         .enumerate()
         .map(|(c, chunk)| {
-            let mut bins: Vec<Vec<RasterTriangle>> = vec![Vec::new(); bands];
+            // Two passes, so that every bin is allocated once at its final size: set up the
+            // chunk's triangles while counting them per band, then distribute them.
+            let mut set_up: Vec<RasterTriangle> = Vec::with_capacity(chunk.len());
+            let mut counts = vec![0usize; bands];
             for (k, tri) in chunk.iter().enumerate() {
                 let index = (c * CHUNK_TRIANGLES + k) as u32;
                 setup_triangle(tri, index, view_projection, viewport, &mut |t| {
                     let first = (t.rows.0 / BAND_ROWS) as usize;
                     let last = (t.rows.1 / BAND_ROWS) as usize;
-                    for bin in &mut bins[first..=last] {
-                        bin.push(t);
+                    for count in &mut counts[first..=last] {
+                        *count += 1;
                     }
+                    set_up.push(t);
                 });
+            }
+            let mut bins: Vec<Vec<RasterTriangle>> =
+                counts.iter().map(|&n| Vec::with_capacity(n)).collect();
+            for t in set_up {
+                let first = (t.rows.0 / BAND_ROWS) as usize;
+                let last = (t.rows.1 / BAND_ROWS) as usize;
+                for bin in &mut bins[first..=last] {
+                    bin.push(t);
+                }
             }
             bins
         })
@@ -173,6 +186,9 @@ pub fn setup_triangle(
     let codes = clip.map(|c| outcode(c, viewport.guard));
     if codes[0] | codes[1] | codes[2] == 0 {
         // The common case: inside the guard band, between near and far.
+        if off_screen(&clip) {
+            return;
+        }
         let [Some(a), Some(b), Some(c)] = clip.map(|c| snap(c, viewport)) else {
             return;
         };
@@ -184,6 +200,23 @@ pub fn setup_triangle(
     {
         fan(p.vertices(), index, viewport, emit);
     }
+}
+
+/// Whether the three vertices (clip space, `w > 0`) all lie beyond the same side of the
+/// screen (`x > w`, `x < -w`, `y > w` or `y < -w`): then the snapped triangle's pixel
+/// bounding box is empty and [`raster_triangle`] would return `None`, so the snapping can
+/// be skipped. (Beyond the right side, for instance, `x / w >= 1` after rounding, so every
+/// snapped `x` is at least `W * ONE`, and the first column whose centre
+/// `i * ONE + HALF` is not left of the triangle is `W`, outside the image.)
+#[inline]
+fn off_screen(clip: &[DVec4; 3]) -> bool {
+    let side = |c: &DVec4| {
+        u8::from(c.x > c.w)
+            | u8::from(c.x < -c.w) << 1
+            | u8::from(c.y > c.w) << 2
+            | u8::from(c.y < -c.w) << 3
+    };
+    side(&clip[0]) & side(&clip[1]) & side(&clip[2]) != 0
 }
 
 /// Snaps the convex polygon `vertices` (clip space, inside the clip volume) and emits its
@@ -207,6 +240,7 @@ fn fan(vertices: &[DVec4], index: u32, viewport: Viewport, emit: &mut impl FnMut
 
 /// The snapped screen position and depth of a clip-space vertex; `None` when `w <= 0` or
 /// the result is not finite (possible only for degenerate projection matrices).
+#[inline]
 fn snap(v: DVec4, viewport: Viewport) -> Option<ScreenVertex> {
     // Also rejects a NaN w.
     if v.w.is_nan() || v.w <= 0.0 {
@@ -430,6 +464,45 @@ mod tests {
         // Centres (0.5, 0.5), (1.5, 0.5), (2.5, 0.5), (0.5, 1.5), ...; the hypotenuse
         // x + y = 4 is a bottom-right edge and owns none.
         assert_eq!(c, vec![1, 1, 1, 0, 1, 1, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0]);
+    }
+
+    /// The early rejection of off-screen triangles skips only triangles that the full
+    /// setup would drop too, including those touching the screen's sides.
+    #[test]
+    fn off_screen_triangles_would_have_been_dropped() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut uniform = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut rejected = 0;
+        for (width, height) in [(7u32, 5u32), (64, 64), (1024, 1024)] {
+            let vp = Viewport::new(width, height).unwrap();
+            for _ in 0..20_000 {
+                let clip: [DVec4; 3] = std::array::from_fn(|_| {
+                    let w = 0.1 + 3.0 * uniform();
+                    // Mostly within a hair of the screen's sides |x|, |y| = w.
+                    let near_side =
+                        |u: f64| w * (1.0 + (u - 0.5) * [1e-9, 1e-3, 0.5][(u * 3.0) as usize % 3]);
+                    let (a, b) = (uniform(), uniform());
+                    let x = near_side(a) * if uniform() < 0.5 { 1.0 } else { -1.0 };
+                    let y = (2.0 * b - 1.0) * 1.5 * w;
+                    let (x, y) = if uniform() < 0.5 { (x, y) } else { (y, x) };
+                    DVec4::new(x, y, 0.5 * w, w)
+                });
+                if !off_screen(&clip) {
+                    continue;
+                }
+                rejected += 1;
+                let [Some(a), Some(b), Some(c)] = clip.map(|c| snap(c, vp)) else {
+                    continue;
+                };
+                assert!(raster_triangle([a, b, c], 0, vp).is_none(), "{clip:?}");
+            }
+        }
+        assert!(rejected > 10_000, "{rejected}");
     }
 
     #[test]

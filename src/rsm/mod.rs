@@ -22,7 +22,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::raster::{self, NO_TRIANGLE, Viewpoint};
-use crate::scene::{Light, Scene};
+use crate::scene::{Light, Scene, SpotLight};
 
 pub use frame::{LightFrame, MapKind};
 
@@ -67,6 +67,10 @@ impl Rsm {
         );
         let n = size as usize;
         let solid_angles = frame.texel_solid_angles();
+        let cones = match light {
+            Light::Spot(spot) => Cones::new(spot),
+            Light::Directional(_) => Cones::NONE,
+        };
         let flux: Vec<Vec3> = (0..n * n)
             .into_par_iter()
             .map(|k| {
@@ -77,7 +81,7 @@ impl Rsm {
                 let incident = match light {
                     Light::Spot(spot) => {
                         let w = frame.texel_direction(i, j);
-                        spot.intensity_towards(w) * solid_angles[k] as f32
+                        cones.intensity_towards(spot, w) * solid_angles[k] as f32
                     }
                     Light::Directional(_) => incident_flux(&frame, light, i, j),
                 };
@@ -116,6 +120,57 @@ impl Rsm {
     }
 }
 
+/// A spot light's beam and cutoff cones as cosines, with a margin: inside the beam cone
+/// the falloff is exactly 1 and outside the cutoff cone exactly 0, so there
+/// [`Cones::intensity_towards`] skips the arc cosine of [`SpotLight::intensity_towards`]
+/// and returns the same value bit for bit.
+struct Cones {
+    /// `cos(beam - MARGIN)`: a larger cosine is surely within the beam angle.
+    cos_inside: f32,
+    /// `cos(cutoff + MARGIN)`: a smaller cosine is surely beyond the cutoff angle.
+    cos_outside: f32,
+}
+
+impl Cones {
+    /// Radians, far above `acos`'s rounding error (about 1e-7 rad).
+    const MARGIN: f64 = 1e-4;
+    /// No shortcut.
+    const NONE: Cones = Cones {
+        cos_inside: f32::INFINITY,
+        cos_outside: f32::NEG_INFINITY,
+    };
+
+    fn new(spot: &SpotLight) -> Cones {
+        let beam = f64::from(spot.beam_angle) - Cones::MARGIN;
+        let cutoff = f64::from(spot.cutoff_angle) + Cones::MARGIN;
+        Cones {
+            cos_inside: if beam > 0.0 {
+                beam.cos() as f32
+            } else {
+                f32::INFINITY
+            },
+            cos_outside: if cutoff < std::f64::consts::PI {
+                cutoff.cos() as f32
+            } else {
+                f32::NEG_INFINITY
+            },
+        }
+    }
+
+    /// [`SpotLight::intensity_towards`], bit for bit.
+    #[inline]
+    fn intensity_towards(&self, spot: &SpotLight, w: Vec3) -> Vec3 {
+        let c = w.dot(spot.direction);
+        if c > self.cos_inside {
+            spot.intensity * 1.0
+        } else if c < self.cos_outside {
+            spot.intensity * 0.0
+        } else {
+            spot.intensity_towards(w)
+        }
+    }
+}
+
 /// The radiant flux [W] the light sends through texel `(i, j)` of its map, before
 /// reflection: `I(w_p) dOmega_p` for a spot, `E A_p` for a directional light.
 pub fn incident_flux(frame: &LightFrame, light: &Light, i: u32, j: u32) -> Vec3 {
@@ -125,5 +180,40 @@ pub fn incident_flux(frame: &LightFrame, light: &Light, i: u32, j: u32) -> Vec3 
             spot.intensity_towards(w) * frame.texel_solid_angle(i, j) as f32
         }
         Light::Directional(dir) => dir.irradiance * frame.texel_area() as f32,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The shortcut agrees with the arc-cosine path bit for bit, in particular at directions
+    /// a hair inside and outside both cone boundaries.
+    #[test]
+    fn cones_give_the_spot_intensity_bit_for_bit() {
+        for (beam, cutoff) in [(30.0f32, 45.0f32), (0.0, 10.0), (5.0, 5.0), (60.0, 180.0)] {
+            let spot = SpotLight {
+                position: Vec3::ZERO,
+                direction: Vec3::new(0.0, -1.0, 0.0),
+                intensity: Vec3::new(3.0, 2.0, 1.0),
+                beam_angle: beam.to_radians(),
+                cutoff_angle: cutoff.to_radians(),
+            };
+            let cones = Cones::new(&spot);
+            let mut angles: Vec<f32> = (0..=20_000).map(|k| k as f32 * 0.009).collect();
+            for edge in [beam, cutoff] {
+                let e = edge.to_radians();
+                angles.extend((-2000..=2000).map(|k| e + k as f32 * 1e-7));
+            }
+            for theta in angles {
+                let w = Vec3::new(theta.sin(), -theta.cos(), 0.0).normalize();
+                let (a, b) = (cones.intensity_towards(&spot, w), spot.intensity_towards(w));
+                assert_eq!(
+                    a.to_array().map(f32::to_bits),
+                    b.to_array().map(f32::to_bits),
+                    "beam {beam}, cutoff {cutoff}, theta {theta}"
+                );
+            }
+        }
     }
 }
