@@ -481,15 +481,19 @@ mod tests {
         for (width, height) in [(7u32, 5u32), (64, 64), (1024, 1024)] {
             let vp = Viewport::new(width, height).unwrap();
             for _ in 0..20_000 {
+                // All three vertices near one side of the screen, mostly beyond it, some
+                // within a hair of it.
+                let (axis, sign) = (uniform() < 0.5, if uniform() < 0.5 { 1.0 } else { -1.0 });
+                let scale = [1e-9, 1e-3, 0.5][(uniform() * 3.0) as usize % 3];
                 let clip: [DVec4; 3] = std::array::from_fn(|_| {
                     let w = 0.1 + 3.0 * uniform();
-                    // Mostly within a hair of the screen's sides |x|, |y| = w.
-                    let near_side =
-                        |u: f64| w * (1.0 + (u - 0.5) * [1e-9, 1e-3, 0.5][(u * 3.0) as usize % 3]);
-                    let (a, b) = (uniform(), uniform());
-                    let x = near_side(a) * if uniform() < 0.5 { 1.0 } else { -1.0 };
-                    let y = (2.0 * b - 1.0) * 1.5 * w;
-                    let (x, y) = if uniform() < 0.5 { (x, y) } else { (y, x) };
+                    let across = sign * w * (1.0 + (uniform() - 0.2) * scale);
+                    let along = (2.0 * uniform() - 1.0) * 1.5 * w;
+                    let (x, y) = if axis {
+                        (across, along)
+                    } else {
+                        (along, across)
+                    };
                     DVec4::new(x, y, 0.5 * w, w)
                 });
                 if !off_screen(&clip) {

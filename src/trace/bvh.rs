@@ -20,9 +20,17 @@
 //!   triangle's doubled area; the intersection here is this module's own Möller–Trumbore
 //!   test, which returns the barycentric coordinates with the distance.
 //!
-//! obvhs reports hits by their slot in the BVH's primitive order; the triangles are stored
-//! in that order (for memory locality) and every [`Hit`] carries the *original* index into
-//! [`crate::scene::Scene::triangles`].
+//! obvhs numbers primitives by their slot in the BVH's primitive order; the triangles are
+//! stored in that order (for memory locality), each with its *original* index into
+//! [`crate::scene::Scene::triangles`] (which every [`Hit`] carries).
+//!
+//! # Traversal
+//!
+//! The queries run this module's port of obvhs's `traverse!` loop over obvhs's CWBVH nodes
+//! (the same visiting order, so the same hits): a fixed-size stack, the compact triangle
+//! records above, and, where the CPU has AVX2 (detected at run time), obvhs's node test
+//! done for all eight children at once ([`node_hits_avx2`], the same arithmetic and so the
+//! same hit masks bit for bit); elsewhere obvhs's own SSE or scalar node test.
 //!
 //! # Queries and precision
 //!
@@ -38,14 +46,14 @@
 //! [`SceneBvh::closest_hit_brute_force`] and [`SceneBvh::occluded_brute_force`] loop over
 //! all triangles with the same intersection test: the slow twins the tests compare with.
 
-// `UVec2` is named by the `obvhs::traverse!` macro's expansion.
-use glam::{UVec2, Vec2, Vec3, Vec3A};
+use glam::{UVec2, Vec2, Vec3, Vec3A, Vec4};
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::node::Bvh2Node;
 use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
 use obvhs::cwbvh::CwBvh;
 use obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh;
+use obvhs::cwbvh::node::CwBvhNode;
 use obvhs::ploc::{PlocBuilder, SortPrecision};
 use obvhs::ray::Ray;
 
@@ -139,22 +147,31 @@ pub struct TraversalStats {
     pub triangles: u32,
 }
 
-/// A triangle laid out for the intersection test: `p = v0 + b1 e1 + b2 e2`.
+/// A triangle laid out for the intersection test: `p = v0 + b1 e1 + b2 e2` (the `xyz` of
+/// the three vectors), with the index of the scene triangle it came from in the spare
+/// fourth lane of `v0` (as bits), so that the hit's index is read from the cache line the
+/// test has just loaded.
 #[derive(Clone, Copy, Debug)]
 struct RtTri {
-    v0: Vec3A,
+    v0: Vec4,
     e1: Vec3A,
     e2: Vec3A,
 }
 
 impl RtTri {
-    fn new(t: &Triangle) -> RtTri {
+    fn new(t: &Triangle, original: u32) -> RtTri {
         let [p0, p1, p2] = t.positions.map(Vec3A::from);
         RtTri {
-            v0: p0,
+            v0: p0.extend(f32::from_bits(original)),
             e1: p1 - p0,
             e2: p2 - p0,
         }
+    }
+
+    /// The index into [`crate::scene::Scene::triangles`].
+    #[inline(always)]
+    fn original(&self) -> u32 {
+        self.v0.w.to_bits()
     }
 
     /// Möller–Trumbore: the distance `t` in `[t_min, t_max]` and the barycentrics `(b1, b2)`
@@ -162,17 +179,18 @@ impl RtTri {
     /// plane misses.
     #[inline(always)]
     fn intersect(&self, o: Vec3A, d: Vec3A, t_min: f32, t_max: f32) -> (f32, f32, f32) {
-        let p = d.cross(self.e2);
-        let det = self.e1.dot(p);
+        let (v0, e1, e2) = (Vec3A::from_vec4(self.v0), self.e1, self.e2);
+        let p = d.cross(e2);
+        let det = e1.dot(p);
         if det == 0.0 || !det.is_finite() {
             return (f32::INFINITY, 0.0, 0.0);
         }
         let inv = 1.0 / det;
-        let s = o - self.v0;
+        let s = o - v0;
         let b1 = s.dot(p) * inv;
-        let q = s.cross(self.e1);
+        let q = s.cross(e1);
         let b2 = d.dot(q) * inv;
-        let t = self.e2.dot(q) * inv;
+        let t = e2.dot(q) * inv;
         if b1 >= 0.0 && b2 >= 0.0 && b1 + b2 <= 1.0 && t >= t_min && t <= t_max {
             (t, b1, b2)
         } else {
@@ -187,9 +205,10 @@ pub struct SceneBvh {
     cwbvh: CwBvh,
     /// The triangles in the BVH's primitive order.
     triangles: Vec<RtTri>,
-    /// The original index of each slot of `triangles`.
-    original: Vec<u32>,
     epsilon: f32,
+    /// Whether the CPU runs AVX2 (detected once, at build time): the node test then uses
+    /// it.
+    avx2: bool,
 }
 
 impl SceneBvh {
@@ -206,8 +225,8 @@ impl SceneBvh {
             return SceneBvh {
                 cwbvh: CwBvh::default(),
                 triangles: Vec::new(),
-                original: Vec::new(),
                 epsilon,
+                avx2: detect_avx2(),
             };
         }
         let n = triangles.len();
@@ -240,16 +259,16 @@ impl SceneBvh {
         ReinsertionOptimizer::default().run(&mut bvh2, ratio, None);
         let leaf = options.max_prims_per_leaf.clamp(1, MAX_PRIMS_PER_LEAF);
         let cwbvh = bvh2_to_cwbvh(&bvh2, leaf, true, false);
-        let original = cwbvh.primitive_indices.clone();
-        let ordered = original
+        let ordered = cwbvh
+            .primitive_indices
             .iter()
-            .map(|&k| RtTri::new(&triangles[k as usize]))
+            .map(|&k| RtTri::new(&triangles[k as usize], k))
             .collect();
         SceneBvh {
             cwbvh,
             triangles: ordered,
-            original,
             epsilon,
+            avx2: detect_avx2(),
         }
     }
 
@@ -303,28 +322,15 @@ impl SceneBvh {
     /// Whether any triangle is hit by the ray for `t` in `[max(t_min, MIN_HIT_DISTANCE),
     /// t_max]` (a shadow ray; stops at the first hit found).
     pub fn occluded(&self, origin: Vec3, direction: Vec3, t_min: f32, t_max: f32) -> bool {
-        let Some(ray) = make_ray(origin, direction, t_min, t_max) else {
+        let Some(mut ray) = make_ray(origin, direction, t_min, t_max) else {
             return false;
         };
         let (o, d, t0, t1) = (ray.origin, ray.direction, ray.tmin, ray.tmax);
-        let mut state = self.cwbvh.new_traversal(ray.direction);
-        let mut node;
         let mut hit = false;
-        'outer: {
-            obvhs::traverse!(
-                self.cwbvh,
-                node,
-                state,
-                node.intersect_ray(&ray, state.oct_inv4),
-                {
-                    let tri = &self.triangles[state.primitive_id as usize];
-                    if tri.intersect(o, d, t0, t1).0 < f32::INFINITY {
-                        hit = true;
-                        break 'outer;
-                    }
-                }
-            );
-        }
+        self.run::<false>(&mut ray, &mut TraversalStats::default(), |_, tri| {
+            hit = tri.intersect(o, d, t0, t1).0 < f32::INFINITY;
+            hit
+        });
         hit
     }
 
@@ -338,29 +344,21 @@ impl SceneBvh {
         t_max: f32,
         mut f: impl FnMut(Hit),
     ) {
-        let Some(ray) = make_ray(origin, direction, t_min, t_max) else {
+        let Some(mut ray) = make_ray(origin, direction, t_min, t_max) else {
             return;
         };
         let (o, d, t0, t1) = (ray.origin, ray.direction, ray.tmin, ray.tmax);
-        let mut state = self.cwbvh.new_traversal(ray.direction);
-        let mut node;
-        obvhs::traverse!(
-            self.cwbvh,
-            node,
-            state,
-            node.intersect_ray(&ray, state.oct_inv4),
-            {
-                let slot = state.primitive_id as usize;
-                let (t, b1, b2) = self.triangles[slot].intersect(o, d, t0, t1);
-                if t < f32::INFINITY {
-                    f(Hit {
-                        triangle: self.original[slot],
-                        t,
-                        barycentric: Vec2::new(b1, b2),
-                    });
-                }
+        self.run::<false>(&mut ray, &mut TraversalStats::default(), |_, tri| {
+            let (t, b1, b2) = tri.intersect(o, d, t0, t1);
+            if t < f32::INFINITY {
+                f(Hit {
+                    triangle: tri.original(),
+                    t,
+                    barycentric: Vec2::new(b1, b2),
+                });
             }
-        );
+            false
+        });
     }
 
     fn closest<const STATS: bool>(
@@ -376,41 +374,135 @@ impl SceneBvh {
         };
         let (o, d, t0) = (ray.origin, ray.direction, ray.tmin);
         let mut best = (f32::INFINITY, 0.0, 0.0);
-        let mut best_slot = u32::MAX;
-        let mut state = self.cwbvh.new_traversal(ray.direction);
-        let mut node;
-        obvhs::traverse!(
-            self.cwbvh,
-            node,
-            state,
-            {
-                if STATS {
-                    stats.nodes += 1;
-                }
-                node.intersect_ray(&ray, state.oct_inv4)
-            },
-            {
-                if STATS {
-                    stats.triangles += 1;
-                }
-                let tri = &self.triangles[state.primitive_id as usize];
-                let h = tri.intersect(o, d, t0, ray.tmax);
-                if h.0 < ray.tmax {
-                    best = h;
-                    best_slot = state.primitive_id;
-                    ray.tmax = h.0;
-                }
+        let mut best_triangle = u32::MAX;
+        self.run::<STATS>(&mut ray, &mut stats, |ray, tri| {
+            let h = tri.intersect(o, d, t0, ray.tmax);
+            if h.0 < ray.tmax {
+                best = h;
+                best_triangle = tri.original();
+                ray.tmax = h.0;
             }
-        );
-        if best_slot == u32::MAX {
+            false
+        });
+        if best_triangle == u32::MAX {
             return (None, stats);
         }
         let hit = Hit {
-            triangle: self.original[best_slot as usize],
+            triangle: best_triangle,
             t: best.0,
             barycentric: Vec2::new(best.1, best.2),
         };
         (Some(hit), stats)
+    }
+
+    /// The CWBVH traversal of Ylitie et al. 2017 as obvhs's `traverse!` runs it (children
+    /// in the order of the ray's octant, a node's leaf triangles before its inner
+    /// children, obvhs's node test), so hits and their order are the same, with three
+    /// differences for speed: the stack is a fixed array (with a heap overflow, never
+    /// needed for trees up to [`STACK_DEPTH`] levels), the triangles are this module's
+    /// compact records, and the next nodes and triangles are prefetched as soon as a node
+    /// test names them. `primitive` is called with the ray (whose `tmax` it may shorten)
+    /// and each triangle whose leaf box is hit; it returns `true` to stop.
+    #[inline(always)]
+    fn traverse<const STATS: bool, const AVX2: bool>(
+        &self,
+        ray: &mut Ray,
+        stats: &mut TraversalStats,
+        mut primitive: impl FnMut(&mut Ray, &RtTri) -> bool,
+    ) {
+        let nodes = &self.cwbvh.nodes;
+        if nodes.is_empty() {
+            return;
+        }
+        let oct_inv4 = octant_inv4(ray.direction);
+        let mut stack = [UVec2::ZERO; STACK_DEPTH];
+        let mut overflow: Vec<UVec2> = Vec::new();
+        let mut depth = 0usize;
+        // (first child node, hit mask of inner children << 24 | inner-child mask)
+        let mut current = UVec2::new(0, 0x8000_0000);
+        // (first triangle slot, hit mask of the triangle slots)
+        let mut prims = UVec2::ZERO;
+        loop {
+            while prims.y != 0 {
+                let local = 31 - prims.y.leading_zeros();
+                prims.y &= !(1u32 << local);
+                let slot = (prims.x + local) as usize;
+                if STATS {
+                    stats.triangles += 1;
+                }
+                if primitive(ray, &self.triangles[slot]) {
+                    return;
+                }
+            }
+            if current.y & 0xff00_0000 != 0 {
+                let hits_imask = current.y;
+                let child_index_offset = 31 - hits_imask.leading_zeros();
+                current.y &= !(1u32 << child_index_offset);
+                if current.y & 0xff00_0000 != 0 {
+                    if depth < STACK_DEPTH {
+                        stack[depth] = current;
+                        depth += 1;
+                    } else {
+                        overflow.push(current);
+                    }
+                }
+                let slot_index = (child_index_offset - 24) ^ (oct_inv4 & 0xff);
+                let relative = (hits_imask & !(0xffff_ffffu32 << slot_index)).count_ones();
+                let node = &nodes[(current.x + relative) as usize];
+                if STATS {
+                    stats.nodes += 1;
+                }
+                let hitmask = node_hits::<AVX2>(node, ray, oct_inv4);
+                current = UVec2::new(
+                    node.child_base_idx,
+                    (hitmask & 0xff00_0000) | u32::from(node.imask),
+                );
+                prims = UVec2::new(node.primitive_base_idx, hitmask & 0x00ff_ffff);
+            } else {
+                current = UVec2::ZERO;
+            }
+            if prims.y == 0 && current.y & 0xff00_0000 == 0 {
+                if let Some(group) = overflow.pop() {
+                    current = group;
+                } else if depth > 0 {
+                    depth -= 1;
+                    current = stack[depth];
+                } else {
+                    break;
+                }
+            }
+        }
+    }
+
+    /// [`SceneBvh::traverse`] with the node test that the machine supports best.
+    #[inline(always)]
+    fn run<const STATS: bool>(
+        &self,
+        ray: &mut Ray,
+        stats: &mut TraversalStats,
+        primitive: impl FnMut(&mut Ray, &RtTri) -> bool,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: AVX2 was detected at run time when the BVH was built.
+            return unsafe { self.traverse_avx2::<STATS>(ray, stats, primitive) };
+        }
+        self.traverse::<STATS, false>(ray, stats, primitive)
+    }
+
+    /// [`SceneBvh::traverse`] compiled for AVX2, with [`node_hits_avx2`].
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn traverse_avx2<const STATS: bool>(
+        &self,
+        ray: &mut Ray,
+        stats: &mut TraversalStats,
+        primitive: impl FnMut(&mut Ray, &RtTri) -> bool,
+    ) {
+        self.traverse::<STATS, true>(ray, stats, primitive)
     }
 
     /// The closest hit by testing every triangle (same test and same `t` range as
@@ -424,12 +516,12 @@ impl SceneBvh {
     ) -> Option<Hit> {
         let ray = make_ray(origin, direction, t_min, t_max)?;
         let mut best: Option<Hit> = None;
-        for (slot, tri) in self.triangles.iter().enumerate() {
+        for tri in &self.triangles {
             let (t, b1, b2) = tri.intersect(ray.origin, ray.direction, ray.tmin, ray.tmax);
             if t == f32::INFINITY {
                 continue;
             }
-            let index = self.original[slot];
+            let index = tri.original();
             let better = match &best {
                 None => true,
                 Some(b) => t < b.t || (t == b.t && index < b.triangle),
@@ -464,6 +556,104 @@ impl SceneBvh {
     }
 }
 
+/// The hit mask of `node`'s children for `ray`: obvhs's `CwBvhNode::intersect_ray`, or with
+/// `AVX2` the same test on all eight children at once ([`node_hits_avx2`]).
+#[inline(always)]
+fn node_hits<const AVX2: bool>(node: &CwBvhNode, ray: &Ray, oct_inv4: u32) -> u32 {
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        // SAFETY: `AVX2` is true only inside `SceneBvh::traverse_avx2`, which runs only
+        // where AVX2 was detected.
+        return unsafe { node_hits_avx2(node, ray, oct_inv4) };
+    }
+    node.intersect_ray(ray, oct_inv4)
+}
+
+/// obvhs's `CwBvhNode::intersect_ray_simd` with eight lanes: the children's quantised
+/// planes are widened from bytes in one instruction per plane instead of one per value, and
+/// the slab test runs once for all eight children. Every operation is the same as obvhs's,
+/// in the same order (multiply then add, no fused multiply-add; `max`/`min` with the same
+/// operand order, so NaNs resolve alike), so the hit mask is the same bit for bit.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn node_hits_avx2(node: &CwBvhNode, ray: &Ray, oct_inv4: u32) -> u32 {
+    use std::arch::x86_64::*;
+    let adj_dir_inv = node.compute_extent() * ray.inv_direction;
+    let adj_origin = (Vec3A::from(node.p) - ray.origin) * ray.inv_direction;
+    // SAFETY: each plane is 8 bytes, exactly what `_mm_loadl_epi64` reads.
+    let plane = |q: &[u8; 8]| unsafe {
+        _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(_mm_loadl_epi64(
+            q.as_ptr().cast::<__m128i>(),
+        )))
+    };
+    let slab = |lo: &[u8; 8], hi: &[u8; 8], negative: bool, scale: f32, offset: f32| {
+        let (near, far) = if negative { (hi, lo) } else { (lo, hi) };
+        let (scale, offset) = (_mm256_set1_ps(scale), _mm256_set1_ps(offset));
+        (
+            _mm256_add_ps(_mm256_mul_ps(plane(near), scale), offset),
+            _mm256_add_ps(_mm256_mul_ps(plane(far), scale), offset),
+        )
+    };
+    let d = ray.direction;
+    let (tmin_x, tmax_x) = slab(
+        &node.child_min_x,
+        &node.child_max_x,
+        d.x < 0.0,
+        adj_dir_inv.x,
+        adj_origin.x,
+    );
+    let (tmin_y, tmax_y) = slab(
+        &node.child_min_y,
+        &node.child_max_y,
+        d.y < 0.0,
+        adj_dir_inv.y,
+        adj_origin.y,
+    );
+    let (tmin_z, tmax_z) = slab(
+        &node.child_min_z,
+        &node.child_max_z,
+        d.z < 0.0,
+        adj_dir_inv.z,
+        adj_origin.z,
+    );
+    let tmin = _mm256_max_ps(tmin_x, _mm256_max_ps(tmin_y, tmin_z));
+    let tmax = _mm256_min_ps(tmax_x, _mm256_min_ps(tmax_y, tmax_z));
+    let tmin = _mm256_max_ps(tmin, _mm256_set1_ps(NODE_EPSILON));
+    let tmax = _mm256_min_ps(tmax, _mm256_set1_ps(ray.tmax));
+    let mut mask = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(tmin, tmax)) as u32;
+    let (child_bits8, bit_index8) = node.get_child_and_index_bits(oct_inv4);
+    let mut hit_mask = 0u32;
+    while mask != 0 {
+        let child = mask.trailing_zeros() as u64;
+        mask &= mask - 1;
+        let child_bits = ((child_bits8 >> (child * 8)) as u32) & 0xff;
+        let bit_index = ((bit_index8 >> (child * 8)) as u32) & 0xff;
+        hit_mask |= child_bits << bit_index;
+    }
+    hit_mask
+}
+
+/// obvhs's node test clamps the entry distance to this (`cwbvh::node::EPSILON`, private
+/// there); see [`MIN_HIT_DISTANCE`].
+#[cfg(target_arch = "x86_64")]
+const NODE_EPSILON: f32 = 1e-4;
+
+/// The traversal stack's fixed size, in levels of the tree (deeper trees spill to the heap).
+const STACK_DEPTH: usize = 32;
+
+/// obvhs's `ray_get_octant_inv4` (private there): per byte, the slot-order flip for the
+/// ray's octant.
+#[inline(always)]
+fn octant_inv4(dir: Vec3A) -> u32 {
+    (if dir.x < 0.0 { 0 } else { 0x0404_0404 })
+        | (if dir.y < 0.0 { 0 } else { 0x0202_0202 })
+        | (if dir.z < 0.0 { 0 } else { 0x0101_0101 })
+}
+
 /// The obvhs ray, or `None` when it cannot hit anything (non-finite or zero direction,
 /// empty range).
 #[inline(always)]
@@ -478,6 +668,18 @@ fn make_ray(origin: Vec3, direction: Vec3, t_min: f32, t_max: f32) -> Option<Ray
         return None;
     }
     Some(Ray::new(origin.into(), direction.into(), t_min, t_max))
+}
+
+/// Whether this CPU supports AVX2 (always false off x86-64).
+fn detect_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
 }
 
 /// See [`SceneBvh::epsilon`].
@@ -495,4 +697,101 @@ fn scene_epsilon(triangles: &[Triangle]) -> f32 {
     }
     let size = (hi - lo).length() + lo.abs().max(hi.abs()).max_element();
     EPSILON_SCALE * size.max(1e-3)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::random::uniform_f32;
+
+    fn soup(n: u64) -> Vec<Triangle> {
+        (0..n)
+            .map(|k| {
+                let u = |s| uniform_f32(5, s, k);
+                let c = Vec3::new(u(0), u(1), u(2)) * 4.0 - 2.0;
+                let p = [0u64, 1, 2]
+                    .map(|v| c + (Vec3::new(u(3 + 3 * v), u(4 + 3 * v), u(5 + 3 * v)) - 0.5));
+                let n = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
+                Triangle {
+                    positions: p,
+                    normals: [n; 3],
+                    material: 0,
+                }
+            })
+            .collect()
+    }
+
+    fn ray(k: u64) -> (Vec3, Vec3) {
+        let u = |s| uniform_f32(6, s, k);
+        let o = Vec3::new(u(0), u(1), u(2)) * 6.0 - 3.0;
+        let d = Vec3::new(u(3), u(4), u(5)) * 2.0 - 1.0;
+        // Some axis-parallel directions, whose inverse components are infinite.
+        let d = match k % 7 {
+            0 => Vec3::new(d.x, 0.0, 0.0),
+            1 => Vec3::new(0.0, d.y, d.z),
+            _ => d,
+        };
+        (o, d)
+    }
+
+    /// The eight-lane node test gives obvhs's hit mask bit for bit, at every node a ray
+    /// reaches.
+    #[test]
+    fn the_avx2_node_test_equals_obvhs() {
+        if !detect_avx2() {
+            return;
+        }
+        let bvh = SceneBvh::new(&soup(2000));
+        for k in 0..3000 {
+            let (o, d) = ray(k);
+            let Some(mut ray) = make_ray(o, d, 0.0, if k % 3 == 0 { 1.5 } else { f32::INFINITY })
+            else {
+                continue;
+            };
+            ray.tmax = ray.tmax.min(1e30);
+            let oct = octant_inv4(ray.direction);
+            for node in &bvh.cwbvh.nodes {
+                assert_eq!(
+                    node_hits::<true>(node, &ray, oct),
+                    node.intersect_ray(&ray, oct)
+                );
+            }
+        }
+    }
+
+    /// With and without AVX2 the queries give the same hits, equal to the brute force's.
+    #[test]
+    fn both_node_tests_give_the_brute_force_hits() {
+        let mut bvh = SceneBvh::new(&soup(1500));
+        for avx2 in [false, detect_avx2()] {
+            bvh.avx2 = avx2;
+            for k in 0..2000 {
+                let (o, d) = ray(k);
+                let fast = bvh.closest_hit(o, d, 0.0, f32::INFINITY);
+                let slow = bvh.closest_hit_brute_force(o, d, 0.0, f32::INFINITY);
+                match (fast, slow) {
+                    (None, None) => {}
+                    (Some(f), Some(s)) => assert_eq!(f.t, s.t, "ray {k}"),
+                    (f, s) => panic!("ray {k}: {f:?} vs {s:?}"),
+                }
+                assert_eq!(
+                    bvh.occluded(o, d, 0.0, 2.0),
+                    bvh.occluded_brute_force(o, d, 0.0, 2.0),
+                    "ray {k}"
+                );
+                let mut n = 0;
+                bvh.for_each_hit(o, d, 0.0, f32::INFINITY, |_| n += 1);
+                let brute = bvh
+                    .triangles
+                    .iter()
+                    .filter(|t| {
+                        t.intersect(o.into(), d.into(), MIN_HIT_DISTANCE, f32::INFINITY)
+                            .0
+                            < f32::INFINITY
+                    })
+                    .count();
+                assert_eq!(n, brute, "ray {k}");
+            }
+        }
+    }
 }
