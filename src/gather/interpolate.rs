@@ -41,13 +41,15 @@
 //! # Cost, determinism, progress
 //!
 //! The gather runs at `samples_computed` sample pixels (about `1/k^2` of the covered
-//! pixels) plus the recomputed ones ([`Interpolated::recomputed_fraction`]). Both passes
-//! run in parallel over bands of rows, each band in square tiles (8 x 8 samples, and
-//! 8k x 8k pixels), so that consecutive gathers read neighbouring parts of the map while
-//! they are in cache (at factor 4 this makes the sparse gathers about a third cheaper than
-//! in row order); each value is a pure function of the G-buffer and the gatherer, summed
-//! in a fixed order, so the result is bit-identical for any number of threads and any
-//! order. The progress reporter advances one unit per sample row and per image row
+//! pixels) plus the recomputed ones ([`Interpolated::recomputed_fraction`]). The samples
+//! are gathered in parallel over square tiles of 8 x 8 samples; the pixels are decided in
+//! parallel over bands of `8k` rows, each band in tiles of `8k x 8k` pixels, and the
+//! recomputed ones are then gathered in that order, in parallel chunks of 64. Tiles keep
+//! consecutive gathers on neighbouring parts of the map while these are in cache (in a
+//! simulation of a 2 MiB L2 cache, the gather kernel's misses at factor 4 fall by a third
+//! against row order). Each value is a pure function of the G-buffer and the gatherer,
+//! summed in a fixed order, so the result is bit-identical for any number of threads and
+//! any order. The progress reporter advances one unit per sample row and per image row
 //! ([`progress_units`] in all) and the work stops with [`crate::Error::Interrupted`] when it
 //! is cancelled.
 
@@ -97,6 +99,9 @@ impl Interpolated {
 /// low-resolution cells, of the tiles in which the pixels are interpolated or recomputed:
 /// an order with better cache locality than plain rows. It changes no value.
 const TILE: usize = 8;
+
+/// Recomputed pixels per parallel work item.
+const RECOMPUTE_CHUNK: usize = 64;
 
 /// A low-resolution sample: the G-buffer's position and normal at the sample pixel and the
 /// irradiance gathered there; `covered` is false (and the rest zero) for an empty pixel.
@@ -260,36 +265,50 @@ pub fn interpolate(
     let width = w as usize;
     let ncols = cols.len();
 
-    // Pass 1: the low-resolution samples (irradiance zero where empty), in bands of
-    // `TILE` sample rows, each band in tiles of `TILE` sample columns: the gathers of one
-    // tile read overlapping neighbourhoods of the map, which then stay in cache.
-    let mut samples = vec![Sample::EMPTY; ncols * rows.len()];
-    samples
-        .par_chunks_mut((TILE * ncols).max(1))
-        .zip(rows.par_chunks(TILE))
-        .try_for_each(|(band, band_rows)| {
-            for c0 in (0..ncols).step_by(TILE) {
-                let c1 = (c0 + TILE).min(ncols);
-                for (r, &j) in band_rows.iter().enumerate() {
-                    for (a, &i) in cols.iter().enumerate().take(c1).skip(c0) {
-                        let p = j as usize * width + i as usize;
-                        if gbuffer.triangle[p] == NO_TRIANGLE {
-                            continue;
-                        }
-                        progress.check()?;
-                        let (x, n) = (gbuffer.position[p], gbuffer.normal[p]);
-                        band[r * ncols + a] = Sample {
-                            position: x,
-                            normal: n,
-                            irradiance: gatherer.irradiance(x, n),
-                            covered: true,
-                        };
+    // Pass 1: the low-resolution samples (irradiance zero where empty), in square tiles of
+    // `TILE` x `TILE` samples, in parallel over tiles (fine-grained enough to keep both
+    // threads busy to the end): the gathers of one tile read overlapping neighbourhoods of
+    // the map, which then stay in cache.
+    let (tile_rows, tile_cols) = (rows.len().div_ceil(TILE), ncols.div_ceil(TILE));
+    let tiles: Vec<Vec<Sample>> = (0..tile_rows * tile_cols)
+        .into_par_iter()
+        .map(|t| {
+            let (r0, c0) = ((t / tile_cols) * TILE, (t % tile_cols) * TILE);
+            let (r1, c1) = ((r0 + TILE).min(rows.len()), (c0 + TILE).min(ncols));
+            let mut out = Vec::with_capacity((r1 - r0) * (c1 - c0));
+            for &j in &rows[r0..r1] {
+                for &i in &cols[c0..c1] {
+                    let p = j as usize * width + i as usize;
+                    if gbuffer.triangle[p] == NO_TRIANGLE {
+                        out.push(Sample::EMPTY);
+                        continue;
                     }
+                    progress.check()?;
+                    let (x, n) = (gbuffer.position[p], gbuffer.normal[p]);
+                    out.push(Sample {
+                        position: x,
+                        normal: n,
+                        irradiance: gatherer.irradiance(x, n),
+                        covered: true,
+                    });
                 }
             }
-            progress.advance(band_rows.len() as u64);
-            Ok::<(), Error>(())
-        })?;
+            if c1 == ncols {
+                // The last tile of a band of sample rows reports the band.
+                progress.advance((r1 - r0) as u64);
+            }
+            Ok(out)
+        })
+        .collect::<Result<_>>()?;
+    let mut samples = vec![Sample::EMPTY; ncols * rows.len()];
+    for (t, tile) in tiles.iter().enumerate() {
+        let (r0, c0) = ((t / tile_cols) * TILE, (t % tile_cols) * TILE);
+        let c1 = (c0 + TILE).min(ncols);
+        for (r, row) in tile.chunks(c1 - c0).enumerate() {
+            let start = (r0 + r) * ncols + c0;
+            samples[start..start + row.len()].copy_from_slice(row);
+        }
+    }
     let samples_computed = samples.iter().filter(|s| s.covered).count();
 
     // Pass 2: every pixel, from the samples or recomputed, in bands of `TILE * k` rows,
@@ -305,18 +324,16 @@ pub fn interpolate(
     let band = (TILE * k as usize).max(1);
     let mut pixels = vec![Vec3::ZERO; n];
     let mut recomputed = vec![false; n];
-    pixels
+    let todo: Vec<Vec<usize>> = pixels
         .par_chunks_mut((band * width).max(1))
-        .zip(recomputed.par_chunks_mut((band * width).max(1)))
         .zip(y_spans.par_chunks(band))
         .enumerate()
-        .try_for_each(|(b, ((out, mask), band_spans))| {
+        .map(|(b, (out, band_spans))| {
             let j0 = b * band;
-            // The pixels of the current tile to recompute, as offsets into the band.
-            let mut todo: Vec<usize> = Vec::with_capacity(band * band);
+            // The band's pixels to recompute, tile after tile.
+            let mut todo: Vec<usize> = Vec::new();
             for i0 in (0..width).step_by(band) {
                 let i1 = (i0 + band).min(width);
-                todo.clear();
                 for (r, ys) in band_spans.iter().enumerate() {
                     let row = r * width;
                     let (lo, hi) = (ys.lo * ncols, ys.hi * ncols);
@@ -343,7 +360,7 @@ pub fn interpolate(
                             match suitability.interpolate(&samples, &corners, min_suitable) {
                                 Some(e) => e,
                                 None => {
-                                    todo.push(row + i);
+                                    todo.push(p);
                                     continue;
                                 }
                             }
@@ -353,17 +370,36 @@ pub fn interpolate(
                         out[row + i] = gbuffer.albedo[p] * e * (1.0 / PI);
                     }
                 }
-                for &q in &todo {
-                    progress.check()?;
-                    let p = j0 * width + q;
-                    let e = gatherer.irradiance(gbuffer.position[p], gbuffer.normal[p]);
-                    mask[q] = true;
-                    out[q] = gbuffer.albedo[p] * e * (1.0 / PI);
-                }
             }
-            progress.advance(band_spans.len() as u64);
-            Ok::<(), Error>(())
-        })?;
+            todo
+        })
+        .collect();
+    // The recomputed pixels, gathered in that order in small parallel chunks; the progress
+    // reporter advances the image's rows in proportion.
+    let todo: Vec<usize> = todo.concat();
+    let chunks = todo.len().div_ceil(RECOMPUTE_CHUNK);
+    let rows_done = |c: usize| (c as u64 * u64::from(h)) / chunks.max(1) as u64;
+    let gathered: Vec<Vec<Vec3>> = todo
+        .par_chunks(RECOMPUTE_CHUNK)
+        .enumerate()
+        .map(|(c, chunk)| {
+            let mut out = Vec::with_capacity(chunk.len());
+            for &p in chunk {
+                progress.check()?;
+                let e = gatherer.irradiance(gbuffer.position[p], gbuffer.normal[p]);
+                out.push(gbuffer.albedo[p] * e * (1.0 / PI));
+            }
+            progress.advance(rows_done(c + 1) - rows_done(c));
+            Ok(out)
+        })
+        .collect::<Result<_>>()?;
+    if chunks == 0 {
+        progress.advance(u64::from(h));
+    }
+    for (&p, l) in todo.iter().zip(gathered.iter().flatten()) {
+        recomputed[p] = true;
+        pixels[p] = *l;
+    }
 
     let covered = gbuffer
         .triangle
