@@ -398,11 +398,13 @@ impl SceneBvh {
     /// The CWBVH traversal of Ylitie et al. 2017 as obvhs's `traverse!` runs it (children
     /// in the order of the ray's octant, a node's leaf triangles before its inner
     /// children, obvhs's node test), so hits and their order are the same, with three
-    /// differences for speed: the stack is a fixed array (with a heap overflow, never
-    /// needed for trees up to [`STACK_DEPTH`] levels), the triangles are this module's
-    /// compact records, and the next nodes and triangles are prefetched as soon as a node
-    /// test names them. `primitive` is called with the ray (whose `tmax` it may shorten)
-    /// and each triangle whose leaf box is hit; it returns `true` to stop.
+    /// differences for speed: with `AVX2` the node test is [`node_hits_avx2`], the stack is
+    /// a fixed array (with a heap overflow, never needed for trees up to [`STACK_DEPTH`]
+    /// levels; obvhs's overwrites its last entry), and the triangles are this module's
+    /// records, which carry their original index. `primitive` is called with the ray
+    /// (whose `tmax` it may shorten) and each triangle whose leaf box is hit; it returns
+    /// `true` to stop. (Software prefetching of the named nodes and triangles was tried
+    /// and measured no faster.)
     #[inline(always)]
     fn traverse<const STATS: bool, const AVX2: bool>(
         &self,
