@@ -10,7 +10,7 @@
 //! gather's cost does not depend on the scene's complexity. The `rsm_1m` group times pass
 //! 1 (the RSM, 1024x1024) for that room. The closed room has more pixels to gather than the
 //! Cornell box (its camera sees no background); `scenes/large` is the Cornell box itself
-//! with three tessellated spheres, 1,005,754 triangles, same camera and light: the direct
+//! with three tessellated spheres, 1,005,750 triangles, same camera and light: the direct
 //! comparison of issue 3's target 3.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};

@@ -33,7 +33,7 @@ if [ -n "${BIN:-}" ] && [ -x "$BIN/rsm" ] && [ -x "$BIN/rsm-gpu" ]; then
     bin="$BIN"
 else
     echo "== build (release)"
-    cargo build --release --locked -p rsm-reference --bin rsm -p rsm-gpu
+    cargo build --release --locked -p rsm-reference -p rsm-gpu --bin rsm --bin rsm-gpu
     bin="${CARGO_TARGET_DIR:-target}/release"
 fi
 
