@@ -1074,7 +1074,7 @@ fn run_sweep(args: &SweepArgs, progress: &Progress) -> Result<()> {
         spp: args.spp,
         reference_seed: args.reference_seed,
     })?;
-    let points = sweep::configurations(&scene.settings, &varies)?.len();
+    let points = sweep::configurations(&scene.settings, &scene.lights, &varies)?.len();
     let threads = pool.current_num_threads();
     if !args.json {
         print_parameters(&scene, threads);

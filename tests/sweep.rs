@@ -4,7 +4,7 @@ mod common;
 
 use glam::Vec3;
 use rsm_reference::progress::Progress;
-use rsm_reference::scene::{Light, Scene, SpotLight};
+use rsm_reference::scene::{Light, PointLight, Scene, SpotLight};
 use rsm_reference::study::decomposition::StudySettings;
 use rsm_reference::study::plot;
 use rsm_reference::study::report::{self, fmt_flip, fmt_share, fmt_value};
@@ -85,8 +85,21 @@ fn bad_vary_specifications_name_the_parameter() {
     }
     let base = rsm_reference::settings::Settings::default();
     let v = [Vary::parse("rsm-size=0,32").unwrap()];
-    let e = sweep::configurations(&base, &v).unwrap_err().to_string();
+    let e = sweep::configurations(&base, &[], &v)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("--vary rsm-size"), "{e}");
+    // A side a planar map allows but a point light's cube map does not.
+    let point = [Light::Point(PointLight {
+        position: Vec3::ZERO,
+        intensity: Vec3::ONE,
+    })];
+    let v = [Vary::parse("rsm-size=64,4000").unwrap()];
+    assert!(sweep::configurations(&base, &[], &v).is_ok());
+    let e = sweep::configurations(&base, &point, &v).unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    let e = e.to_string();
+    assert!(e.contains("--vary rsm-size") && e.contains("4000"), "{e}");
 }
 
 #[test]

@@ -51,7 +51,7 @@ use crate::gather::{RsmPlanes, disc};
 use crate::rsm::cube::{self, FACES};
 use crate::rsm::frame::LightFrame;
 
-/// The margin [texels] by which a disc must stay inside its face for the planar kernel to
+/// The margin (texels) by which a disc must stay inside its face for the planar kernel to
 /// gather it: more than the rounding of a sample's offset (`|o_k| <= R (1 + 2^-23)`) and of
 /// `s N + o.x` in f32 for any map side up to 8192.
 pub const INSIDE_MARGIN: f32 = 0.01;

@@ -18,7 +18,7 @@ use glam::Vec3;
 
 use crate::settings::SingularityGuard;
 
-/// Below this distance [m] a texel and a receiver are the same point (contribution zero).
+/// Below this distance (m) a texel and a receiver are the same point (contribution zero).
 pub const COINCIDENT_DISTANCE: f32 = 1e-6;
 
 /// `max(0, n_p . (x - x_p)) * max(0, n . (x_p - x)) / den`: the geometric factor

@@ -233,7 +233,7 @@ impl LightFrame {
         }
     }
 
-    /// The solid angle [sr] texel `(i, j)` subtends at a spot light, exact (see
+    /// The solid angle (sr) texel `(i, j)` subtends at a spot light, exact (see
     /// [`rectangle_solid_angle`]). Zero for an orthographic map. For a cube map `j` is the
     /// strip row (each face is a perspective map with `tan_half = 1`).
     pub fn texel_solid_angle(&self, i: u32, j: u32) -> f64 {
@@ -259,7 +259,7 @@ impl LightFrame {
         }
     }
 
-    /// The solid angles [sr] of every texel of a perspective map, row-major, equal to
+    /// The solid angles (sr) of every texel of a perspective map, row-major, equal to
     /// [`LightFrame::texel_solid_angle`] bit for bit, computed from the `(N + 1)^2` corner
     /// values of `F` (see [`rectangle_solid_angle`]) instead of four per texel. Empty for an
     /// orthographic map. For a cube map, `6 N^2` values, face-major: the six faces' texels
@@ -319,7 +319,7 @@ impl LightFrame {
     }
 }
 
-/// The solid angle [sr] that the rectangle `[u0, u1] x [v0, v1]` on the plane at unit
+/// The solid angle (sr) that the rectangle `[u0, u1] x [v0, v1]` on the plane at unit
 /// distance subtends at the origin:
 /// `F(u1, v1) - F(u0, v1) - F(u1, v0) + F(u0, v0)` with
 /// `F(u, v) = atan(u v / sqrt(1 + u^2 + v^2))`.

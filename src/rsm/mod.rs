@@ -246,7 +246,7 @@ impl Cones {
     }
 }
 
-/// The radiant flux [W] the light sends through texel `(i, j)` of its map, before
+/// The radiant flux (W) the light sends through texel `(i, j)` of its map, before
 /// reflection: `I(w_p) dOmega_p` for a spot, `E A_p` for a directional light, `I dOmega_p`
 /// for a point light (`j` the strip row of the cube, see [`frame`]).
 pub fn incident_flux(frame: &LightFrame, light: &Light, i: u32, j: u32) -> Vec3 {

@@ -5,7 +5,7 @@
 //! filtering). It is lit when `depth(x') <= depth_p + bias`, with the slope-scaled bias of
 //! [`ShadowSettings`]: `bias = (constant_bias + slope_bias * min(tan(theta), 100)) * w`,
 //! where `theta` is the angle between `n` and the direction to the light and `w` the
-//! texel's world width at the receiver ([`LightFrame::texel_width`]). With PCF the result
+//! texel's world width at the receiver ([`crate::rsm::frame::LightFrame::texel_width`]). With PCF the result
 //! is the fraction of lit texels in the `(2 r + 1)^2` neighbourhood (texels outside the map
 //! count as unlit). Receivers outside the map (outside a spot's cone, outside a
 //! directional light's region, behind a spot) are unlit; a lookup point that the normal

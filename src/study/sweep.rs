@@ -11,7 +11,7 @@
 //! in that order (RSM size slowest, interpolation fastest), each list in the order given.
 //!
 //! The results: one [`SweepRow`] per point (its parameters, every error term's metrics,
-//! each stage's time), written to `sweep.csv` ([`write_csv`], [`parse_csv`]), and plots
+//! each stage's time), written to `sweep.csv` ([`csv_text`], [`parse_csv`]), and plots
 //! ([`plots`]): each error term's relative MSE against each numeric swept parameter on
 //! log-log axes with the fitted convergence slope, and the error against the time taken.
 //!
@@ -32,7 +32,7 @@ use std::time::Instant;
 use crate::error::{Error, Result};
 use crate::image::Image;
 use crate::progress::Progress;
-use crate::scene::Scene;
+use crate::scene::{Light, Scene};
 use crate::settings::{Estimator, Settings};
 use crate::study::decomposition::{
     InterpolatedSum, LightSum, RsmStage, StudyImages, StudyMetrics, StudySettings, TermMetrics,
@@ -335,8 +335,14 @@ pub struct Configuration {
 }
 
 /// Every point of the sweep in the order it is computed (see the module documentation);
-/// every point's settings validated. Errors name the parameter (`--vary rsm-size`).
-pub fn configurations(base: &Settings, varies: &[Vary]) -> Result<Vec<Configuration>> {
+/// every point's settings validated, the RSM side also against the cube maps of the point
+/// lights among `lights` ([`crate::rsm::cube::check_size`]). Errors name the parameter
+/// (`--vary rsm-size`).
+pub fn configurations(
+    base: &Settings,
+    lights: &[Light],
+    varies: &[Vary],
+) -> Result<Vec<Configuration>> {
     for (k, v) in varies.iter().enumerate() {
         if varies[..k].iter().any(|w| w.parameter == v.parameter) {
             return Err(Error::parameter(
@@ -347,12 +353,14 @@ pub fn configurations(base: &Settings, varies: &[Vary]) -> Result<Vec<Configurat
         for &value in &v.values {
             let mut s = base.clone();
             v.parameter.apply(&mut s, value)?;
-            s.validate().map_err(|e| {
-                Error::parameter(
-                    format!("--vary {}", v.parameter.name()),
-                    format!("{value}: {e}"),
-                )
-            })?;
+            s.validate()
+                .and_then(|()| crate::rsm::cube::check_size(lights, s.rsm.size))
+                .map_err(|e| {
+                    Error::parameter(
+                        format!("--vary {}", v.parameter.name()),
+                        format!("{value}: {e}"),
+                    )
+                })?;
         }
     }
     // The order of computation: slowest level first, stable within a level.
@@ -593,7 +601,7 @@ pub fn run_sweep(
     settings: &SweepSettings,
     progress: &Progress,
 ) -> Result<SweepResult> {
-    let configs = configurations(&scene.settings, &settings.varies)?;
+    let configs = configurations(&scene.settings, &scene.lights, &settings.varies)?;
     let study = &settings.study;
     let show = study.show_progress;
     let refs = references(scene, study, progress)?;

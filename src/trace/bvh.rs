@@ -29,7 +29,7 @@
 //! The queries run this module's port of obvhs's `traverse!` loop over obvhs's CWBVH nodes
 //! (the same visiting order, so the same hits): a fixed-size stack, the compact triangle
 //! records above, and, where the CPU has AVX2 (detected at run time), obvhs's node test
-//! done for all eight children at once ([`node_hits_avx2`], the same arithmetic and so the
+//! done for all eight children at once (`node_hits_avx2`, the same arithmetic and so the
 //! same hit masks bit for bit); elsewhere obvhs's own SSE or scalar node test.
 //!
 //! # Queries and precision
@@ -287,7 +287,7 @@ impl SceneBvh {
         self.cwbvh.nodes.len()
     }
 
-    /// The distance [m] by which the integrators move a ray's origin off a surface along
+    /// The distance (m) by which the integrators move a ray's origin off a surface along
     /// its geometric normal, to keep the ray from hitting that surface again:
     /// [`EPSILON_SCALE`] times the sum of the scene box's diagonal and its largest absolute
     /// coordinate (so that it stays about 80 `f32` ulps of the coordinates wherever the

@@ -70,14 +70,14 @@ pub enum LightSampler {
         position: Vec3,
         /// The cone.
         cone: SpotCone,
-        /// The flux every sample carries, `I_axis * F` [W].
+        /// The flux every sample carries, `I_axis * F` (W).
         flux: Vec3,
     },
     /// A point light, its directions sampled uniformly over the sphere.
     Point {
         /// The light's position, metres.
         position: Vec3,
-        /// The flux every sample carries, `4 pi I` [W].
+        /// The flux every sample carries, `4 pi I` (W).
         flux: Vec3,
     },
     /// A square perpendicular to a directional light, sampled uniformly.
@@ -92,7 +92,7 @@ pub enum LightSampler {
         size: f32,
         /// Unit direction of travel.
         direction: Vec3,
-        /// The flux every sample carries, `E * size^2` [W].
+        /// The flux every sample carries, `E * size^2` (W).
         flux: Vec3,
     },
 }
@@ -135,7 +135,7 @@ impl LightSampler {
         }
     }
 
-    /// The total flux [W] the samples stand for: the flux each carries.
+    /// The total flux (W) the samples stand for: the flux each carries.
     pub fn flux(&self) -> Vec3 {
         match self {
             LightSampler::Spot { flux, .. }
@@ -165,7 +165,7 @@ impl LightSampler {
     }
 
     /// The surface point the sample made of `u1, u2` reaches (normals facing the light) and
-    /// the flux it reflects, `rho(y) Phi_s` [W]; `None` when the ray escapes.
+    /// the flux it reflects, `rho(y) Phi_s` (W); `None` when the ray escapes.
     pub fn bounce(
         &self,
         scene: &Scene,

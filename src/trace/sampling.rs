@@ -89,7 +89,7 @@ pub fn uniform_sphere(u1: f64, u2: f64) -> Vec3 {
 ///   = 2 pi (1 - cos c)                          b = c
 /// ```
 ///
-/// so that a direction sampled from it carries the radiant flux `I_axis * F` [W] (the
+/// so that a direction sampled from it carries the radiant flux `I_axis * F` (W) (the
 /// spot's whole flux): `I(w) / p(w)` is the same for every direction.
 #[derive(Clone, Copy, Debug)]
 pub struct SpotCone {
@@ -128,7 +128,7 @@ impl SpotCone {
         }
     }
 
-    /// `F` [sr]: the integral of the falloff over all directions; the spot's radiant flux is
+    /// `F` (sr): the integral of the falloff over all directions; the spot's radiant flux is
     /// `intensity * F`.
     pub fn solid_angle_weight(&self) -> f64 {
         2.0 * PI * self.mass

@@ -1,7 +1,7 @@
 //! Points on surfaces as the integrators see them: the camera's receivers (from the
 //! G-buffer), the points rays hit, and shadow rays toward the light.
 //!
-//! Surfaces are two-sided Lambertian reflectors ([`Triangle::facing_normal`]): at a hit the
+//! Surfaces are two-sided Lambertian reflectors ([`crate::scene::Triangle::facing_normal`]): at a hit the
 //! normals are turned toward the ray's origin, at a receiver toward the camera. A ray
 //! leaving a surface starts at `p + epsilon * n_g` ([`SceneBvh::epsilon`], `n_g` the facing
 //! geometric normal) and never goes below the geometric surface: a direction with
