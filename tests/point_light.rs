@@ -342,3 +342,56 @@ fn point_light_frames_and_references_do_not_depend_on_the_thread_count() {
     assert!(one.1 == two.1 && one.2 == two.2, "T and U bit-identical");
     assert!(one.0.iter().all(|i| i.mean().max_element() > 0.0));
 }
+
+#[test]
+fn a_disc_across_face_edges_never_sums_more_than_the_whole_cube() {
+    // Dr counts every texel at most once (a neighbouring face's texels by the fraction the
+    // disc covers), D every texel once: Dr <= D for every receiver, also with a disc as
+    // large as the map (r_max = 1), which reaches far into the neighbouring faces; and a
+    // larger disc covers more, so Dr grows with r_max for every receiver.
+    let (scene, _) = room_with_point_light(40, 30);
+    let light = &scene.lights[0];
+    let rsm = Rsm::render(&scene, light, 16);
+    let g = camera_gbuffer(&scene);
+    let none = Progress::none();
+    let image = |estimator, r_max| {
+        let settings = GatherSettings {
+            estimator,
+            r_max,
+            ..GatherSettings::default()
+        };
+        Gatherer::new(&rsm, &settings)
+            .radiance_image(&g, &none)
+            .unwrap()
+    };
+    let d = image(Estimator::ExhaustiveMap, 0.1);
+    let mut previous: Option<rsm_reference::image::Image> = None;
+    for r_max in [0.1, 0.3, 1.0] {
+        let dr = image(Estimator::ExhaustiveDisc, r_max);
+        let (mut sum_dr, mut sum_d) = (0f64, 0f64);
+        for (k, (a, b)) in dr.pixels.iter().zip(&d.pixels).enumerate() {
+            for c in 0..3 {
+                // Both are sums of the same non-negative f32 terms, in f64 and in f32
+                // blocks: 1e-5 relative covers the difference in rounding.
+                assert!(
+                    a[c] <= b[c] * (1.0 + 1e-5) + 1e-30,
+                    "pixel {k} channel {c}, r_max {r_max}: Dr {} > D {}",
+                    a[c],
+                    b[c]
+                );
+                if let Some(p) = &previous {
+                    let q = p.pixels[k][c];
+                    assert!(
+                        q <= a[c] * (1.0 + 1e-9) + 1e-30,
+                        "pixel {k}: Dr fell: {q} -> {}",
+                        a[c]
+                    );
+                }
+            }
+            sum_dr += f64::from(a[0]);
+            sum_d += f64::from(b[0]);
+        }
+        println!("r_max {r_max}: mean Dr / D = {:.4}", sum_dr / sum_d);
+        previous = Some(dr);
+    }
+}

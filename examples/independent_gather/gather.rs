@@ -193,13 +193,15 @@ fn face_of(d: [f32; 3]) -> Option<usize> {
 }
 
 /// The texel (face-major index) that the point `(qs, qt)` (texels) of face `f`'s plane
-/// reads: inside the face directly, outside by re-projection.
-fn cube_texel(cube: &Cube, f: usize, qs: f32, qt: f32, size: usize) -> Option<usize> {
+/// reads: inside the face directly, outside by re-projection; and `m^3`, the divisor of
+/// the sample's weight (`m = max(|u|, |v|)`: the neighbouring face's texels per unit area
+/// of this plane are `1 / m^3`; 1 inside the face).
+fn cube_texel(cube: &Cube, f: usize, qs: f32, qt: f32, size: usize) -> Option<(usize, f32)> {
     let n = size as f32;
     let fi = qs.floor();
     let fj = qt.floor();
     if fi >= 0.0 && fj >= 0.0 && fi < n && fj < n {
-        return Some(f * size * size + fj as usize * size + fi as usize);
+        return Some((f * size * size + fj as usize * size + fi as usize, 1.0));
     }
     let (u, v) = (2.0 * qs / n - 1.0, 2.0 * qt / n - 1.0);
     if !(u.is_finite() && v.is_finite()) {
@@ -214,7 +216,8 @@ fn cube_texel(cube: &Cube, f: usize, qs: f32, qt: f32, size: usize) -> Option<us
     let last = (size - 1) as f32;
     let i = ((sc + 1.0) * 0.5 * n).floor().clamp(0.0, last) as usize;
     let j = ((tc + 1.0) * 0.5 * n).floor().clamp(0.0, last) as usize;
-    Some(g * size * size + j * size + i)
+    let m = u.abs().max(v.abs()).max(1.0);
+    Some((g * size * size + j * size + i, m * m * m))
 }
 
 struct LightMap {
@@ -356,9 +359,9 @@ pub fn gather_in_order(dir: &Path, variant: Variant, order: Order) -> Result<Gat
                     Order::Sequential => &mut lanes[0],
                     Order::Lanes8 => &mut lanes[k % 8],
                 };
-                let p = if let (Some(cube), Some(f)) = (&light.cube, home) {
+                let (p, w) = if let (Some(cube), Some(f)) = (&light.cube, home) {
                     match cube_texel(cube, f, cs + ox + shift, ct + oy + shift, size) {
-                        Some(p) => p,
+                        Some((p, m3)) => (p, if m3 == 1.0 { w } else { w / m3 }),
                         None => continue,
                     }
                 } else {
@@ -367,7 +370,7 @@ pub fn gather_in_order(dir: &Path, variant: Variant, order: Order) -> Result<Gat
                     if !(fi >= 0.0 && fj >= 0.0 && fi < n_f && fj < n_f) {
                         continue;
                     }
-                    fj as usize * size + fi as usize
+                    (fj as usize * size + fi as usize, w)
                 };
                 let (xp, np) = (light.position[p], light.normal[p]);
                 let d = [x[0] - xp[0], x[1] - xp[1], x[2] - xp[2]];

@@ -13,26 +13,40 @@
 //! it hits ([`cube::texel_of_direction`]). Every point of the extended plane has a positive
 //! component along the face's axis, so a sample reaches the home face or one of its four
 //! neighbours, never the opposite face. The disc is thus the same disc of the home face's
-//! plane; only the lookup of points beyond the edge changes.
+//! plane; only the lookup of points beyond the edge changes, and the weight.
 //!
-//! **`exhaustive-disc` (`Dr`).** Each texel is weighted by the area (in home-face texels
-//! squared) of the set of disc points that look it up, so that `Dr` is exactly the
+//! **The weight beyond an edge.** A sample's weight is the area of the disc it stands for,
+//! in texels: on the home face one unit of area is one texel. On the extended plane it is
+//! less: at the point `(u, v)` (face units, the face is `[-1, 1]^2`), direction
+//! `d = A + u S + v T`, which lies on the face `g` of axis `A_g`, the texels of `g` are
+//! packed `(A . d / A_g . d)^3 = 1 / m^3` per unit of the home plane's area, with
+//! `m = A_g . d = max(|u|, |v|)` (a central projection between two planes at unit distance
+//! scales areas by the cube of the ratio of the distances along their axes: `d omega =
+//! dA / |d|^3` on each). So a sample beyond the edge has weight `w_k / m^3` (in f32,
+//! `w_k / (m * m * m)`): each neighbouring texel then counts once in total, as it does in
+//! `exhaustive-map`, and `Dr <= D` holds for every receiver.
+//!
+//! **`exhaustive-disc` (`Dr`).** Each texel is weighted by the number of its own texels
+//! (the fraction of the texel) whose points the disc covers, that is, the integral of that
+//! density over the set of disc points that look it up, so that `Dr` is exactly the
 //! expectation of the `unbiased` estimator (whose samples are uniform over the disc's area):
 //!
 //! * texels of the home face: their square intersected with the disc
 //!   ([`disc::disc_rectangle_overlap`]), as on a planar map;
 //! * texels of a neighbouring face: the texel's square, projected through the light's
 //!   position onto the home face's plane (a convex quadrilateral: a central projection maps
-//!   the square's part in front of the light to a convex polygon), intersected with the disc
-//!   ([`disc::disc_polygon_overlap`], exact). Before the projection the square is clipped to
-//!   the half-space where its direction's component along the home axis is at least
-//!   `1 / (rho + 2)`, `rho` the largest distance of a disc point from the plane's centre
-//!   (in face units): the part removed projects outside the disc, so nothing is lost.
+//!   the square's part in front of the light to a convex polygon), intersected with the
+//!   disc, integrated with the density `1 / m^3` ([`disc::disc_polygon_inverse_cube`],
+//!   Green's theorem: the edges in closed form, the arcs by quadrature at f64 precision).
+//!   Before the projection the square is clipped to the half-space where its direction's
+//!   component along the home axis is at least `1 / (rho + 2)`, `rho` the largest distance
+//!   of a disc point from the plane's centre (in face units): the part removed projects
+//!   outside the disc, so nothing is lost.
 //!
-//! The projected squares of the five reachable faces tile the home face's plane, so the
-//! weights of all texels sum to the disc's area `pi R^2` (a test checks this across an edge
-//! and a corner). `exhaustive-map` needs none of this: it sums every texel of all six faces
-//! with weight one.
+//! A texel wholly covered has weight 1, a texel partly covered its fraction (tests check
+//! both, and the sum of the weights against the integral of the density over the disc).
+//! `exhaustive-map` needs none of this: it sums every texel of all six faces with weight
+//! one.
 //!
 //! Summation order: the sampled loop accumulates exactly as the planar kernel
 //! ([`crate::gather::kernel`]: lane `l` takes samples `l, l + 8, ...`, then the fixed
@@ -139,16 +153,25 @@ impl CubeGather {
     /// plane looks up (see the module documentation); `None` for a non-finite point.
     #[inline]
     pub fn lookup(&self, f: usize, s: f32, t: f32) -> Option<usize> {
+        self.lookup_with_density(f, s, t).map(|(k, _)| k)
+    }
+
+    /// [`CubeGather::lookup`] and `m^3` (see the module documentation): 1 on the home face,
+    /// the factor a sample's weight is divided by beyond its edges.
+    #[inline]
+    pub fn lookup_with_density(&self, f: usize, s: f32, t: f32) -> Option<(usize, f32)> {
         let n = self.size as usize;
         let side = self.size as f32;
         if s >= 0.0 && t >= 0.0 && s < side && t < side {
-            return Some(f * n * n + (t as usize) * n + s as usize);
+            return Some((f * n * n + (t as usize) * n + s as usize, 1.0));
         }
         let (u, v) = (2.0 * s / side - 1.0, 2.0 * t / side - 1.0);
         if !(u.is_finite() && v.is_finite()) {
             return None;
         }
-        cube::texel_of_direction(cube::plane_direction(f, u, v), self.size)
+        let k = cube::texel_of_direction(cube::plane_direction(f, u, v), self.size)?;
+        let m = u.abs().max(v.abs()).max(1.0);
+        Some((k, m * m * m))
     }
 
     /// The sampled estimator (`paper`, `unbiased`): `sum_k w_k Phi_k / pi * G(x, n, k)`
@@ -185,10 +208,11 @@ impl CubeGather {
             for l in 0..LANES {
                 let s = centre.x + ox[l];
                 let t = centre.y + oy[l];
-                match self.lookup(f, s, t) {
-                    Some(k) => {
+                match self.lookup_with_density(f, s, t) {
+                    Some((k, m3)) => {
                         index[l] = k.min(last);
-                        weight[l] = w[l];
+                        // Inside the face m3 is 1 and the weight the planar loop's.
+                        weight[l] = if m3 == 1.0 { w[l] } else { w[l] / m3 };
                     }
                     None => {
                         index[l] = 0;
@@ -223,8 +247,9 @@ impl CubeGather {
     }
 
     /// The weights of `exhaustive-disc` for the disc of radius `r` texels around `centre`
-    /// (texels of face `f`): `(face-major texel index, area in texels^2)` for every texel
-    /// with a positive overlap, in summation order (see the module documentation).
+    /// (texels of face `f`): `(face-major texel index, the covered fraction of the
+    /// texel)` for every texel with a positive overlap, in summation order (see the module
+    /// documentation).
     pub fn disc_weights(&self, f: usize, centre: Vec2, r: f64) -> Vec<(usize, f64)> {
         let n = self.size as usize;
         let side = self.size as i64;
@@ -284,6 +309,18 @@ impl CubeGather {
             if lo_u >= hi_u || lo_v >= hi_v {
                 continue;
             }
+            // Face g's texels per unit area of the home plane, `1 / m^3` with `m = A_g . d`
+            // `= +-u` or `+-v`, in the home plane's texel coordinates `u = 2 x / N - 1`.
+            let sign = if along_s.abs() > 0.5 {
+                along_s.signum()
+            } else {
+                along_t.signum()
+            };
+            let density = disc::InverseCube {
+                along_y: along_s.abs() <= 0.5,
+                a: sign * 2.0 / nf,
+                b: -sign,
+            };
             // The clipped box's corners on face g's plane bound the candidate texels.
             let (s_g, t_g) = (face.s.as_dvec3(), face.t.as_dvec3());
             let (mut a0, mut a1, mut b0, mut b1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
@@ -315,7 +352,7 @@ impl CubeGather {
                         corner(i, j + 1),
                     ];
                     let poly = project_onto_plane(&quad, a_f, s_f, t_f, delta, nf);
-                    let a = disc::disc_polygon_overlap(cx, cy, r, &poly);
+                    let a = disc::disc_polygon_inverse_cube(cx, cy, r, &poly, density);
                     if a > 0.0 {
                         out.push((g * n * n + (j * side + i) as usize, a));
                     }
@@ -326,7 +363,7 @@ impl CubeGather {
     }
 
     /// The `exhaustive-disc` estimator: `sum_p a_p Phi_p / pi * G(x, n, p)` with the
-    /// weights of [`CubeGather::disc_weights`], in f64.
+    /// fractions `a_p` of [`CubeGather::disc_weights`], in f64.
     #[allow(clippy::too_many_arguments)]
     pub fn exhaustive_disc(
         &self,
@@ -422,40 +459,76 @@ mod tests {
         p
     }
 
+    /// The integral over the disc of radius `r` around `centre` (texels of face `f`'s plane)
+    /// of the texel density `1 / max(1, |u|, |v|)^3`: midpoint rule in polar coordinates
+    /// (the integrand is continuous, with kinks only along the face edges and diagonals).
+    fn density_over_disc(size: u32, centre: Vec2, r: f64) -> f64 {
+        let nf = f64::from(size);
+        let (n_rho, n_theta) = (800, 4000);
+        let (h_rho, h_theta) = (r / n_rho as f64, 2.0 * PI / n_theta as f64);
+        let mut sum = 0.0;
+        for a in 0..n_rho {
+            let rho = (a as f64 + 0.5) * h_rho;
+            for b in 0..n_theta {
+                let theta = (b as f64 + 0.5) * h_theta;
+                let x = f64::from(centre.x) + rho * theta.cos();
+                let y = f64::from(centre.y) + rho * theta.sin();
+                let (u, v) = (2.0 * x / nf - 1.0, 2.0 * y / nf - 1.0);
+                let m = u.abs().max(v.abs()).max(1.0);
+                sum += rho / (m * m * m);
+            }
+        }
+        sum * h_rho * h_theta
+    }
+
     #[test]
-    fn disc_weights_sum_to_the_disc_area_across_edges_and_corners() {
+    fn disc_weights_count_each_texel_once_across_edges_and_corners() {
         let c = cube(32);
         let r = 6.4;
-        for (f, centre) in [
-            (0, Vec2::new(16.0, 16.0)),  // inside
-            (0, Vec2::new(30.5, 12.3)),  // across the s = 1 edge
-            (2, Vec2::new(1.2, 17.0)),   // across s = 0
-            (3, Vec2::new(29.7, 31.1)),  // across a corner
-            (5, Vec2::new(0.4, 0.9)),    // across the other corner
-            (4, Vec2::new(15.0, -0.01)), // centre just beyond the edge (rounding)
+        for (f, centre, r) in [
+            (0, Vec2::new(16.0, 16.0), r),    // inside
+            (0, Vec2::new(30.5, 12.3), r),    // across the s = 1 edge
+            (2, Vec2::new(1.2, 17.0), r),     // across s = 0
+            (3, Vec2::new(29.7, 31.1), r),    // across a corner
+            (5, Vec2::new(0.4, 0.9), r),      // across the other corner
+            (4, Vec2::new(15.0, -0.01), r),   // centre just beyond the edge (rounding)
+            (0, Vec2::new(31.0, 31.0), 24.0), // r_max = 0.75 over a corner
+            (1, Vec2::new(16.0, 16.0), 32.0), // r_max = 1: the whole face and beyond
         ] {
             let w = c.disc_weights(f, centre, r);
             let total: f64 = w.iter().map(|&(_, a)| a).sum();
             let faces: std::collections::BTreeSet<usize> =
                 w.iter().map(|&(k, _)| k / (32 * 32)).collect();
-            println!("face {f} centre {centre}: {total} on faces {faces:?}");
+            let twin = density_over_disc(32, centre, r);
+            println!("face {f} centre {centre} r {r}: {total} vs {twin} on faces {faces:?}");
+            // The twin's midpoint rule errs by O(h^2): about 1e-7 relative here.
             assert!(
-                (total - PI * r * r).abs() < 1e-9 * PI * r * r,
-                "face {f} centre {centre}: {total} vs {}",
-                PI * r * r
+                (total - twin).abs() < 1e-6 * twin,
+                "face {f} centre {centre}: {total} vs {twin}"
             );
             assert!(!faces.contains(&(f ^ 1)), "never the opposite face");
+            // Each texel counts at most once, and wholly covered ones exactly once.
+            let mut whole = 0;
+            for &(k, a) in &w {
+                assert!(a <= 1.0 + 1e-12, "texel {k}: weight {a}");
+                if a > 1.0 - 1e-12 && k / (32 * 32) != f {
+                    whole += 1;
+                }
+            }
+            let crosses = centre.x as f64 - r < 0.0
+                || centre.y as f64 - r < 0.0
+                || centre.x as f64 + r > 32.0
+                || centre.y as f64 + r > 32.0;
+            if crosses && r > 6.0 {
+                assert!(whole > 0, "some neighbouring texels are wholly covered");
+            }
         }
-        // A large disc (r_max = 0.75) over a corner reaches two neighbours.
-        let w = c.disc_weights(0, Vec2::new(31.0, 31.0), 24.0);
-        let total: f64 = w.iter().map(|&(_, a)| a).sum();
-        assert!((total - PI * 576.0).abs() < 1e-9 * PI * 576.0, "{total}");
     }
 
     #[test]
     fn disc_weights_are_the_measure_of_the_disc_points_that_look_each_texel_up() {
         // Brute-force twin: a fine grid of points over the disc, each looked up by the
-        // sampled estimator's rule, counts the area per texel.
+        // sampled estimator's rule with its density, sums the covered texels per texel.
         let c = cube(8);
         let (f, centre, r) = (1, Vec2::new(7.1, 6.6), 2.3f64);
         let exact = c.disc_weights(f, centre, r);
@@ -471,8 +544,8 @@ mod tests {
                 }
                 let s = (f64::from(centre.x) + dx) as f32;
                 let t = (f64::from(centre.y) + dy) as f32;
-                if let Some(k) = c.lookup(f, s, t) {
-                    *counted.entry(k).or_default() += cell * cell;
+                if let Some((k, m3)) = c.lookup_with_density(f, s, t) {
+                    *counted.entry(k).or_default() += cell * cell / f64::from(m3);
                 }
             }
         }
@@ -486,7 +559,9 @@ mod tests {
             let b = counted.get(&k).copied().unwrap_or(0.0);
             // Only grid cells the region's boundary touches are misclassified: at most
             // 4 (L / cell + 1) of them for a boundary of length L (each texel's projected
-            // outline is under 4 * 2 texels here, the circle's share at most its length).
+            // outline is under 4 * 2 texels here, the circle's share at most its length),
+            // each by at most its area (the density is at most 1); inside the region the
+            // midpoint rule's error on the smooth density is far smaller.
             let tol = 4.0 * (8.0 + 2.0 * PI * r + cell) * cell;
             assert!((a - b).abs() < tol, "texel {k}: exact {a} vs counted {b}");
         }

@@ -108,6 +108,186 @@ pub fn disc_polygon_overlap(cx: f64, cy: f64, r: f64, polygon: &[(f64, f64)]) ->
     area.abs()
 }
 
+/// The density `(a q + b)^-3` over the plane, with `q` the first coordinate (`along_y`
+/// false) or the second (`along_y` true): how many texels of a neighbouring cube face lie
+/// in a unit area of the home face's extended plane (see [`crate::gather::cube`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InverseCube {
+    /// Whether `q` is the second coordinate.
+    pub along_y: bool,
+    /// The slope `a` (per unit of `q`); must not be zero.
+    pub a: f64,
+    /// The offset `b`.
+    pub b: f64,
+}
+
+impl InverseCube {
+    /// `a q + b` at `(x, y)`.
+    fn w(&self, x: f64, y: f64) -> f64 {
+        self.a * if self.along_y { y } else { x } + self.b
+    }
+}
+
+/// The part of a polygon edge inside the disc, in [`disc_polygon_inverse_cube`].
+#[derive(Clone, Copy)]
+struct Piece {
+    start: (f64, f64),
+    end: (f64, f64),
+    /// Whether it starts on the circle (the boundary enters the disc there).
+    enters: bool,
+    /// Whether it ends on the circle (the boundary leaves the disc there).
+    leaves: bool,
+}
+
+/// Gauss–Legendre nodes and weights, 8 points on `[-1, 1]` (positive half; symmetric).
+const GAUSS_8: [(f64, f64); 4] = [
+    (0.183_434_642_495_649_8, 0.362_683_783_378_362),
+    (0.525_532_409_916_329, 0.313_706_645_877_887_3),
+    (0.796_666_477_413_626_7, 0.222_381_034_453_374_5),
+    (0.960_289_856_497_536_3, 0.101_228_536_290_376_3),
+];
+
+/// The integral of `density` over `{|p - c| <= r} n P` for a convex polygon `P` (vertices
+/// in either winding) on which `a q + b > 0`, in f64.
+///
+/// Green's theorem over the boundary of the intersection: the pieces of the polygon's
+/// edges inside the disc, in closed form (along `x`: `int F(x) dy` with
+/// `F = -1 / (2 a w^2)`, over a segment `-dy / (2 a w0 w1)`; along `y`: `dx / (2 a w0 w1)`),
+/// and the arcs of the circle inside the polygon (from where the boundary leaves the disc
+/// to where it re-enters it, counter-clockwise) by Gauss–Legendre quadrature, 8 points per
+/// eleventh of a quarter turn at most: the integrand is analytic there, its poles (`w = 0`)
+/// outside the polygon, so the quadrature error is at the level of f64 rounding for the
+/// texel-sized arcs of the cube gather (a test checks it against a brute-force sum).
+pub fn disc_polygon_inverse_cube(
+    cx: f64,
+    cy: f64,
+    r: f64,
+    polygon: &[(f64, f64)],
+    density: InverseCube,
+) -> f64 {
+    if polygon.len() < 3 || r <= 0.0 || density.a == 0.0 {
+        return 0.0;
+    }
+    let doubled: f64 = (0..polygon.len())
+        .map(|k| {
+            let (p, q) = (polygon[k], polygon[(k + 1) % polygon.len()]);
+            p.0 * q.1 - p.1 * q.0
+        })
+        .sum();
+    if doubled == 0.0 || !doubled.is_finite() {
+        return 0.0;
+    }
+    let mut vertices = polygon.to_vec();
+    if doubled < 0.0 {
+        vertices.reverse();
+    }
+    let (a, along_y) = (density.a, density.along_y);
+    let segment = |p: (f64, f64), q: (f64, f64)| {
+        let (w0, w1) = (density.w(p.0, p.1), density.w(q.0, q.1));
+        if along_y {
+            (q.0 - p.0) / (2.0 * a * w0 * w1)
+        } else {
+            -(q.1 - p.1) / (2.0 * a * w0 * w1)
+        }
+    };
+    let arc = |theta0: f64, dtheta: f64| {
+        let pieces = (dtheta / (std::f64::consts::FRAC_PI_2 / 11.0))
+            .ceil()
+            .max(1.0);
+        let h = dtheta / pieces;
+        let mut sum = 0.0;
+        for k in 0..pieces as usize {
+            let mid = theta0 + (k as f64 + 0.5) * h;
+            for &(x, g) in &GAUSS_8 {
+                for theta in [mid - 0.5 * h * x, mid + 0.5 * h * x] {
+                    let (cos, sin) = (theta.cos(), theta.sin());
+                    let w = density.w(cx + r * cos, cy + r * sin);
+                    let f = if along_y {
+                        -r * sin / (2.0 * a * w * w)
+                    } else {
+                        -r * cos / (2.0 * a * w * w)
+                    };
+                    sum += g * 0.5 * h * f;
+                }
+            }
+        }
+        sum
+    };
+    // The pieces of the edges inside the disc.
+    let mut pieces: Vec<Piece> = Vec::new();
+    for k in 0..vertices.len() {
+        let (p, q) = (vertices[k], vertices[(k + 1) % vertices.len()]);
+        let (ax, ay) = (p.0 - cx, p.1 - cy);
+        let (dx, dy) = (q.0 - p.0, q.1 - p.1);
+        let qa = dx * dx + dy * dy;
+        if qa <= 0.0 {
+            continue;
+        }
+        let qb = ax * dx + ay * dy;
+        let qc = ax * ax + ay * ay - r * r;
+        let disc = qb * qb - qa * qc;
+        if disc <= 0.0 {
+            continue;
+        }
+        let root = disc.sqrt();
+        let t1 = ((-qb - root) / qa).max(0.0);
+        let t2 = ((-qb + root) / qa).min(1.0);
+        if t2 <= t1 {
+            continue;
+        }
+        let at = |t: f64| (p.0 + dx * t, p.1 + dy * t);
+        pieces.push(Piece {
+            start: at(t1),
+            end: at(t2),
+            enters: t1 > 0.0,
+            leaves: t2 < 1.0,
+        });
+    }
+    if pieces.is_empty() {
+        // No edge reaches into the disc: the disc lies inside the polygon, or they are
+        // apart.
+        let inside = (0..vertices.len()).all(|k| {
+            let (p, q) = (vertices[k], vertices[(k + 1) % vertices.len()]);
+            (q.0 - p.0) * (cy - p.1) - (q.1 - p.1) * (cx - p.0) >= 0.0
+        });
+        return if inside {
+            arc(0.0, std::f64::consts::TAU)
+        } else {
+            0.0
+        };
+    }
+    let mut total = 0.0;
+    for k in 0..pieces.len() {
+        let Piece {
+            start, end, leaves, ..
+        } = pieces[k];
+        total += segment(start, end);
+        let Piece {
+            start: next,
+            enters,
+            ..
+        } = pieces[(k + 1) % pieces.len()];
+        if leaves || enters {
+            let (ex, ey) = (end.0 - cx, end.1 - cy);
+            let (nx, ny) = (next.0 - cx, next.1 - cy);
+            let mut angle = (ex * ny - ey * nx).atan2(ex * nx + ey * ny);
+            if angle < 0.0 {
+                // Counter-clockwise from `end` to `next`; a tiny negative angle is the
+                // same point seen through rounding.
+                angle = if angle > -1e-12 {
+                    0.0
+                } else {
+                    angle + std::f64::consts::TAU
+                };
+            }
+            if angle > 0.0 {
+                total += arc(ey.atan2(ex), angle);
+            }
+        }
+    }
+    total.max(0.0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -284,6 +464,182 @@ mod tests {
                 (exact - approx).abs() < tol,
                 "{exact} vs {approx} (tol {tol})"
             );
+        }
+    }
+
+    /// The twin of [`disc_polygon_inverse_cube`] along `x`: the midpoint rule over `x` of the
+    /// exact chord of `P n D` at `x` times the density, on 400000 strips.
+    fn inverse_cube_by_strips(
+        cx: f64,
+        cy: f64,
+        r: f64,
+        poly: &[(f64, f64)],
+        a: f64,
+        b: f64,
+    ) -> f64 {
+        let x0 = poly
+            .iter()
+            .map(|p| p.0)
+            .fold(f64::MAX, f64::min)
+            .max(cx - r);
+        let x1 = poly
+            .iter()
+            .map(|p| p.0)
+            .fold(f64::MIN, f64::max)
+            .min(cx + r);
+        if x1 <= x0 {
+            return 0.0;
+        }
+        let n = 400_000;
+        let h = (x1 - x0) / n as f64;
+        let mut sum = 0.0;
+        for k in 0..n {
+            let x = x0 + (k as f64 + 0.5) * h;
+            // The polygon's interval at x: its edges crossing the vertical line.
+            let (mut lo, mut hi) = (f64::MAX, f64::MIN);
+            for e in 0..poly.len() {
+                let (p, q) = (poly[e], poly[(e + 1) % poly.len()]);
+                if (p.0 <= x && x <= q.0) || (q.0 <= x && x <= p.0) {
+                    if p.0 == q.0 {
+                        (lo, hi) = (lo.min(p.1.min(q.1)), hi.max(p.1.max(q.1)));
+                    } else {
+                        let y = p.1 + (q.1 - p.1) * (x - p.0) / (q.0 - p.0);
+                        (lo, hi) = (lo.min(y), hi.max(y));
+                    }
+                }
+            }
+            let half = (r * r - (x - cx).powi(2)).max(0.0).sqrt();
+            let len = (hi.min(cy + half) - lo.max(cy - half)).max(0.0);
+            sum += len * (a * x + b).powi(-3) * h;
+        }
+        sum
+    }
+
+    #[test]
+    fn inverse_cube_over_a_rectangle_inside_the_disc_is_its_closed_form() {
+        // int_x0^x1 (a x + b)^-3 dx = (w0^-2 - w1^-2) / (2 a), times the height.
+        let (a, b) = (0.25, -1.0);
+        let rect = [(5.0, 1.0), (7.5, 1.0), (7.5, 1.4), (5.0, 1.4)];
+        let w = |x: f64| a * x + b;
+        let exact = 0.4 * (w(5.0).powi(-2) - w(7.5).powi(-2)) / (2.0 * a);
+        for along_y in [false, true] {
+            // Along y: the same rectangle with its coordinates swapped.
+            let poly: Vec<(f64, f64)> = rect
+                .iter()
+                .map(|&(x, y)| if along_y { (y, x) } else { (x, y) })
+                .collect();
+            let (cx, cy) = if along_y { (1.2, 6.0) } else { (6.0, 1.2) };
+            let d = InverseCube { along_y, a, b };
+            let got = disc_polygon_inverse_cube(cx, cy, 10.0, &poly, d);
+            assert!((got - exact).abs() < 1e-14 * exact, "{got} vs {exact}");
+        }
+    }
+
+    #[test]
+    fn inverse_cube_over_a_disc_inside_the_polygon_is_the_disc_integral() {
+        // The disc lies inside the polygon: the arcs alone (a full turn); twin: the 1D
+        // integral over x = cx + r sin(phi) of the chord 2 r cos(phi), Simpson's rule.
+        let (cx, cy, r, a, b) = (7.0, 3.0, 1.5, -0.5, 5.0);
+        let poly = [(4.0, 0.0), (9.5, 0.5), (9.0, 6.0), (4.5, 5.5)];
+        let got = disc_polygon_inverse_cube(
+            cx,
+            cy,
+            r,
+            &poly,
+            InverseCube {
+                along_y: false,
+                a,
+                b,
+            },
+        );
+        let n = 20_000;
+        let h = PI / n as f64;
+        let f =
+            |phi: f64| 2.0 * r * r * phi.cos().powi(2) * (a * (cx + r * phi.sin()) + b).powi(-3);
+        let mut simpson = f(-PI / 2.0) + f(PI / 2.0);
+        for k in 1..n {
+            simpson += f(-PI / 2.0 + k as f64 * h) * if k % 2 == 1 { 4.0 } else { 2.0 };
+        }
+        let twin = simpson * h / 3.0;
+        assert!((got - twin).abs() < 1e-12 * twin, "{got} vs {twin}");
+    }
+
+    #[test]
+    fn inverse_cube_agrees_with_strips_on_polygons_crossing_the_circle() {
+        // Projected-texel-like quadrilaterals beyond a face edge (w = x / 8 - 1 >= 1 there),
+        // cut by the circle in every way: one arc, two arcs, a vertex inside, a sliver.
+        let (a, b) = (1.0 / 8.0, -1.0);
+        type Case = (f64, f64, f64, Vec<(f64, f64)>);
+        let cases: Vec<Case> = vec![
+            (
+                15.0,
+                4.0,
+                2.5,
+                vec![(16.0, 3.0), (17.2, 3.1), (17.5, 4.6), (16.1, 4.4)],
+            ),
+            (
+                15.0,
+                4.0,
+                2.0,
+                vec![(16.0, 2.0), (18.0, 2.0), (18.0, 6.0), (16.0, 6.0)],
+            ),
+            (14.0, 4.0, 3.1, vec![(16.0, 3.5), (17.5, 3.6), (17.0, 4.5)]),
+            (
+                10.0,
+                4.0,
+                6.5,
+                vec![(16.0, 0.0), (16.6, 0.0), (16.6, 9.0), (16.0, 9.0)],
+            ),
+            (
+                16.5,
+                4.0,
+                0.3,
+                vec![(16.0, 3.0), (17.5, 3.0), (17.5, 5.0), (16.0, 5.0)],
+            ),
+        ];
+        for (cx, cy, r, poly) in cases {
+            let twin = inverse_cube_by_strips(cx, cy, r, &poly, a, b);
+            let got = disc_polygon_inverse_cube(
+                cx,
+                cy,
+                r,
+                &poly,
+                InverseCube {
+                    along_y: false,
+                    a,
+                    b,
+                },
+            );
+            // Reversed winding and the transposed problem along y give the same value.
+            let reversed: Vec<_> = poly.iter().rev().copied().collect();
+            let rev = disc_polygon_inverse_cube(
+                cx,
+                cy,
+                r,
+                &reversed,
+                InverseCube {
+                    along_y: false,
+                    a,
+                    b,
+                },
+            );
+            let transposed: Vec<_> = poly.iter().map(|&(x, y)| (y, x)).collect();
+            let tr = disc_polygon_inverse_cube(
+                cy,
+                cx,
+                r,
+                &transposed,
+                InverseCube {
+                    along_y: true,
+                    a,
+                    b,
+                },
+            );
+            println!("{got} vs strips {twin}: {:.1e}", (got - twin) / twin);
+            // The strips' midpoint rule errs by O(h^1.5) at the circle's tangent strips and
+            // O(h^2) at kinks: under 1e-7 relative for these sizes.
+            assert!((got - twin).abs() < 1e-7 * twin, "{got} vs {twin}");
+            assert!((got - rev).abs() < 1e-14 * got && (got - tr).abs() < 1e-13 * got);
         }
     }
 }
