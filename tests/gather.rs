@@ -159,7 +159,15 @@ fn pattern_weights_sum_to_the_disc_area_and_offsets_stay_inside() {
             let p = SamplePattern::new(samples, 0.1, 256, estimator, 42);
             let r = 0.1 * 256.0;
             let total: f64 = p.weights.iter().map(|&w| f64::from(w)).sum();
-            assert!((total / (PI * r * r) - 1.0).abs() < 1e-6);
+            if estimator == Estimator::Unbiased && samples % 2 == 1 {
+                // The unpaired last sample: sum = 2 pi R^2 ((K - 1) / 2 + xi1_last) / K.
+                let last = f64::from(p.xi[samples as usize - 1].0);
+                let expected =
+                    2.0 * PI * r * r * ((samples - 1) as f64 / 2.0 + last) / samples as f64;
+                assert!((total / expected - 1.0).abs() < 1e-6);
+            } else {
+                assert!((total / (PI * r * r) - 1.0).abs() < 1e-6);
+            }
             assert!(p.offsets.iter().all(|o| o.length() <= r as f32 * 1.000_001));
         }
     }
@@ -177,9 +185,21 @@ fn pattern_weights_sum_to_the_disc_area_and_offsets_stay_inside() {
 
 /// Mean and standard error over seeds of the sampled estimate at one receiver.
 fn mean_over_seeds(rsm: &Rsm, estimator: Estimator, x: Vec3, n: Vec3, seeds: u64) -> (f64, f64) {
+    mean_over_seeds_with(rsm, estimator, 64, x, n, seeds)
+}
+
+/// [`mean_over_seeds`] with `samples` samples per receiver.
+fn mean_over_seeds_with(
+    rsm: &Rsm,
+    estimator: Estimator,
+    samples: u32,
+    x: Vec3,
+    n: Vec3,
+    seeds: u64,
+) -> (f64, f64) {
     let mut values = Vec::new();
     for seed in 0..seeds {
-        let g = Gatherer::new(rsm, &settings(estimator, 64, seed));
+        let g = Gatherer::new(rsm, &settings(estimator, samples, seed));
         values.push(f64::from(g.irradiance(x, n).y));
     }
     let m = values.iter().sum::<f64>() / seeds as f64;
@@ -213,6 +233,14 @@ fn unbiased_converges_to_the_exhaustive_disc_and_paper_does_not() {
             (m - exact).abs() < 4.5 * se + 1e-5 * exact,
             "unbiased {m} +- {se} vs exhaustive-disc {exact}"
         );
+        // Odd counts too: the unpaired sample keeps its ring's weight.
+        for samples in [1, 7] {
+            let (m, se) = mean_over_seeds_with(&rsm, Estimator::Unbiased, samples, x, n, seeds);
+            assert!(
+                (m - exact).abs() < 4.5 * se + 1e-5 * exact,
+                "unbiased, {samples} samples: {m} +- {se} vs exhaustive-disc {exact}"
+            );
+        }
         let (mp, sep) = mean_over_seeds(&rsm, Estimator::Paper, x, n, seeds);
         if (mp - exact).abs() > 6.0 * sep {
             paper_off += 1;

@@ -19,7 +19,7 @@ pub const FORMAT_VERSION: u64 = 1;
 /// A sampled estimator: the two the GPU gather implements (they differ only in the weights).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Estimator {
-    /// `w_k = pi R^2 xi1_k / sum_j xi1_j` (the default of `rsm`).
+    /// `w_k = 2 pi R^2 xi1_k / K` (the default of `rsm`).
     Unbiased,
     /// The paper's `w_k = pi R^2 xi1_k^2 / sum_j xi1_j^2`.
     Paper,
@@ -320,28 +320,24 @@ impl ExportedFrame {
     }
 
     /// The pattern with the weights of `estimator` recomputed from the exported `xi1`, as
-    /// an engine that makes its own pattern would: `w_k = pi R^2 xi1_k^p / sum_j xi1_j^p`
-    /// (`p` = 1 for `unbiased`, 2 for `paper`), sums in f64 in index order
-    /// (`src/gather/pattern.rs`); the offsets are kept. With the export's own estimator the
+    /// an engine that makes its own pattern would (`src/gather/pattern.rs`): `unbiased`
+    /// `w_k = 2 pi R^2 xi1_k / K`, `paper` `w_k = pi R^2 xi1_k^2 / sum_j xi1_j^2` (sum in
+    /// f64 in index order); the offsets are kept. With the export's own estimator the
     /// weights agree with `pattern.bin` to about one f32 rounding (the reference rounds
     /// `xi1` to f32 only after computing them).
     pub fn pattern_with_weights(&self, estimator: Estimator) -> Vec<[f32; 4]> {
-        let power = match estimator {
-            Estimator::Unbiased => 1,
-            Estimator::Paper => 2,
-        };
-        let terms: Vec<f64> = self.xi1.iter().map(|&x| f64::from(x).powi(power)).collect();
-        let total: f64 = terms.iter().sum();
         let area = std::f64::consts::PI * self.radius_texels * self.radius_texels;
         let n = self.pattern.len().max(1) as f64;
+        let squares: Vec<f64> = self.xi1.iter().map(|&x| f64::from(x).powi(2)).collect();
+        let total: f64 = squares.iter().sum();
         self.pattern
             .iter()
-            .zip(&terms)
-            .map(|(s, &t)| {
-                let w = if total > 0.0 {
-                    area * t / total
-                } else {
-                    area / n
+            .zip(self.xi1.iter().zip(&squares))
+            .map(|(s, (&xi1, &sq))| {
+                let w = match estimator {
+                    Estimator::Unbiased => 2.0 * area * f64::from(xi1) / n,
+                    Estimator::Paper if total > 0.0 => area * sq / total,
+                    Estimator::Paper => area / n,
                 };
                 [s[0], s[1], w as f32, 0.0]
             })

@@ -13,13 +13,18 @@
 //! and `xi2_k = uniform(seed, 1, k)` ([`crate::random::uniform_f32`]) the pattern is a pure
 //! function of the seed and the count.
 //!
-//! Weights, in texels per sample, are normalised so that they sum to the disc's area
-//! `pi R^2` (a constant field of texels inside the disc is reproduced exactly):
+//! Weights, in texels per sample:
 //!
-//! * `paper`: `w_k = pi R^2 xi1_k^2 / sum_j xi1_j^2`;
-//! * `unbiased`: `w_k = pi R^2 xi1_k / sum_j xi1_j`. Since `E[xi1] = 1/2` and the pairs make
-//!   the sum `K / 2`, this is `2 pi R^2 xi1_k / K`: each sample stands for the area of the
-//!   ring it was drawn from, and the estimator's expectation is the exact disc sum.
+//! * `paper`: `w_k = pi R^2 xi1_k^2 / sum_j xi1_j^2`, normalised so that they sum to the
+//!   disc's area `pi R^2`;
+//! * `unbiased`: `w_k = 2 pi R^2 xi1_k / K`, the inverse of the pattern's density
+//!   `1 / (2 pi r R)` at radius `r = R xi1_k` over `K`: each sample stands for the area of
+//!   the ring it was drawn from, and the estimator's expectation is the exact disc sum for
+//!   every `K`. For even `K` the antithetic pairs make the weights sum to `pi R^2` (up to
+//!   rounding), so a constant field of texels inside the disc is reproduced exactly; for
+//!   odd `K` the unpaired last sample makes the sum `pi R^2` only in expectation.
+//!   (Normalising by `sum_j xi1_j` instead, as `paper` does, would bias odd counts: for
+//!   `K = 1` every weight would be `pi R^2`, which favours the disc's centre.)
 //!
 //! Sums are taken in f64 in index order; offsets and weights are stored as f32.
 
@@ -37,7 +42,8 @@ pub struct SamplePattern {
     pub xi: Vec<(f32, f32)>,
     /// Offset of each sample from the receiver's projection, in texels.
     pub offsets: Vec<Vec2>,
-    /// Weight of each sample, in texels (they sum to `pi R^2`).
+    /// Weight of each sample, in texels (they sum to `pi R^2`, for `unbiased` and an odd
+    /// count in expectation).
     pub weights: Vec<f32>,
     /// The disc's radius `R = r_max * N` in texels.
     pub radius_texels: f32,
@@ -70,12 +76,10 @@ impl SamplePattern {
         let area = PI * radius * radius;
         let weights = xi
             .iter()
-            .map(|&(a, _)| {
-                if total > 0.0 {
-                    (area * a.powi(power) / total) as f32
-                } else {
-                    (area / f64::from(samples)) as f32
-                }
+            .map(|&(a, _)| match estimator {
+                Estimator::Paper if total > 0.0 => (area * a.powi(power) / total) as f32,
+                Estimator::Paper => (area / f64::from(samples)) as f32,
+                _ => (2.0 * area * a / f64::from(samples)) as f32,
             })
             .collect();
         let offsets = xi
