@@ -245,3 +245,104 @@ fn d_t_and_both_u_agree_on_a_smooth_shaded_floor() {
     println!("U flat-shaded {:.5e} +- {:.1e}", uf.0, uf.1);
     assert!((uf.0 - uc.0).abs() > 10.0 * (uf.1 * uf.1 + uc.1 * uc.1).sqrt());
 }
+
+/// A lit floor (triangles 0, 1) and a smooth-shaded wall (triangles 2, 3) standing on it
+/// at `z = -0.2`, facing the camera (`+z`), its shading normal tilted 30 degrees down
+/// from the geometric one; the spot light hangs straight above the wall, in its plane, so
+/// the wall casts no shadow and the floor is lit on both sides.
+fn smooth_wall_scene() -> Scene {
+    let mut tris: Vec<Triangle> = common::floor(0.0, 2.0, 0).to_vec();
+    let mut wall = common::quad(
+        Vec3::new(-1.0, 0.1, -0.2),
+        Vec3::new(1.0, 0.1, -0.2),
+        Vec3::new(1.0, 1.0, -0.2),
+        Vec3::new(-1.0, 1.0, -0.2),
+        1,
+    );
+    let a = 30f32.to_radians();
+    for t in &mut wall {
+        t.normals = [Vec3::new(0.0, -a.sin(), a.cos()); 3];
+    }
+    tris.extend(wall);
+    let light = Light::Spot(SpotLight {
+        position: Vec3::new(0.0, 2.0, -0.2),
+        direction: Vec3::NEG_Y,
+        intensity: Vec3::new(3.0, 2.0, 1.0),
+        beam_angle: 40f32.to_radians(),
+        cutoff_angle: 50f32.to_radians(),
+    });
+    let mut cam = common::camera(
+        Vec3::new(0.0, 0.55, 1.5),
+        Vec3::new(0.0, 0.55, -0.2),
+        32,
+        24,
+    );
+    cam.fov_y_degrees = 40.0;
+    common::scene(
+        tris,
+        vec![common::grey(0.6), common::grey(0.7)],
+        cam,
+        vec![light],
+    )
+}
+
+#[test]
+fn on_a_smooth_receiver_u_counts_the_emitters_below_its_geometric_surface() {
+    // Seen from the wall's receivers, the directions between the geometric and the tilted
+    // shading hemisphere point down behind the wall, at the lit floor there. U (no
+    // visibility) counts that floor, as D does: both U estimators and D agree. T cannot
+    // reach it through the wall: U - T is that (visibility) share, far above the noise.
+    let scene = smooth_wall_scene();
+    let light = &scene.lights[0];
+    let bvh = SceneBvh::new(&scene.triangles);
+    let g = camera_gbuffer(&scene);
+    let wall: Vec<bool> = g.triangle.iter().map(|&t| t == 2 || t == 3).collect();
+    assert!(wall.iter().filter(|&&w| w).count() > 200);
+    let none = Progress::none();
+    let spp = 2048;
+    let u_camera = unoccluded_one_bounce_camera_side(
+        &scene,
+        &bvh,
+        &g,
+        light,
+        spp,
+        1,
+        SingularityGuard::None,
+        &none,
+    )
+    .expect("U camera-side");
+    let u_light = unoccluded_one_bounce(
+        &scene,
+        &bvh,
+        &g,
+        light,
+        spp,
+        2,
+        SingularityGuard::None,
+        &none,
+    )
+    .expect("U light-side");
+    let t = true_one_bounce(&scene, &bvh, &g, light, spp, 3, &none).expect("T");
+    let (uc, ul, tt) = (
+        on_wall(&u_camera, &wall),
+        on_wall(&u_light, &wall),
+        on_wall(&t, &wall),
+    );
+    assert_agree("U camera-side", uc, "U light-side", ul);
+    let d_coarse = exhaustive(&scene, 128, false, &wall);
+    let d = exhaustive(&scene, 256, false, &wall);
+    let discretisation = (d - d_coarse).abs();
+    let tolerance = SIGMAS * uc.1 + discretisation;
+    println!(
+        "D(256) = {d:.5e}, D(128) = {d_coarse:.5e}: |D - U| = {:.2e}, tolerance {tolerance:.2e}",
+        (d - uc.0).abs()
+    );
+    assert!((d - uc.0).abs() < tolerance, "D {d} vs U {}", uc.0);
+    let z = (uc.0 - tt.0) / (uc.1 * uc.1 + tt.1 * tt.1).sqrt();
+    println!(
+        "U - T = {:.3e} ({:.1}% of U, {z:.1} sigma)",
+        uc.0 - tt.0,
+        100.0 * (uc.0 - tt.0) / uc.0
+    );
+    assert!(z > 10.0, "the floor behind the wall is out of T's reach");
+}

@@ -928,3 +928,56 @@ fn the_standard_error_follows_the_two_halves() {
     assert_eq!(e.image_stat().pixels, 4);
     let _unused: DVec3 = DVec3::ZERO;
 }
+
+#[test]
+fn the_standard_error_matches_the_spread_of_the_mean_over_seeds() {
+    // The standard error that T and U report for an image's mean (from the two halves,
+    // per pixel, combined over the pixels) against the spread of that mean over K
+    // independent seeds. The sample standard deviation of K means has a relative error of
+    // about 1 / sqrt(2 (K - 1)), 0.089 for K = 64 (the means, over 768 pixels, are close
+    // to normal); the reported errors, averaged over the seeds in quadrature, are far less
+    // noisy. So the ratio must lie within 4 x 0.089 of 1.
+    let mut scene = rsm_reference::scene::file::builtin_cornell().unwrap();
+    scene.camera.width = 32;
+    scene.camera.height = 24;
+    let bvh = SceneBvh::new(&scene.triangles);
+    let g = camera_gbuffer(&scene);
+    let light = &scene.lights[0];
+    let none = Progress::none();
+    let k = 64u64;
+    for name in ["T", "U"] {
+        let (mut means, mut se2) = (Vec::new(), 0f64);
+        for seed in 0..k {
+            let e = if name == "T" {
+                true_one_bounce(&scene, &bvh, &g, light, 8, seed, &none)
+            } else {
+                unoccluded_one_bounce_camera_side(
+                    &scene,
+                    &bvh,
+                    &g,
+                    light,
+                    8,
+                    seed,
+                    SingularityGuard::None,
+                    &none,
+                )
+            }
+            .unwrap();
+            let stat = e.image_stat();
+            means.push(f64::from(stat.mean.x));
+            se2 += f64::from(stat.standard_error.x).powi(2);
+        }
+        let m = means.iter().sum::<f64>() / k as f64;
+        let spread = (means.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (k - 1) as f64).sqrt();
+        let reported = (se2 / k as f64).sqrt();
+        let ratio = spread / reported;
+        println!(
+            "{name}: mean {m:.4e}, spread over seeds {spread:.3e}, reported {reported:.3e}, ratio {ratio:.3}"
+        );
+        let tol = 4.0 / (2.0 * (k - 1) as f64).sqrt();
+        assert!(
+            (ratio - 1.0).abs() < tol,
+            "{name}: ratio {ratio:.3} (tolerance {tol:.3})"
+        );
+    }
+}

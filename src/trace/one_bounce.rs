@@ -92,6 +92,12 @@ pub fn bounce_sample(
     y.albedo * shadowed_irradiance(bvh, light, &y) * std::f32::consts::FRAC_1_PI
 }
 
+/// The cosine at `y` below which [`unoccluded_one_bounce_camera_side`] counts `x` as lying
+/// in `y`'s plane (a crossing of the receiver's own surface): `1e-5`. The emitters it
+/// drops contribute in proportion to that cosine, so they would add at most a `1e-5`
+/// fraction of a sliver of directions.
+pub const COPLANAR_COSINE: f32 = 1e-5;
+
 /// The random-number tag of [`unoccluded_one_bounce_camera_side`].
 pub const TAG_UNOCCLUDED: u64 = 0x400;
 
@@ -115,8 +121,13 @@ pub const TAG_UNOCCLUDED: u64 = 0x400;
 ///
 /// with the guard's factor `s` (`guard` as in [`crate::trace::unoccluded_one_bounce`]) and
 /// the coincident-point rule (a crossing nearer than
-/// [`crate::gather::vpl::COINCIDENT_DISTANCE`] adds nothing). Directions below `x`'s
-/// geometric surface add nothing. Preconditions, units and errors as
+/// [`crate::gather::vpl::COINCIDENT_DISTANCE`] adds nothing). On a smooth-shaded receiver
+/// the directions below `x`'s geometric surface but above its shading surface count too:
+/// `U` has no visibility, and `x`'s own surface is an occluder like any other (`D` and the
+/// light-side `U` count those emitters, [`true_one_bounce`] cannot reach them, so they
+/// belong to the visibility term `U - T`). A crossing with `x` (nearly) in `y_i`'s plane,
+/// `g_i . (x - y_i) <= COPLANAR_COSINE |x - y_i|` (the receiver's own surface, met by
+/// such rays), adds nothing: its exact contribution is zero, its sign rounding. Preconditions, units and errors as
 /// [`true_one_bounce`].
 #[allow(clippy::too_many_arguments)]
 pub fn unoccluded_one_bounce_camera_side(
@@ -135,9 +146,6 @@ pub fn unoccluded_one_bounce_camera_side(
         let x = SurfacePoint::receiver(scene, gbuffer, k)?;
         let rng = SampleStream::new(seed, TAG_UNOCCLUDED, k, s);
         let w = cosine_hemisphere(x.normal, rng.get(0), rng.get(1));
-        if w.dot(x.geometric) <= 0.0 {
-            return Some(Vec3::ZERO);
-        }
         let mut sum = Vec3::ZERO;
         bvh.for_each_hit(x.spawn(bvh), w, 0.0, f32::INFINITY, |hit| {
             let Some(tri) = scene.triangles.get(hit.triangle as usize) else {
@@ -150,7 +158,9 @@ pub fn unoccluded_one_bounce_camera_side(
             };
             let r2 = (x.position - y.position).length_squared();
             let coincident = crate::gather::vpl::COINCIDENT_DISTANCE;
-            if r2 <= coincident * coincident || y.geometric.dot(x.position - y.position) <= 0.0 {
+            if r2 <= coincident * coincident
+                || y.geometric.dot(x.position - y.position) <= COPLANAR_COSINE * r2.sqrt()
+            {
                 return;
             }
             let guard_factor = if d_min_sq > r2 {
