@@ -263,21 +263,20 @@ fn several_lights_are_split_per_light_and_add_up() {
                 scene_term.mean[c]
             );
         }
-        // The lights' shares of their own mean(T) agree within noise: the second is the
-        // first, scaled.
-        let (sa, sb) = (
-            m.per_light[0].terms[t].share_of_t,
-            m.per_light[1].terms[t].share_of_t,
-        );
-        if m.per_light[0].terms[t].noise_floor == 0.0 {
-            let ta = mean(0, "T");
-            let tb = mean(1, "T");
-            // Deterministic terms: exactly proportional, so shares differ only through T.
-            assert!(
-                (sa * ta * 2.0 - sb * tb).abs() <= 1e-6 * (sb * tb).abs().max(1e-9),
-                "{}",
-                scene_term.name
+        // The lights' shares of their own mean(T) agree within noise: the second light is
+        // the first, doubled. (The deterministic terms are exactly proportional, checked
+        // pixel by pixel above; here the noisy ones, whose floors give the tolerance, with
+        // the noise of each mean(T) in the denominator neglected: it is below 1%.)
+        let (la, lb) = (&m.per_light[0].terms[t], &m.per_light[1].terms[t]);
+        if la.noise_floor > 0.0 {
+            let (ta, tb) = (mean(0, "T"), mean(1, "T"));
+            let noise = ((la.noise_floor / ta).powi(2) + (lb.noise_floor / tb).powi(2)).sqrt();
+            let z = (la.share_of_t - lb.share_of_t) / noise;
+            println!(
+                "{}: shares {:+.4} and {:+.4}, {z:+.2} sigma",
+                scene_term.name, la.share_of_t, lb.share_of_t
             );
+            assert!(z.abs() < 4.5, "{}: {z:.2} sigma", scene_term.name);
         }
     }
 }
