@@ -880,9 +880,14 @@ pub fn load_image(path: &Path, layer: Option<&str>) -> Result<LoadedImage> {
 
 /// What an 8-bit PNG made from the radiance image `image` would hold, as code values / 255:
 /// `round(255 * T(clamp(L * 2^exposure, 0, 1))) / 255` with `T` the sRGB transfer function
-/// or the identity ([`Transfer`]). NaN becomes 0.
+/// or the identity ([`Transfer`]). A non-finite value stays non-finite (NaN), although a
+/// PNG cannot hold one, so that [`compare`] counts it: a NaN or infinite candidate pixel
+/// fails against a PNG reference as against an EXR.
 pub fn to_display(image: &Image, exposure: f32, transfer: Transfer) -> Image {
     let code = |l: f32| -> f32 {
+        if !l.is_finite() {
+            return f32::NAN;
+        }
         let v = png::tone_map(l, exposure);
         let v = match transfer {
             Transfer::Srgb => png::srgb_encode(v),
@@ -990,7 +995,14 @@ mod tests {
         let lin = to_display(&img, 0.0, Transfer::Linear);
         assert_eq!(lin.pixels[0].x, 128.0 / 255.0);
         assert_eq!(lin.pixels[1].x, 1.0);
-        assert_eq!(lin.pixels[2].x, 0.0);
+        assert!(lin.pixels[2].x.is_nan(), "non-finite stays non-finite");
+        let inf = Image {
+            width: 1,
+            height: 1,
+            pixels: vec![Vec3::new(f32::INFINITY, f32::NEG_INFINITY, 1.0)],
+        };
+        let d = to_display(&inf, 0.0, Transfer::Srgb);
+        assert!(d.pixels[0].x.is_nan() && d.pixels[0].y.is_nan() && d.pixels[0].z == 1.0);
         let s = to_display(&img, -1.0, Transfer::Srgb);
         let bytes = png::to_srgb8(&img, -1.0);
         assert_eq!(s.pixels[0].x, f32::from(bytes[0]) / 255.0);

@@ -43,7 +43,7 @@ enum Command {
     /// pattern.json (the sample pattern) and indirect.exr (S, linear radiance).
     Export(ExportArgs),
     /// Compare an image (EXR or 8-bit PNG) against a reference; exit 0 pass, 1 fail, 2
-    /// unusable input.
+    /// unusable input, 3 when the report cannot be written.
     ///
     /// Prints mean absolute error, RMSE, relative MSE, the maximum absolute error and where,
     /// the fraction of pixels over a per-pixel tolerance, FLIP, and NaN/inf pixels of the
@@ -166,6 +166,11 @@ fn main() -> ExitCode {
         Some(Command::Compare(args)) => match run_compare(&args) {
             Ok(true) => Ok(()),
             Ok(false) => return ExitCode::from(1),
+            // Exit 1 means "differs" for CI: a report that cannot be written is not that.
+            Err(e @ Error::Write { .. }) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(3);
+            }
             Err(e) => Err(e),
         },
         Some(Command::Reference(args)) => run_reference(&args, &progress),

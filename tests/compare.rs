@@ -297,6 +297,16 @@ fn exit_status_0_on_pass_1_on_fail() {
         d,
     );
     assert_eq!(code, 0, "{stdout}");
+    // A report that cannot be written (its directory is a file) exits 3, not 1.
+    std::fs::write(d.join("plain"), b"a file").unwrap();
+    for option in ["--json", "--error-map"] {
+        let (code, _, err) = rsm(
+            &["compare", "same.exr", "ref.exr", option, "plain/r.out"],
+            d,
+        );
+        assert_eq!(code, 3, "{option}: {err}");
+        assert!(err.contains("plain"), "{err}");
+    }
     // A NaN candidate fails even without limits; `--json -` prints only JSON.
     let (code, stdout, _) = rsm(&["compare", "nan.exr", "ref.exr", "--json", "-"], d);
     assert_eq!(code, 1);
@@ -483,6 +493,27 @@ fn pngs_compare_against_the_reference_tone_mapped_the_same_way() {
     );
     assert_eq!(code, 0, "{out}{err}");
     assert!(out.contains("display values"), "{out}");
+    // A NaN or infinite EXR candidate fails against a PNG reference too (tone mapping
+    // must not turn it into a valid code value), and where the reference is black.
+    let mut bad = r.clone();
+    bad.set(0, 0, Vec3::splat(f32::NAN));
+    bad.set(3, 2, Vec3::new(f32::INFINITY, 0.0, 0.0));
+    exr::write_rgb(&d.join("bad.exr"), &bad, "").unwrap();
+    let (code, out, _) = rsm(
+        &[
+            "compare",
+            "bad.exr",
+            "srgb.png",
+            "--exposure",
+            "1",
+            "--json",
+            "-",
+        ],
+        d,
+    );
+    assert_eq!(code, 1, "{out}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["candidate_nonfinite"]["count"], 2, "{out}");
     // Stating the wrong exposure fails.
     let (code, out, _) = rsm(
         &[
