@@ -718,6 +718,11 @@ fn flip_report(
             shown.pixels[k] = b.pixels[k];
         }
     }
+    // The exposure and the mean over the compared pixels: selected, and finite in both
+    // images (as every other metric).
+    let compared: Vec<bool> = (0..selected.len())
+        .map(|k| selected[k] && a.pixels[k].is_finite() && b.pixels[k].is_finite())
+        .collect();
     let ppd = options.pixels_per_degree;
     let (map, exposure, source) = match domain {
         Domain::Linear => {
@@ -729,7 +734,7 @@ fn flip_report(
                         format!("{e} must be finite"),
                     ));
                 }
-                None => (flip::auto_exposure(b, Some(selected)), "auto"),
+                None => (flip::auto_exposure(b, Some(&compared)), "auto"),
             };
             (flip::flip_linear(&shown, b, e, ppd)?, Some(e), source)
         }
@@ -749,7 +754,7 @@ fn flip_report(
         }
     };
     Ok(FlipReport {
-        mean: flip::mean(&map, Some(selected)),
+        mean: flip::mean(&map, Some(&compared)),
         exposure,
         exposure_source: source,
         pixels_per_degree: ppd,

@@ -396,19 +396,33 @@ fn unusable_input_exits_2_and_writes_nothing() {
     assert!(err.contains("junk.png"), "{err}");
     check_nothing_written();
     // A bad option value.
-    let (code, _, err) = rsm(&["compare", "ref.exr", "ref.exr", "--transfer", "gamma"], d);
+    let mut args = vec!["compare", "ref.exr", "ref.exr", "--transfer", "gamma"];
+    args.extend(outputs);
+    let (code, _, err) = rsm(&args, d);
     assert_eq!(code, 2);
     assert!(err.contains("--transfer"), "{err}");
+    check_nothing_written();
     // A mask of another size, and a mask that selects nothing.
     exr::write_rgb(&d.join("m.exr"), &Image::new(8, 6), "").unwrap();
-    let (code, _, err) = rsm(&["compare", "ref.exr", "ref.exr", "--mask", "m.exr"], d);
+    let mut args = vec!["compare", "ref.exr", "ref.exr", "--mask", "m.exr"];
+    args.extend(outputs);
+    let (code, _, err) = rsm(&args, d);
     assert_eq!(code, 2);
     assert!(err.contains("8x6") && err.contains("16x12"), "{err}");
+    check_nothing_written();
     exr::write_rgb(&d.join("m0.exr"), &Image::new(16, 12), "").unwrap();
-    let (code, _, err) = rsm(&["compare", "ref.exr", "ref.exr", "--mask", "m0.exr"], d);
+    let mut args = vec!["compare", "ref.exr", "ref.exr", "--mask", "m0.exr"];
+    args.extend(outputs);
+    let (code, _, err) = rsm(&args, d);
     assert_eq!(code, 2);
     assert!(err.contains("no pixel"), "{err}");
     check_nothing_written();
+    // And the same run with a good mask writes both (so the checks above could fail).
+    let mut args = vec!["compare", "ref.exr", "ref.exr"];
+    args.extend(outputs);
+    let (code, _, err) = rsm(&args, d);
+    assert_eq!(code, 0, "{err}");
+    assert!(d.join("r.json").is_file() && d.join("e.png").is_file());
 }
 
 #[test]
