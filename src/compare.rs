@@ -853,6 +853,18 @@ pub fn load_image(path: &Path, layer: Option<&str>) -> Result<LoadedImage> {
             domain: Domain::Linear,
         });
     }
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("exr"))
+    {
+        // Named as an EXR but not one by content: say so, not "not a PNG".
+        return Err(Error::Image {
+            path: path.to_path_buf(),
+            message: "not an OpenEXR file (its first bytes are not the OpenEXR magic \
+                      number), though its name ends in .exr"
+                .into(),
+        });
+    }
     if let Some(l) = layer {
         return Err(Error::parameter(
             "--layer",

@@ -17,9 +17,18 @@ use rsm_reference::settings::{Estimator, SingularityGuard};
 use rsm_reference::study::decomposition::StudySettings;
 use rsm_reference::study::{decomposition, report};
 
+/// `println!` that ignores a closed stdout (a pipe whose reader has gone, `| head`): the
+/// output files are written either way, and a summary nobody reads is no error.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
+
 /// Reflective Shadow Maps (Dachsbacher and Stamminger 2005), a CPU reference.
 ///
-/// With no subcommand, renders the built-in Cornell box into `out/`.
+/// With no subcommand, runs the error study on the built-in Cornell box into `out/`.
 #[derive(Parser, Debug)]
 #[command(name = "rsm", version, about, long_about = None)]
 struct Cli {
@@ -307,7 +316,7 @@ fn run_render(args: &RenderArgs, progress: &Progress) -> Result<()> {
     let load_seconds = start.elapsed().as_secs_f64();
     let show = !args.json;
     if show {
-        print_parameters(&scene, pool.current_num_threads());
+        print_parameters("render", &scene, pool.current_num_threads());
     }
     let frame = pool.install(|| render::render(&scene, progress, show))?;
     let t = Instant::now();
@@ -334,23 +343,23 @@ fn run_render(args: &RenderArgs, progress: &Progress) -> Result<()> {
             "mean": means.iter().map(|(k, v)| (k.to_string(), json!([v.x, v.y, v.z]))).collect::<serde_json::Map<_, _>>(),
             "skipped_triangles": scene.skipped_triangles,
         });
-        println!("{summary}");
+        say!("{summary}");
     } else {
-        println!("stages:");
+        say!("stages:");
         for (stage, seconds) in &timings {
-            println!("  {stage:<10} {seconds:>9.3} s");
+            say!("  {stage:<10} {seconds:>9.3} s");
         }
-        println!("mean radiance (W/m^2/sr, linear RGB):");
+        say!("mean radiance (W/m^2/sr, linear RGB):");
         for (name, m) in means {
-            println!("  {name:<10} ({:.5}, {:.5}, {:.5})", m.x, m.y, m.z);
+            say!("  {name:<10} ({:.5}, {:.5}, {:.5})", m.x, m.y, m.z);
         }
-        println!("wrote:");
-        println!("  {}", files.render_exr.display());
+        say!("wrote:");
+        say!("  {}", files.render_exr.display());
         for (_, p) in &files.previews {
-            println!("  {}", p.display());
+            say!("  {}", p.display());
         }
         for p in &files.rsm_exr {
-            println!("  {}", p.display());
+            say!("  {}", p.display());
         }
     }
     Ok(())
@@ -395,11 +404,11 @@ fn parameters_json(scene: &Scene, threads: usize) -> serde_json::Value {
     })
 }
 
-fn print_parameters(scene: &Scene, threads: usize) {
+fn print_parameters(command: &str, scene: &Scene, threads: usize) {
     let c = &scene.camera;
     let s = &scene.settings;
-    println!("rsm render: {}", scene.source);
-    println!(
+    say!("rsm {command}: {}", scene.source);
+    say!(
         "  scene      {} triangles ({} skipped), {} light(s): {}",
         scene.triangles.len(),
         scene.skipped_triangles,
@@ -411,23 +420,25 @@ fn print_parameters(scene: &Scene, threads: usize) {
             .collect::<Vec<_>>()
             .join(", ")
     );
-    println!(
+    say!(
         "  camera     {}x{}, fov {} deg",
-        c.width, c.height, c.fov_y_degrees
+        c.width,
+        c.height,
+        c.fov_y_degrees
     );
     if scene
         .lights
         .iter()
         .any(|l| matches!(l, rsm_reference::scene::Light::Point(_)))
     {
-        println!(
+        say!(
             "  rsm        {0}x{0} texels (per face of a point light's cube map)",
             s.rsm.size
         );
     } else {
-        println!("  rsm        {0}x{0} texels", s.rsm.size);
+        say!("  rsm        {0}x{0} texels", s.rsm.size);
     }
-    println!(
+    say!(
         "  gather     {} estimator, {} samples, r_max {}, seed {}, guard {}",
         s.gather.estimator,
         s.gather.samples,
@@ -438,7 +449,7 @@ fn print_parameters(scene: &Scene, threads: usize) {
             SingularityGuard::MinDistance(d) => format!("min-distance {d} m"),
         }
     );
-    println!("  threads    {threads}");
+    say!("  threads    {threads}");
 }
 
 // ---------------------------------------------------------------------------------------
@@ -474,11 +485,11 @@ fn run_export(args: &ExportArgs, progress: &Progress) -> Result<()> {
             "expected_mean": [mean.x, mean.y, mean.z],
             "params": exported.params,
         });
-        println!("{summary}");
+        say!("{summary}");
     } else {
         let g = &scene.settings.gather;
-        println!("rsm export: {}", scene.source);
-        println!(
+        say!("rsm export: {}", scene.source);
+        say!(
             "  {}x{} pixels, {2}x{2} RSM, {3} estimator, {4} samples, r_max {5}, seed {6}",
             scene.camera.width,
             scene.camera.height,
@@ -488,13 +499,15 @@ fn run_export(args: &ExportArgs, progress: &Progress) -> Result<()> {
             g.r_max,
             g.seed
         );
-        println!(
+        say!(
             "  expected S mean (W/m^2/sr): ({:.6}, {:.6}, {:.6})",
-            mean.x, mean.y, mean.z
+            mean.x,
+            mean.y,
+            mean.z
         );
-        println!("wrote:");
+        say!("wrote:");
         for f in &files {
-            println!("  {f}");
+            say!("  {f}");
         }
     }
     Ok(())
@@ -691,7 +704,7 @@ fn run_compare(args: &CompareArgs) -> Result<bool> {
     let text = serde_json::to_string_pretty(&document)
         .map_err(|e| Error::parameter("report", e.to_string()))?;
     match &args.json {
-        Some(_) if json_stdout => println!("{text}"),
+        Some(_) if json_stdout => say!("{text}"),
         Some(path) => rsm_reference::image::atomic::write_atomically(path, |w| {
             use std::io::Write;
             w.write_all(text.as_bytes())?;
@@ -700,7 +713,7 @@ fn run_compare(args: &CompareArgs) -> Result<bool> {
         None => {}
     }
     if !json_stdout {
-        println!(
+        say!(
             "rsm compare: {} against {}",
             args.candidate.display(),
             args.reference.display()
@@ -739,10 +752,11 @@ fn run_study(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     let settings = study_settings(args)?;
     let threads = pool.current_num_threads();
     if !args.render.json {
-        print_parameters(&scene, threads);
-        println!(
+        print_parameters("study", &scene, threads);
+        say!(
             "  reference  {} samples per pixel, seed {}",
-            settings.spp, settings.seed
+            settings.spp,
+            settings.seed
         );
     }
     let start = Instant::now();
@@ -771,15 +785,15 @@ fn run_study(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
                 "report": path_str(&files.report),
             },
         });
-        println!("{summary}");
+        say!("{summary}");
     } else {
-        println!(
+        say!(
             "error split over {} covered pixels (mean radiance, W/m^2/sr; share of mean(T)):",
             metrics.covered_pixels
         );
         for t in &metrics.terms {
             let mean = (t.mean[0] + t.mean[1] + t.mean[2]) / 3.0;
-            println!(
+            say!(
                 "  {:<15} {:<7} {:>+11.4e}  {:>+8.2}%  (noise floor {:.1e}, rel. MSE {:.3e})",
                 t.name,
                 t.expression,
@@ -789,15 +803,15 @@ fn run_study(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
                 t.relative_mse
             );
         }
-        println!(
+        say!(
             "  interpolation recomputed {:.2}% of the pixels; study took {seconds:.1} s",
             100.0 * metrics.recomputed_fraction
         );
-        println!("wrote:");
-        println!("  {}", files.exr.display());
-        println!("  {}", files.metrics.display());
-        println!("  {}", files.report.display());
-        println!(
+        say!("wrote:");
+        say!("  {}", files.exr.display());
+        say!("  {}", files.metrics.display());
+        say!("  {}", files.report.display());
+        say!(
             "  {} PNG files in {}",
             files.pngs.len(),
             args.render.out.display()
@@ -815,10 +829,11 @@ fn run_reference(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     let show = !args.render.json;
     let threads = pool.current_num_threads();
     if show {
-        print_parameters(&scene, threads);
-        println!(
+        print_parameters("reference", &scene, threads);
+        say!(
             "  reference  {} samples per pixel, seed {}",
-            settings.spp, settings.seed
+            settings.spp,
+            settings.seed
         );
     }
     let start = Instant::now();
@@ -949,7 +964,7 @@ fn run_reference(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     }
     let (ts, us) = (t.image_stat(), u.image_stat());
     if args.render.json {
-        println!(
+        say!(
             "{}",
             json!({
                 "scene": scene.source,
@@ -961,9 +976,9 @@ fn run_reference(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
             })
         );
     } else {
-        println!("mean radiance over the image (W/m^2/sr) +- standard error:");
+        say!("mean radiance over the image (W/m^2/sr) +- standard error:");
         for (name, st) in [("T", ts), ("U", us)] {
-            println!(
+            say!(
                 "  {name:<3} ({:.5}, {:.5}, {:.5}) +- ({:.1e}, {:.1e}, {:.1e})",
                 st.mean.x,
                 st.mean.y,
@@ -973,7 +988,7 @@ fn run_reference(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
                 st.standard_error.z
             );
         }
-        println!(
+        say!(
             "  took {seconds:.1} s; wrote {} and {} PNG files",
             path.display(),
             pngs.len()
@@ -1082,20 +1097,21 @@ fn run_sweep(args: &SweepArgs, progress: &Progress) -> Result<()> {
     let points = sweep::configurations(&scene.settings, &scene.lights, &varies)?.len();
     let threads = pool.current_num_threads();
     if !args.json {
-        print_parameters(&scene, threads);
-        println!(
+        print_parameters("sweep", &scene, threads);
+        say!(
             "  reference  {} samples per pixel, seed {}",
-            study.spp, study.seed
+            study.spp,
+            study.seed
         );
         for v in &varies {
             let values: Vec<String> = v.values.iter().map(|x| x.to_string()).collect();
-            println!(
+            say!(
                 "  vary       {} = {}",
                 v.parameter.name(),
                 values.join(", ")
             );
         }
-        println!("  points     {points}");
+        say!("  points     {points}");
     }
     let settings = SweepSettings { study, varies };
     let start = Instant::now();
@@ -1120,7 +1136,7 @@ fn run_sweep(args: &SweepArgs, progress: &Progress) -> Result<()> {
         &args.out,
     )?;
     if args.json {
-        println!(
+        say!(
             "{}",
             json!({
                 "scene": scene.source,
@@ -1135,7 +1151,7 @@ fn run_sweep(args: &SweepArgs, progress: &Progress) -> Result<()> {
             })
         );
     } else {
-        println!("relative MSE per point:");
+        say!("relative MSE per point:");
         for row in &result.rows {
             let params: Vec<String> = settings
                 .varies
@@ -1150,12 +1166,12 @@ fn run_sweep(args: &SweepArgs, progress: &Progress) -> Result<()> {
                 .iter()
                 .map(|t| format!("{} {:.3e}", t.metrics.name, t.metrics.relative_mse))
                 .collect();
-            println!("  {:<28} {}", params.join(" "), terms.join("  "));
+            say!("  {:<28} {}", params.join(" "), terms.join("  "));
         }
-        println!("sweep took {seconds:.1} s; wrote:");
-        println!("  {}", files.csv.display());
-        println!("  {}", files.report.display());
-        println!(
+        say!("sweep took {seconds:.1} s; wrote:");
+        say!("  {}", files.csv.display());
+        say!("  {}", files.report.display());
+        say!(
             "  {} plot files in {}",
             files.plots.len(),
             args.out.display()

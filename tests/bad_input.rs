@@ -287,6 +287,15 @@ fn cases() -> Vec<Case> {
             &["scene.toml", "light[0].intensity"],
         ),
         scene_case(
+            "absurd light intensity (finite in f32, overflows the images)",
+            with(
+                s,
+                "intensity = [1.0, 1.0, 1.0]",
+                "intensity = [3e38, 3e38, 3e38]",
+            ),
+            &["scene.toml", "light[0].intensity", "exceeds"],
+        ),
+        scene_case(
             "1e39 (overflows f32) in the camera",
             with(s, "eye = [0.5, 0.5, -1.5]", "eye = [1e39, 0.5, -1.5]"),
             &["scene.toml", "camera.eye"],

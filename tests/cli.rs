@@ -329,3 +329,25 @@ fn the_scenes_in_the_repository_render() {
         assert!(out.path().join("render.exr").is_file(), "{scene}");
     }
 }
+
+#[test]
+fn a_closed_or_full_stdout_is_no_panic() {
+    // The summary goes to stdout; when it cannot be written (a full device here, a pipe
+    // whose reader has gone in practice) the files are still written and the run succeeds.
+    let dir = tempfile::tempdir().unwrap();
+    let full = std::fs::OpenOptions::new().write(true).open("/dev/full");
+    let Ok(full) = full else {
+        println!("SKIPPED: no /dev/full");
+        return;
+    };
+    let out = Command::new(env!("CARGO_BIN_EXE_rsm"))
+        .args(["render", "--width", "16", "--height", "12", "--out", "o"])
+        .current_dir(dir.path())
+        .stdout(full)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(dir.path().join("o/render.exr").is_file());
+}

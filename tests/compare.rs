@@ -394,6 +394,16 @@ fn unusable_input_exits_2_and_writes_nothing() {
     let (code, _, err) = rsm(&args, d);
     assert_eq!(code, 2);
     assert!(err.contains("junk.png"), "{err}");
+    // A text file named .exr is called what it is not: an OpenEXR file.
+    std::fs::write(d.join("text.exr"), b"not an image").unwrap();
+    let mut args = vec!["compare", "text.exr", "ref.exr"];
+    args.extend(outputs);
+    let (code, _, err) = rsm(&args, d);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("text.exr") && err.contains("not an OpenEXR file"),
+        "{err}"
+    );
     check_nothing_written();
     // A bad option value.
     let mut args = vec!["compare", "ref.exr", "ref.exr", "--transfer", "gamma"];

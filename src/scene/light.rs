@@ -94,6 +94,11 @@ pub struct PointLight {
     pub intensity: Vec3,
 }
 
+/// The largest intensity (W/sr) or irradiance (W/m^2) component a light may have: `1e20`.
+/// Larger ones (a typo, most likely) would overflow f32 in the flux and radiance images
+/// (f32 ends at `3.4e38`; the radiance near a light grows as `I / r^2`).
+pub const MAX_LIGHT_VALUE: f32 = 1e20;
+
 /// A light source.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Light {
@@ -141,6 +146,15 @@ impl Light {
         let check_rgb = |name: &str, v: Vec3| -> Result<()> {
             if !v.is_finite() || v.min_element() < 0.0 {
                 return bad(name, format!("{v} must be finite and non-negative"));
+            }
+            if v.max_element() > MAX_LIGHT_VALUE {
+                return bad(
+                    name,
+                    format!(
+                        "{v} exceeds {MAX_LIGHT_VALUE:e}: values this large overflow the f32 \
+                         flux and radiance images"
+                    ),
+                );
             }
             Ok(())
         };

@@ -532,8 +532,19 @@ fn resolve_index(text: &str, count: usize, what: &str) -> std::result::Result<us
         ));
     };
     resolved.ok_or_else(|| {
-        format!("{what} index {i} is out of range: {count} {what}s are defined above this line")
+        format!(
+            "{what} index {i} is out of range: {count} {} are defined above this line",
+            plural(what)
+        )
     })
+}
+
+/// The plural of an OBJ element's name in messages.
+fn plural(what: &str) -> String {
+    match what {
+        "vertex" => "vertices".to_owned(),
+        _ => format!("{what}s"),
+    }
 }
 
 /// Checks an OBJ text line by line (see the module docs).

@@ -30,8 +30,9 @@ pub const MAX_CELLS: u32 = 4096;
 pub const MAX_RINGS: u32 = 2048;
 /// The fewest latitude bands of a sphere.
 pub const MIN_RINGS: u32 = 2;
-/// The most triangles all the shapes of one scene may generate together (about 4.8 GB of
-/// triangles; a larger scene is almost certainly a typo in a cell count).
+/// The most triangles all the shapes of one scene may generate together (a larger scene
+/// is almost certainly a typo in a cell count). At the limit a small render peaks at about
+/// 9.5 GB and takes 40 s (measured: a box of 64M triangles, 32x24 pixels).
 pub const MAX_SHAPE_TRIANGLES: u64 = 64_000_000;
 
 /// A procedural shape. Lengths are metres.
