@@ -591,7 +591,8 @@ struct CompareArgs {
     /// dark, white: equal, black: NaN/inf, grey: masked out).
     #[arg(long)]
     error_map: Option<PathBuf>,
-    /// The error map's saturation value (default: the maximum absolute error).
+    /// The error map's saturation value, > 0, in the images' unit (default: the maximum
+    /// absolute error).
     #[arg(long)]
     error_map_max: Option<f32>,
 }
@@ -612,6 +613,14 @@ fn run_compare(args: &CompareArgs) -> Result<bool> {
         && !e.is_finite()
     {
         return Err(Error::parameter("--exposure", "must be finite"));
+    }
+    if let Some(m) = args.error_map_max
+        && !(m.is_finite() && m > 0.0)
+    {
+        return Err(Error::parameter(
+            "--error-map-max",
+            format!("{m} must be positive and finite"),
+        ));
     }
     let c_layer = args.candidate_layer.as_deref().or(args.layer.as_deref());
     let r_layer = args.reference_layer.as_deref().or(args.layer.as_deref());

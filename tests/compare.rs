@@ -412,6 +412,15 @@ fn unusable_input_exits_2_and_writes_nothing() {
     assert_eq!(code, 2);
     assert!(err.contains("--transfer"), "{err}");
     check_nothing_written();
+    for bad in ["0", "-1", "nan"] {
+        let option = format!("--error-map-max={bad}");
+        let mut args = vec!["compare", "ref.exr", "ref.exr", option.as_str()];
+        args.extend(outputs);
+        let (code, _, err) = rsm(&args, d);
+        assert_eq!(code, 2, "{bad}");
+        assert!(err.contains("--error-map-max"), "{err}");
+        check_nothing_written();
+    }
     // A mask of another size, and a mask that selects nothing.
     exr::write_rgb(&d.join("m.exr"), &Image::new(8, 6), "").unwrap();
     let mut args = vec!["compare", "ref.exr", "ref.exr", "--mask", "m.exr"];
