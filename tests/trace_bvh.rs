@@ -2,6 +2,8 @@
 //! ids that name the original triangles, and the closed-room regression of obvhs 0.4.0's
 //! Morton codes.
 
+mod common;
+
 use glam::{DVec3, Vec3};
 use rsm_reference::random::uniform_f32;
 use rsm_reference::scene::generate::closed_room;
@@ -160,6 +162,23 @@ fn empty_and_degenerate_inputs_give_no_hits() {
     assert_eq!(bvh.closest_hit(o, Vec3::Y, 2.0, 1.0), None);
 }
 
+#[test]
+fn the_range_is_closed_at_t_max() {
+    // A hit at exactly t_max counts, for the closest hit as for occlusion and the brute
+    // force: a floor at y = 0 seen from y = 0.5 straight down (t = 0.5 exactly).
+    let tris = common::floor(0.0, 1.0, 0);
+    let bvh = SceneBvh::new(&tris);
+    let (o, d) = (Vec3::new(0.1, 0.5, 0.2), Vec3::NEG_Y);
+    let hit = bvh.closest_hit(o, d, 0.0, 0.5).expect("hit at t_max");
+    assert_eq!(hit.t, 0.5);
+    assert!(bvh.occluded(o, d, 0.0, 0.5));
+    assert_eq!(
+        bvh.closest_hit_brute_force(o, d, 0.0, 0.5).map(|h| h.t),
+        Some(0.5)
+    );
+    assert_eq!(bvh.closest_hit(o, d, 0.0, 0.4999), None);
+}
+
 /// Mean CWBVH nodes visited per camera ray.
 fn nodes_per_camera_ray(scene: &rsm_reference::scene::Scene, bvh: &SceneBvh) -> f64 {
     let cam = &scene.camera;
@@ -201,6 +220,26 @@ fn closed_room_camera_rays_visit_few_nodes() {
         padded < 30.0,
         "{padded} nodes per camera ray (unpadded: {unpadded})"
     );
+}
+
+#[test]
+fn the_morton_padding_survives_a_room_far_from_the_origin() {
+    // The same room moved 200 km away: 1e-4 of its diagonal (1.0e-3 m) is below half an
+    // f32 step of its coordinates there (the step is 1.6e-2 m from 131 km to 262 km), so
+    // a padding by the diagonal alone rounds away; the padding is at least eight steps.
+    let mut scene = closed_room(100_000);
+    let offset = Vec3::splat(2.0e5);
+    for t in &mut scene.triangles {
+        for p in &mut t.positions {
+            *p += offset;
+        }
+    }
+    scene.camera.eye += offset;
+    scene.camera.target += offset;
+    let bvh = SceneBvh::new(&scene.triangles);
+    let nodes = nodes_per_camera_ray(&scene, &bvh);
+    println!("nodes per camera ray, room at 200 km: {nodes:.1}");
+    assert!(nodes < 30.0, "{nodes} nodes per camera ray");
 }
 
 #[test]

@@ -24,8 +24,10 @@
 //!    between its normal and the pixel's is at most
 //!    [`InterpolationSettings::normal_threshold_degrees`] and its world position is within
 //!    [`InterpolationSettings::distance_threshold`] times the scene's diagonal of the
-//!    pixel's. All four corners are tested, including those of weight zero (for a pixel on a
-//!    sample row or column), which errs toward recomputing. When at least
+//!    pixel's. All four corners are tested and counted, including those of weight zero (for
+//!    a pixel on a sample row or column): a zero-weight corner that is unsuitable can force
+//!    a recomputation, and one that is suitable counts toward the minimum, so such a pixel
+//!    may be interpolated from a single suitable sample of its row (a copy of it). When at least
 //!    [`InterpolationSettings::min_suitable`] corners are suitable and their weights sum to
 //!    more than zero, `E` is the weighted mean of the suitable corners' irradiance
 //!    (bilinear weights renormalised over them); otherwise the pixel is **recomputed**: `E`

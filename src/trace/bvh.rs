@@ -63,7 +63,8 @@ use crate::scene::Triangle;
 /// not reported; see the module documentation.
 pub const MIN_HIT_DISTANCE: f32 = 1e-4;
 
-/// The Morton box is padded on every side by this fraction of its diagonal.
+/// The Morton box is padded on every side by this fraction of its diagonal (and by at
+/// least eight f32 steps of its largest coordinate).
 pub const MORTON_PADDING: f32 = 1e-4;
 
 /// The most triangles a CWBVH leaf holds.
@@ -241,7 +242,14 @@ impl SceneBvh {
             builder.current_nodes.push(Bvh2Node::new(aabb, 1, k as u32));
         }
         let morton_box = if options.pad_morton_box {
-            let pad = Vec3A::splat(MORTON_PADDING * total.diagonal().length().max(1e-30));
+            // At least a few f32 steps of the box's coordinates, so that the padding
+            // survives rounding in a scene far from the origin (a 1 m room at 2 km).
+            let far = total.min.abs().max(total.max.abs()).max_element();
+            let step = f32::from_bits(far.to_bits() + 1) - far;
+            let pad = (MORTON_PADDING * total.diagonal().length())
+                .max(8.0 * step)
+                .max(1e-30);
+            let pad = Vec3A::splat(pad);
             Aabb::new(total.min - pad, total.max + pad)
         } else {
             total
@@ -297,7 +305,9 @@ impl SceneBvh {
     }
 
     /// The closest hit of the ray `origin + t direction`, `t` in
-    /// `[max(t_min, MIN_HIT_DISTANCE), t_max]`, or `None`.
+    /// `[max(t_min, MIN_HIT_DISTANCE), t_max]` (both ends included), or `None`. Of
+    /// triangles hit at the same distance, the first the traversal reaches wins (the
+    /// brute-force twin takes the smallest index).
     pub fn closest_hit(
         &self,
         origin: Vec3,
@@ -377,7 +387,7 @@ impl SceneBvh {
         let mut best_triangle = u32::MAX;
         self.run::<STATS>(&mut ray, &mut stats, |ray, tri| {
             let h = tri.intersect(o, d, t0, ray.tmax);
-            if h.0 < ray.tmax {
+            if h.0 < best.0 {
                 best = h;
                 best_triangle = tri.original();
                 ray.tmax = h.0;
