@@ -38,7 +38,7 @@ fn triangle(p: [Vec3; 3], material: u32) -> Triangle {
     }
 }
 
-/// A perspective camera: `(view_projection, eye)`.
+/// A perspective camera's view-projection matrix.
 fn perspective_camera(
     eye: Vec3,
     target: Vec3,
