@@ -76,6 +76,31 @@ fn on_wall(e: &Estimate, wall: &[bool]) -> (f64, f64) {
     (f64::from(r.mean.x), f64::from(r.standard_error.x))
 }
 
+/// The wall's pixels (triangles 2, 3) of `scene`, and `(mean, standard error)` over them
+/// of the camera-side `U`, the light-side `U` and `T`, 2048 samples per pixel each.
+#[allow(clippy::type_complexity)]
+fn references_on_the_wall(scene: &Scene) -> (Vec<bool>, (f64, f64), (f64, f64), (f64, f64)) {
+    let light = &scene.lights[0];
+    let bvh = SceneBvh::new(&scene.triangles);
+    let g = camera_gbuffer(scene);
+    let wall: Vec<bool> = g.triangle.iter().map(|&t| t == 2 || t == 3).collect();
+    assert!(wall.iter().filter(|&&w| w).count() > 200);
+    let none = Progress::none();
+    let spp = 2048;
+    let guard = SingularityGuard::None;
+    let u_camera = unoccluded_one_bounce_camera_side(scene, &bvh, &g, light, spp, 1, guard, &none)
+        .expect("U camera-side");
+    let u_light =
+        unoccluded_one_bounce(scene, &bvh, &g, light, spp, 2, guard, &none).expect("U light-side");
+    let t = true_one_bounce(scene, &bvh, &g, light, spp, 3, &none).expect("T");
+    let (uc, ul, tt) = (
+        on_wall(&u_camera, &wall),
+        on_wall(&u_light, &wall),
+        on_wall(&t, &wall),
+    );
+    (wall, uc, ul, tt)
+}
+
 fn assert_agree(name_a: &str, (a, sa): (f64, f64), name_b: &str, (b, sb): (f64, f64)) {
     let se = (sa * sa + sb * sb).sqrt();
     let z = (a - b) / se;
@@ -160,41 +185,7 @@ fn flat_faces_keep_the_papers_flux_bit_for_bit() {
 #[test]
 fn d_t_and_both_u_agree_on_a_smooth_shaded_floor() {
     let scene = scene(true);
-    let light = &scene.lights[0];
-    let bvh = SceneBvh::new(&scene.triangles);
-    let g = camera_gbuffer(&scene);
-    let wall: Vec<bool> = g.triangle.iter().map(|&t| t == 2 || t == 3).collect();
-    assert!(wall.iter().filter(|&&w| w).count() > 200);
-    let none = Progress::none();
-    let spp = 2048;
-    let u_camera = unoccluded_one_bounce_camera_side(
-        &scene,
-        &bvh,
-        &g,
-        light,
-        spp,
-        1,
-        SingularityGuard::None,
-        &none,
-    )
-    .expect("U camera-side");
-    let u_light = unoccluded_one_bounce(
-        &scene,
-        &bvh,
-        &g,
-        light,
-        spp,
-        2,
-        SingularityGuard::None,
-        &none,
-    )
-    .expect("U light-side");
-    let t = true_one_bounce(&scene, &bvh, &g, light, spp, 3, &none).expect("T");
-    let (uc, ul, tt) = (
-        on_wall(&u_camera, &wall),
-        on_wall(&u_light, &wall),
-        on_wall(&t, &wall),
-    );
+    let (wall, uc, ul, tt) = references_on_the_wall(&scene);
     // Two independent estimators of U: from the receiver (camera side) and from the light
     // (light side, whose samples' flux carries the incident shading factor).
     assert_agree("U camera-side", uc, "U light-side", ul);
@@ -235,10 +226,10 @@ fn d_t_and_both_u_agree_on_a_smooth_shaded_floor() {
         &flat_bvh,
         &flat_g,
         &flat.lights[0],
-        spp,
+        2048,
         1,
         SingularityGuard::None,
-        &none,
+        &Progress::none(),
     )
     .expect("U flat");
     let uf = on_wall(&u_flat, &wall);
@@ -293,41 +284,7 @@ fn on_a_smooth_receiver_u_counts_the_emitters_below_its_geometric_surface() {
     // visibility) counts that floor, as D does: both U estimators and D agree. T cannot
     // reach it through the wall: U - T is that (visibility) share, far above the noise.
     let scene = smooth_wall_scene();
-    let light = &scene.lights[0];
-    let bvh = SceneBvh::new(&scene.triangles);
-    let g = camera_gbuffer(&scene);
-    let wall: Vec<bool> = g.triangle.iter().map(|&t| t == 2 || t == 3).collect();
-    assert!(wall.iter().filter(|&&w| w).count() > 200);
-    let none = Progress::none();
-    let spp = 2048;
-    let u_camera = unoccluded_one_bounce_camera_side(
-        &scene,
-        &bvh,
-        &g,
-        light,
-        spp,
-        1,
-        SingularityGuard::None,
-        &none,
-    )
-    .expect("U camera-side");
-    let u_light = unoccluded_one_bounce(
-        &scene,
-        &bvh,
-        &g,
-        light,
-        spp,
-        2,
-        SingularityGuard::None,
-        &none,
-    )
-    .expect("U light-side");
-    let t = true_one_bounce(&scene, &bvh, &g, light, spp, 3, &none).expect("T");
-    let (uc, ul, tt) = (
-        on_wall(&u_camera, &wall),
-        on_wall(&u_light, &wall),
-        on_wall(&t, &wall),
-    );
+    let (wall, uc, ul, tt) = references_on_the_wall(&scene);
     assert_agree("U camera-side", uc, "U light-side", ul);
     let d_coarse = exhaustive(&scene, 128, false, &wall);
     let d = exhaustive(&scene, 256, false, &wall);
