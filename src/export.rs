@@ -20,7 +20,6 @@ use glam::Mat4;
 use serde_json::{Value, json};
 
 use crate::error::Result;
-use crate::gather::vpl::COINCIDENT_DISTANCE;
 use crate::gather::{Gatherer, SamplePattern};
 use crate::image::atomic::{ensure_dir, write_atomically};
 use crate::image::{Image, exr};
@@ -28,8 +27,9 @@ use crate::progress::Progress;
 use crate::raster::NO_TRIANGLE;
 use crate::render::output::{self, rsm_file_name};
 use crate::render::{self, Frame};
-use crate::rsm::{LightFrame, MapKind, cube};
+use crate::rsm::{LightFrame, MapKind};
 use crate::scene::{Light, Scene};
+use crate::transfer::COINCIDENT_DISTANCE;
 
 /// The format version written as `params.json`'s `version`; it changes when a file's
 /// meaning changes.
@@ -273,7 +273,7 @@ fn light_document(light: &Light, frame: &LightFrame, rsm_file: &str) -> Value {
             "face_rule": "the face of direction d from the light is that of its component of \
                           largest magnitude (ties: x, then y, then z), positive when >= 0",
             "faces": (0..6).map(|f| {
-                let face = &cube::FACES[f];
+                let face = &crate::rsm::faces::FACES[f];
                 let ff = frame.cube_face(f);
                 json!({
                     "name": face.name,

@@ -38,5 +38,6 @@ pub mod settings;
 pub mod shading;
 pub mod study;
 pub mod trace;
+pub mod transfer;
 
 pub use error::{Error, Result};

@@ -62,7 +62,7 @@ use glam::{DVec3, Vec2, Vec3};
 use crate::gather::kernel::{self, Isa, LANES, PackedPattern};
 use crate::gather::vpl::{self, COINCIDENT_DISTANCE};
 use crate::gather::{RsmPlanes, disc};
-use crate::rsm::cube::{self, FACES};
+use crate::rsm::faces::{self as cube, FACES};
 use crate::rsm::frame::LightFrame;
 
 /// The margin (texels) by which a disc must stay inside its face for the planar kernel to

@@ -10,7 +10,8 @@
 //!
 //! With [`SingularityGuard::MinDistance`] the denominator is `max(|x - x_p|^2, d_min^2)^2`.
 //! A texel closer to the receiver than [`COINCIDENT_DISTANCE`] contributes nothing (the
-//! numerator vanishes there as `|x - x_p|^2`, but floats would turn it into `0/0`).
+//! numerator vanishes there as `|x - x_p|^2`, but floats would turn it into `0/0`). The
+//! geometric factor and that rule are [`crate::transfer`]'s, which the path tracer uses too.
 
 use std::f32::consts::PI;
 
@@ -18,25 +19,9 @@ use glam::Vec3;
 
 use crate::settings::SingularityGuard;
 
-/// Below this distance (m) a texel and a receiver are the same point (contribution zero).
-pub const COINCIDENT_DISTANCE: f32 = 1e-6;
-
-/// `max(0, n_p . (x - x_p)) * max(0, n . (x_p - x)) / den`: the geometric factor
-/// [1/m^2] of a texel at `x_p` with normal `n_p` seen from `x` with normal `n`, with
-/// `den = max(d^2, d_min^2)^2`. Multiply by `Phi_p / pi` for the irradiance.
-#[inline]
-pub fn geometry_term(x: Vec3, n: Vec3, x_p: Vec3, n_p: Vec3, min_distance_sq: f32) -> f32 {
-    let d = x - x_p;
-    let d2 = d.length_squared();
-    let c_p = n_p.dot(d).max(0.0);
-    let c_x = (-n.dot(d)).max(0.0);
-    let den = d2.max(min_distance_sq);
-    if d2 > COINCIDENT_DISTANCE * COINCIDENT_DISTANCE {
-        c_p * c_x / (den * den)
-    } else {
-        0.0
-    }
-}
+/// The transfer's geometric factor and coincident-point rule are shared with the ground
+/// truth, one level below both ([`crate::transfer`]).
+pub use crate::transfer::{COINCIDENT_DISTANCE, geometry_term};
 
 /// The irradiance [W/m^2] `E_p(x, n)` of one texel (see the module docs).
 pub fn texel_irradiance(

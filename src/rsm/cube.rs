@@ -41,14 +41,15 @@
 //! six faces' solid angles sum to `4 pi`, and `Phi_p = rho(x_p) I dOmega_p`. The depth plane
 //! holds the linear depth along the face's axis `A . (x_p - light)`.
 
-use glam::{Mat4, Vec2, Vec3, Vec4};
+use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::raster::{self, NO_TRIANGLE, Viewpoint};
 use crate::rsm::Rsm;
-use crate::rsm::frame::{LightFrame, MapKind};
-use crate::scene::{Light, PointLight, Scene, transform};
+use crate::rsm::faces::{FACES, face_coordinates, face_of, plane_direction, texel_of_direction};
+use crate::rsm::frame::{LightFrame, face_frame};
+use crate::scene::{Light, PointLight, Scene};
 use crate::settings::MAX_RSM_SIZE;
 use crate::settings::ShadowSettings;
 
@@ -74,113 +75,6 @@ pub fn check_size(lights: &[Light], size: u32) -> Result<()> {
     Ok(())
 }
 
-/// One face of the cube: its axis and the directions of increasing `s` and `t`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Face {
-    /// The face's name (`+X`, ...).
-    pub name: &'static str,
-    /// Unit axis `A` (the face's centre direction).
-    pub axis: Vec3,
-    /// Unit direction `S` of increasing `s` (texel column `i`).
-    pub s: Vec3,
-    /// Unit direction `T` of increasing `t` (texel row `j`).
-    pub t: Vec3,
-}
-
-/// The six faces in order (see the module documentation).
-pub const FACES: [Face; 6] = [
-    Face {
-        name: "+X",
-        axis: Vec3::X,
-        s: Vec3::NEG_Z,
-        t: Vec3::NEG_Y,
-    },
-    Face {
-        name: "-X",
-        axis: Vec3::NEG_X,
-        s: Vec3::Z,
-        t: Vec3::NEG_Y,
-    },
-    Face {
-        name: "+Y",
-        axis: Vec3::Y,
-        s: Vec3::X,
-        t: Vec3::Z,
-    },
-    Face {
-        name: "-Y",
-        axis: Vec3::NEG_Y,
-        s: Vec3::X,
-        t: Vec3::NEG_Z,
-    },
-    Face {
-        name: "+Z",
-        axis: Vec3::Z,
-        s: Vec3::X,
-        t: Vec3::NEG_Y,
-    },
-    Face {
-        name: "-Z",
-        axis: Vec3::NEG_Z,
-        s: Vec3::NEG_X,
-        t: Vec3::NEG_Y,
-    },
-];
-
-/// The face that direction `d` (from the light) falls in, by the rule of the module
-/// documentation; `None` for a zero or non-finite `d`.
-#[inline]
-pub fn face_of(d: Vec3) -> Option<usize> {
-    if !d.is_finite() {
-        return None;
-    }
-    let a = d.abs();
-    let (axis, value) = if a.x >= a.y && a.x >= a.z {
-        (0, d.x)
-    } else if a.y >= a.z {
-        (1, d.y)
-    } else {
-        (2, d.z)
-    };
-    if value == 0.0 {
-        return None;
-    }
-    Some(2 * axis + usize::from(value < 0.0))
-}
-
-/// The face coordinates `(S.d / A.d, T.d / A.d)` of direction `d` on face `f`: in
-/// `[-1, 1]^2` when `d` falls in the face, beyond it on the face's extended plane.
-/// Meaningful for `A.d > 0`.
-#[inline]
-pub fn face_coordinates(d: Vec3, f: usize) -> Vec2 {
-    let face = &FACES[f];
-    let m = d.dot(face.axis);
-    Vec2::new(d.dot(face.s) / m, d.dot(face.t) / m)
-}
-
-/// The direction (not normalised, component 1 along the axis) through the point of face
-/// `f`'s extended plane at face coordinates `(u, v)` (see [`face_coordinates`]).
-#[inline]
-pub fn plane_direction(f: usize, u: f32, v: f32) -> Vec3 {
-    let face = &FACES[f];
-    face.axis + face.s * u + face.t * v
-}
-
-/// The face-major texel index (`f N^2 + j N + i`) of the texel direction `d` falls in, on a
-/// cube of `size` texels per side; `None` for a zero or non-finite `d`. Coordinates that
-/// rounding puts on the face's far edge are clamped into the face.
-#[inline]
-pub fn texel_of_direction(d: Vec3, size: u32) -> Option<usize> {
-    let f = face_of(d)?;
-    let uv = face_coordinates(d, f);
-    let n = size as f32;
-    let last = size.saturating_sub(1) as f32;
-    let i = ((uv.x + 1.0) * 0.5 * n).floor().clamp(0.0, last) as usize;
-    let j = ((uv.y + 1.0) * 0.5 * n).floor().clamp(0.0, last) as usize;
-    let n = size as usize;
-    Some(f * n * n + j * n + i)
-}
-
 /// The face that world point `x` falls in and its texture coordinates `(s, t)` on that
 /// face (in `[0, 1]^2` up to rounding), computed with the face's view-projection matrix as
 /// for a planar map; `None` at the light's position. `frame` is a cube frame.
@@ -188,33 +82,6 @@ pub fn project(frame: &LightFrame, x: Vec3) -> Option<(usize, Vec2)> {
     let f = face_of(x - frame.origin)?;
     let face = face_frame(frame.origin, f, frame.size, frame.near, frame.far);
     face.project(x).map(|st| (f, st))
-}
-
-/// The perspective frame of face `f` (in `0..6`) of a cube at `origin` with `size` texels
-/// per side and the given near and far distances (metres).
-pub fn face_frame(origin: Vec3, f: usize, size: u32, near: f32, far: f32) -> LightFrame {
-    let face = &FACES[f % 6];
-    let (s, u, a) = (face.s, -face.t, face.axis);
-    let view = Mat4::from_cols(
-        Vec4::new(s.x, u.x, -a.x, 0.0),
-        Vec4::new(s.y, u.y, -a.y, 0.0),
-        Vec4::new(s.z, u.z, -a.z, 0.0),
-        Vec4::new(-s.dot(origin), -u.dot(origin), a.dot(origin), 1.0),
-    );
-    let projection = transform::perspective(1.0, 1.0, near, far);
-    LightFrame {
-        kind: MapKind::Perspective { tan_half: 1.0 },
-        size,
-        origin,
-        axis: a,
-        right: s,
-        up: u,
-        view,
-        projection,
-        view_projection: projection * view,
-        near,
-        far,
-    }
 }
 
 /// Renders the cube RSM of `light` over `scene`, `size x size` texels per face (see the

@@ -22,7 +22,7 @@
 use glam::{Mat4, Vec2, Vec3, Vec4};
 use rayon::prelude::*;
 
-use crate::rsm::cube;
+use crate::rsm::faces::{FACES, face_of};
 use crate::scene::{Light, transform};
 
 /// The kind of projection of a light's map.
@@ -121,7 +121,7 @@ impl LightFrame {
                     .fold(0.0f32, f32::max);
                 let near = 1e-4 * diagonal;
                 let far = far_corner * 1.01 + near;
-                let mut frame = cube::face_frame(point.position, 0, size, near, far);
+                let mut frame = face_frame(point.position, 0, size, near, far);
                 frame.kind = MapKind::Cube;
                 frame
             }
@@ -187,11 +187,11 @@ impl LightFrame {
 
     /// The linear depth of `x` along the map's axis from its origin, metres: the value the
     /// RSM's depth buffer stores. For a cube map, along the axis of the face that `x`'s
-    /// direction from the light falls in ([`crate::rsm::cube::face_of`]; 0 at the light).
+    /// direction from the light falls in ([`crate::rsm::faces::face_of`]; 0 at the light).
     pub fn depth(&self, x: Vec3) -> f32 {
         let d = x - self.origin;
         if self.kind == MapKind::Cube {
-            return cube::face_of(d).map_or(0.0, |f| d.dot(cube::FACES[f].axis));
+            return face_of(d).map_or(0.0, |f| d.dot(FACES[f].axis));
         }
         d.dot(self.axis)
     }
@@ -204,7 +204,7 @@ impl LightFrame {
         if self.kind != MapKind::Cube {
             return self.clone();
         }
-        cube::face_frame(self.origin, f % 6, self.size, self.near, self.far)
+        face_frame(self.origin, f % 6, self.size, self.near, self.far)
     }
 
     /// The world-space width of one texel at linear depth `depth`, metres (on the axis).
@@ -340,4 +340,31 @@ fn min_max(v: &[f32]) -> (f32, f32) {
         .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &x| {
             (a.min(x), b.max(x))
         })
+}
+
+/// The perspective frame of face `f` (in `0..6`) of a cube at `origin` with `size` texels
+/// per side and the given near and far distances (metres).
+pub fn face_frame(origin: Vec3, f: usize, size: u32, near: f32, far: f32) -> LightFrame {
+    let face = &FACES[f % 6];
+    let (s, u, a) = (face.s, -face.t, face.axis);
+    let view = Mat4::from_cols(
+        Vec4::new(s.x, u.x, -a.x, 0.0),
+        Vec4::new(s.y, u.y, -a.y, 0.0),
+        Vec4::new(s.z, u.z, -a.z, 0.0),
+        Vec4::new(-s.dot(origin), -u.dot(origin), a.dot(origin), 1.0),
+    );
+    let projection = transform::perspective(1.0, 1.0, near, far);
+    LightFrame {
+        kind: MapKind::Perspective { tan_half: 1.0 },
+        size,
+        origin,
+        axis: a,
+        right: s,
+        up: u,
+        view,
+        projection,
+        view_projection: projection * view,
+        near,
+        far,
+    }
 }

@@ -45,6 +45,7 @@
 //! does, exactly.
 
 pub mod cube;
+pub mod faces;
 pub mod frame;
 pub mod shadow;
 

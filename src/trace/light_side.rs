@@ -16,8 +16,8 @@
 //! G    = max(0, n_y . (x - y)) max(0, n . (y - x)) / |x - y|^4                  [1/m^2]
 //! ```
 //!
-//! `G` is [`crate::gather::vpl::geometry_term`] itself, with the same coincident-point rule
-//! (a `y` closer to `x` than [`crate::gather::vpl::COINCIDENT_DISTANCE`] contributes
+//! `G` is the gather's [`crate::transfer::geometry_term`] itself, with the same coincident-point rule
+//! (a `y` closer to `x` than [`crate::transfer::COINCIDENT_DISTANCE`] contributes
 //! nothing) and the same optional [`SingularityGuard`] (`|x - y|^4` becomes
 //! `max(|x - y|^2, d_min^2)^2`). `V` is 1 for `U`; for `T` it is a shadow ray between `x`
 //! and `y`, each moved off its surface ([`crate::trace::surface::mutually_visible`]).
@@ -45,7 +45,6 @@ use std::f32::consts::FRAC_1_PI;
 use glam::Vec3;
 
 use crate::error::Result;
-use crate::gather::vpl;
 use crate::progress::Progress;
 use crate::raster::SurfaceBuffer;
 use crate::rsm::frame::{LightFrame, MapKind};
@@ -55,6 +54,7 @@ use crate::trace::bvh::SceneBvh;
 use crate::trace::estimate::{self, Estimate};
 use crate::trace::sampling::{SampleStream, SpotCone, uniform_sphere};
 use crate::trace::surface::{SurfacePoint, mutually_visible};
+use crate::transfer;
 
 /// The random-number tag of the light-side estimator without visibility (`U`).
 pub const TAG_UNOCCLUDED: u64 = 0x200;
@@ -235,7 +235,7 @@ pub fn light_side_one_bounce(
             return Some(Vec3::ZERO);
         };
         // The emitter's cosine with y's face normal, as the RSM's n_p (crate::rsm).
-        let g = vpl::geometry_term(
+        let g = transfer::geometry_term(
             x.position,
             x.normal,
             y.position,

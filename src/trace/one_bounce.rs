@@ -121,7 +121,7 @@ pub const TAG_UNOCCLUDED: u64 = 0x400;
 ///
 /// with the guard's factor `s` (`guard` as in [`crate::trace::unoccluded_one_bounce`]) and
 /// the coincident-point rule (a crossing nearer than
-/// [`crate::gather::vpl::COINCIDENT_DISTANCE`] adds nothing). On a smooth-shaded receiver
+/// [`crate::transfer::COINCIDENT_DISTANCE`] adds nothing). On a smooth-shaded receiver
 /// the directions below `x`'s geometric surface but above its shading surface count too:
 /// `U` has no visibility, and `x`'s own surface is an occluder like any other (`D` and the
 /// light-side `U` count those emitters, [`true_one_bounce`] cannot reach them, so they
@@ -157,8 +157,7 @@ pub fn unoccluded_one_bounce_camera_side(
                 return;
             };
             let r2 = (x.position - y.position).length_squared();
-            let coincident = crate::gather::vpl::COINCIDENT_DISTANCE;
-            if r2 <= coincident * coincident
+            if crate::transfer::coincident(r2)
                 || y.geometric.dot(x.position - y.position) <= COPLANAR_COSINE * r2.sqrt()
             {
                 return;
