@@ -20,14 +20,14 @@ use rsm_reference::progress::Progress;
 use rsm_reference::render::camera_gbuffer;
 use rsm_reference::rsm::Rsm;
 use rsm_reference::scene::{Scene, file, generate};
-use rsm_reference::settings::Estimator;
+use rsm_reference::settings::{Estimator, Settings};
 
-fn frame(c: &mut Criterion, name: &str, mut scene: Scene) {
+fn frame(c: &mut Criterion, name: &str, (mut scene, settings): (Scene, Settings)) {
     scene.camera.width = 1280;
     scene.camera.height = 720;
     let gbuffer = camera_gbuffer(&scene);
     let rsm = Rsm::render(&scene, &scene.lights[0], 512);
-    let mut settings = scene.settings.gather.clone();
+    let mut settings = settings.gather.clone();
     settings.samples = 400;
     settings.estimator = Estimator::Unbiased;
     let gatherer = Gatherer::new(&rsm, &settings);
@@ -68,7 +68,7 @@ fn gather(c: &mut Criterion) {
     frame(
         c,
         "closed_room_1m_1280x720_rsm512_unbiased_400",
-        generate::closed_room(1_002_000),
+        (generate::closed_room(1_002_000), Settings::default()),
     );
     let large = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/large/scene.toml");
     frame(

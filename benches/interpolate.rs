@@ -42,12 +42,12 @@ fn errors(i: &Image, s: &Image) -> (f64, f64) {
 }
 
 fn bench(c: &mut Criterion) {
-    let mut scene = file::builtin_cornell().expect("built-in scene");
+    let (mut scene, settings) = file::builtin_cornell().expect("built-in scene");
     scene.camera.width = 1280;
     scene.camera.height = 720;
     let gbuffer = camera_gbuffer(&scene);
     let rsm = Rsm::render(&scene, &scene.lights[0], 512);
-    let mut settings = scene.settings.gather.clone();
+    let mut settings = settings.gather.clone();
     settings.samples = 400;
     settings.estimator = Estimator::Unbiased;
     let gatherer = Gatherer::new(&rsm, &settings);

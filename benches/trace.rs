@@ -122,7 +122,7 @@ fn bench_scene(c: &mut Criterion, name: &str, scene: &Scene) {
 }
 
 fn trace(c: &mut Criterion) {
-    let cornell = file::builtin_cornell().expect("built-in scene");
+    let (cornell, _) = file::builtin_cornell().expect("built-in scene");
     bench_scene(c, "cornell", &cornell);
     let room = closed_room(1_000_000);
     bench_scene(c, "room_1m", &room);

@@ -29,6 +29,7 @@ use crate::render::output::{self, rsm_file_name};
 use crate::render::{self, Frame};
 use crate::rsm::{LightFrame, MapKind};
 use crate::scene::{Light, Scene};
+use crate::settings::Settings;
 use crate::transfer::COINCIDENT_DISTANCE;
 
 /// The format version written as `params.json`'s `version`; it changes when a file's
@@ -81,10 +82,10 @@ pub struct Exported {
     pub params: Value,
 }
 
-/// Renders `scene` as `rsm render` does and writes the files of the
+/// Renders `scene` with `settings` as `rsm render` does and writes the files of the
 /// [module documentation](self) into `dir` (created if needed). Shows progress bars when
-/// `show_progress`; stops when `progress` is cancelled (files already written stay, each
-/// complete).
+/// `progress` [`shows`](Progress::shows) them; stops when `progress` is cancelled (files
+/// already written stay, each complete).
 ///
 /// # Errors
 ///
@@ -92,12 +93,11 @@ pub struct Exported {
 /// when cancelled.
 pub fn export(
     scene: &Scene,
+    settings: &Settings,
     dir: &Path,
     progress: &Progress,
-    show_progress: bool,
 ) -> Result<Exported> {
-    let frame = render::render(scene, progress, show_progress)?;
-    let settings = &scene.settings;
+    let frame = render::render(scene, settings, progress)?;
     let pattern = match frame.rsms.first() {
         Some(rsm) => Gatherer::new(rsm, &settings.gather).pattern().clone(),
         None => SamplePattern::new(
@@ -184,7 +184,7 @@ pub fn export(
     exr::write_rgb(&indirect, &frame.indirect, "")?;
 
     let params_path = dir.join("params.json");
-    let params = params_document(scene, &frame, &pattern);
+    let params = params_document(scene, settings, &frame, &pattern);
     write_json(&params_path, &params)?;
 
     Ok(Exported {
@@ -305,8 +305,7 @@ fn light_document(light: &Light, frame: &LightFrame, rsm_file: &str) -> Value {
     })
 }
 
-fn params_document(scene: &Scene, frame: &Frame, pattern: &SamplePattern) -> Value {
-    let s = &scene.settings;
+fn params_document(scene: &Scene, s: &Settings, frame: &Frame, pattern: &SamplePattern) -> Value {
     let cam = &scene.camera;
     let m = camera_matrices(scene);
     let lights: Vec<Value> = frame

@@ -3,13 +3,15 @@
 //! The pipeline, in the order data flows (nothing reaches back up):
 //!
 //! 1. [`scene`]: a TOML scene file ([`scene::file`]) names OBJ/MTL meshes, a pinhole
-//!    camera and lights (spot, directional) and the parameters of every stage
-//!    ([`settings`]); it is loaded into a plain [`scene::Scene`] of triangles.
+//!    camera and lights (spot, point, directional) and the parameters of every stage
+//!    ([`settings`]); it is loaded into a plain [`scene::Scene`] of triangles, with the
+//!    run's [`Settings`] beside it.
 //! 2. [`raster`]: a software rasterizer (near-plane clipping, an exact top-left fill rule,
 //!    a depth test, perspective-correct attributes) renders the camera's G-buffer and,
 //!    from each light, the [`rsm::Rsm`]: per texel the world position, the normal, the
 //!    depth and the *reflected flux* `Phi_p = rho I dOmega_p` (spot, with the texel's
-//!    exact solid angle) or `rho E A_p` (directional).
+//!    exact solid angle; a point light's map is a cube of six faces, [`rsm::cube`]) or
+//!    `rho E A_p` (directional).
 //! 3. [`shading::direct`]: direct light at the camera's visible points, shadowed by the
 //!    RSM's depth plane ([`rsm::shadow`]).
 //! 4. [`gather`]: every RSM texel is a virtual point light; a receiver's indirect
@@ -22,6 +24,42 @@
 //! Every image is radiance in W/(m^2 sr); there are no fudge factors. Randomness is a pure
 //! function of (seed, stream, index) ([`random`]), so outputs are bit-identical for any
 //! number of threads. Errors ([`Error`]) name the file, line or field at fault.
+//!
+//! Beside the method, the crate holds its judge and the tools to check other
+//! implementations: the path-traced ground truth and the error study (`trace`, `study`,
+//! behind the default feature `trace`), the exact inputs of the gather for a GPU port
+//! ([`export`]) and the comparison of any image against a reference ([`compare`]).
+//!
+//! # Example
+//!
+//! Render the built-in Cornell box small, and compare its indirect light with itself:
+//!
+//! ```
+//! use rsm_reference::{CompareOptions, Progress, builtin_cornell, compare, render};
+//!
+//! let (mut scene, mut settings) = builtin_cornell()?;
+//! scene.camera.width = 32;
+//! scene.camera.height = 24;
+//! settings.rsm.size = 32;
+//! settings.gather.samples = 16;
+//! let frame = render(&scene, &settings, &Progress::none())?;
+//! assert!(frame.indirect.mean().x > 0.0);
+//! let report = compare(&frame.indirect, &frame.indirect, &CompareOptions::default())?;
+//! assert!(report.passed());
+//! # Ok::<(), rsm_reference::Error>(())
+//! ```
+//!
+//! # Features
+//!
+//! * `cli` (default): the `rsm` program; implies `trace` and `progress-bars`.
+//! * `trace`: the path tracer ([`trace`]) and the error study (`study::decomposition`,
+//!   `reference`, `sweep`, `report`, `plot`).
+//! * `progress-bars`: bars on stderr ([`Progress::showing`]).
+//!
+//! Without them (`default-features = false`) the crate loads scenes, renders, exports and
+//! compares, and compiles neither clap, indicatif nor the path tracer.
+
+#![warn(missing_docs)]
 
 pub mod compare;
 pub mod error;
@@ -37,7 +75,25 @@ pub mod scene;
 pub mod settings;
 pub mod shading;
 pub mod study;
+#[cfg(feature = "trace")]
 pub mod trace;
 pub mod transfer;
 
+/// The vector types of the API ([`Image`]'s pixels, positions, normals): the version this
+/// crate is built with, so that users need not pin it.
+pub use glam;
+
+pub use compare::{CompareOptions, PixelTolerance, Report, Thresholds, compare};
 pub use error::{Error, Result};
+pub use export::export;
+pub use image::Image;
+pub use progress::Progress;
+pub use render::{Frame, render};
+pub use rsm::Rsm;
+pub use scene::file::{builtin_cornell, load_scene};
+pub use scene::{
+    Camera, DirectionalLight, Light, Material, PointLight, Scene, SpotLight, Triangle,
+};
+pub use settings::{Estimator, Settings, SingularityGuard};
+#[cfg(feature = "trace")]
+pub use study::decomposition::{StudySettings, render_study};

@@ -13,7 +13,7 @@ use rsm_reference::error::{Error, Result};
 use rsm_reference::progress::Progress;
 use rsm_reference::render::{self, output};
 use rsm_reference::scene::{Scene, file};
-use rsm_reference::settings::{Estimator, SingularityGuard};
+use rsm_reference::settings::{Estimator, Parameter, Settings, SingularityGuard};
 use rsm_reference::study::decomposition::StudySettings;
 use rsm_reference::study::{decomposition, report};
 
@@ -246,8 +246,8 @@ fn spawn_watchdog(cancel: Arc<AtomicBool>, out: Option<PathBuf>) {
 
 /// Loads the scene and applies the command-line overrides, then validates everything.
 /// Loads the scene of `args` with its overrides, and checks that `out` can be written.
-fn load(args: &SceneArgs, out: &Path) -> Result<Scene> {
-    let mut scene = match &args.file {
+fn load(args: &SceneArgs, out: &Path) -> Result<(Scene, Settings)> {
+    let (mut scene, mut settings) = match &args.file {
         Some(path) => file::load_scene(path)?,
         None => file::builtin_cornell()?,
     };
@@ -257,7 +257,7 @@ fn load(args: &SceneArgs, out: &Path) -> Result<Scene> {
     if let Some(h) = args.height {
         scene.camera.height = h;
     }
-    let s = &mut scene.settings;
+    let s = &mut settings;
     if let Some(n) = args.rsm_size {
         s.rsm.size = n;
     }
@@ -285,12 +285,46 @@ fn load(args: &SceneArgs, out: &Path) -> Result<Scene> {
     if let Some(d) = args.min_distance {
         s.gather.guard = SingularityGuard::MinDistance(d);
     }
-    scene.camera.validate()?;
-    scene.settings.validate()?;
-    rsm_reference::rsm::cube::check_size(&scene.lights, scene.settings.rsm.size)?;
+    render::check(&scene, &settings).map_err(|e| name_source(e, args))?;
     // An output directory that can never be written fails now, not after the work.
     rsm_reference::image::atomic::check_dir(out)?;
-    Ok(scene)
+    Ok((scene, settings))
+}
+
+/// Names what the user wrote in a range error of the run's checks: the flag when the
+/// value came from one (`invalid --rsm-size (rsm.size): ...`), else the scene file and its
+/// key (`scene.toml: rsm.size: ...`).
+fn name_source(e: Error, args: &SceneArgs) -> Error {
+    let Error::Parameter { field, message } = e else {
+        return e;
+    };
+    let given = [
+        ("width", args.width.is_some()),
+        ("height", args.height.is_some()),
+        ("rsm-size", args.rsm_size.is_some()),
+        ("samples", args.samples.is_some()),
+        ("r-max", args.r_max.is_some()),
+        ("estimator", args.estimator.is_some()),
+        ("seed", args.seed.is_some()),
+        ("min-distance", args.min_distance.is_some()),
+    ];
+    for (flag, set) in given {
+        let key = match flag {
+            "width" => Some("camera.width"),
+            "height" => Some("camera.height"),
+            _ => Parameter::by_flag(flag).map(|p| p.key),
+        };
+        if set && key == Some(field.as_str()) {
+            return Error::parameter(format!("--{flag} ({field})"), message);
+        }
+    }
+    match &args.file {
+        Some(path) => Error::Scene {
+            file: path.display().to_string(),
+            message: format!("{field}: {message}"),
+        },
+        None => Error::Parameter { field, message },
+    }
 }
 
 fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
@@ -312,13 +346,13 @@ fn run_render(args: &RenderArgs, progress: &Progress) -> Result<()> {
     }
     let pool = thread_pool(args.scene.threads)?;
     let start = Instant::now();
-    let scene = load(&args.scene, &args.out)?;
+    let (scene, settings) = load(&args.scene, &args.out)?;
     let load_seconds = start.elapsed().as_secs_f64();
-    let show = !args.json;
-    if show {
-        print_parameters("render", &scene, pool.current_num_threads());
+    let progress = progress.clone().showing(!args.json);
+    if !args.json {
+        print_parameters("render", &scene, &settings, pool.current_num_threads());
     }
-    let frame = pool.install(|| render::render(&scene, progress, show))?;
+    let frame = pool.install(|| render::render(&scene, &settings, &progress))?;
     let t = Instant::now();
     let files = output::write_frame(&frame, &args.out, args.exposure.unwrap_or(0.0))?;
     let write_seconds = t.elapsed().as_secs_f64();
@@ -333,7 +367,7 @@ fn run_render(args: &RenderArgs, progress: &Progress) -> Result<()> {
     if args.json {
         let summary = json!({
             "scene": scene.source,
-            "parameters": parameters_json(&scene, pool.current_num_threads()),
+            "parameters": parameters_json(&scene, &settings, pool.current_num_threads()),
             "seconds": timings.iter().map(|(k, v)| (k.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
             "outputs": {
                 "render_exr": path_str(&files.render_exr),
@@ -379,9 +413,8 @@ fn path_str(p: &Path) -> String {
     p.display().to_string()
 }
 
-fn parameters_json(scene: &Scene, threads: usize) -> serde_json::Value {
+fn parameters_json(scene: &Scene, s: &Settings, threads: usize) -> serde_json::Value {
     let c = &scene.camera;
-    let s = &scene.settings;
     json!({
         "camera": {
             "eye": c.eye.to_array(), "target": c.target.to_array(), "up": c.up.to_array(),
@@ -404,9 +437,8 @@ fn parameters_json(scene: &Scene, threads: usize) -> serde_json::Value {
     })
 }
 
-fn print_parameters(command: &str, scene: &Scene, threads: usize) {
+fn print_parameters(command: &str, scene: &Scene, s: &Settings, threads: usize) {
     let c = &scene.camera;
-    let s = &scene.settings;
     say!("rsm {command}: {}", scene.source);
     say!(
         "  scene      {} triangles ({} skipped), {} light(s): {}",
@@ -471,10 +503,10 @@ struct ExportArgs {
 
 fn run_export(args: &ExportArgs, progress: &Progress) -> Result<()> {
     let pool = thread_pool(args.scene.threads)?;
-    let scene = load(&args.scene, &args.out)?;
-    let show = !args.json;
+    let (scene, settings) = load(&args.scene, &args.out)?;
+    let progress = progress.clone().showing(!args.json);
     let exported =
-        pool.install(|| rsm_reference::export::export(&scene, &args.out, progress, show))?;
+        pool.install(|| rsm_reference::export::export(&scene, &settings, &args.out, &progress))?;
     let files: Vec<String> = exported.files.all().iter().map(|p| path_str(p)).collect();
     let mean = exported.frame.indirect.mean();
     if args.json {
@@ -487,13 +519,13 @@ fn run_export(args: &ExportArgs, progress: &Progress) -> Result<()> {
         });
         say!("{summary}");
     } else {
-        let g = &scene.settings.gather;
+        let g = &settings.gather;
         say!("rsm export: {}", scene.source);
         say!(
             "  {}x{} pixels, {2}x{2} RSM, {3} estimator, {4} samples, r_max {5}, seed {6}",
             scene.camera.width,
             scene.camera.height,
-            scene.settings.rsm.size,
+            settings.rsm.size,
             g.estimator,
             g.samples,
             g.r_max,
@@ -599,7 +631,7 @@ struct CompareArgs {
 
 /// Runs `rsm compare`; `Ok(passed)`. Nothing is written when an error is returned.
 fn run_compare(args: &CompareArgs) -> Result<bool> {
-    use rsm_reference::compare::{self, CompareOptions, Domain, FlipOptions, Thresholds};
+    use rsm_reference::compare::{self, CompareOptions, FlipOptions, Thresholds};
     let transfer = compare::Transfer::from_name(&args.transfer).ok_or_else(|| {
         Error::parameter(
             "--transfer",
@@ -624,38 +656,12 @@ fn run_compare(args: &CompareArgs) -> Result<bool> {
     }
     let c_layer = args.candidate_layer.as_deref().or(args.layer.as_deref());
     let r_layer = args.reference_layer.as_deref().or(args.layer.as_deref());
-    let cand = compare::load_image(&args.candidate, c_layer)?;
-    let refr = compare::load_image(&args.reference, r_layer)?;
-    let (ci, ri) = (&cand.image, &refr.image);
-    if ci.width != ri.width || ci.height != ri.height {
-        return Err(Error::parameter(
-            "image size",
-            format!(
-                "the candidate {} is {}x{} but the reference {} is {}x{}",
-                args.candidate.display(),
-                ci.width,
-                ci.height,
-                args.reference.display(),
-                ri.width,
-                ri.height
-            ),
-        ));
-    }
-    let exposure = args.exposure.unwrap_or(0.0);
-    let (candidate, reference, domain) = match (cand.domain, refr.domain) {
-        (Domain::Linear, Domain::Linear) => (cand.image, refr.image, Domain::Linear),
-        (Domain::Display, Domain::Display) => (cand.image, refr.image, Domain::Display),
-        (Domain::Display, Domain::Linear) => (
-            cand.image,
-            compare::to_display(&refr.image, exposure, transfer),
-            Domain::Display,
-        ),
-        (Domain::Linear, Domain::Display) => (
-            compare::to_display(&cand.image, exposure, transfer),
-            refr.image,
-            Domain::Display,
-        ),
-    };
+    let (candidate, reference, domain) = compare::load_pair(
+        (&args.candidate, c_layer),
+        (&args.reference, r_layer),
+        args.exposure.unwrap_or(0.0),
+        transfer,
+    )?;
     let mask = match &args.mask {
         Some(p) => Some(compare::load_mask(
             p,
@@ -749,7 +755,6 @@ fn study_settings(args: &ReferenceArgs) -> Result<StudySettings> {
     Ok(StudySettings {
         spp: args.spp,
         seed: args.reference_seed,
-        show_progress: !args.render.json,
         exposure: args.render.exposure,
         ..StudySettings::default()
     })
@@ -757,11 +762,12 @@ fn study_settings(args: &ReferenceArgs) -> Result<StudySettings> {
 
 fn run_study(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     let pool = thread_pool(args.render.scene.threads)?;
-    let scene = load(&args.render.scene, &args.render.out)?;
+    let (scene, run_settings) = load(&args.render.scene, &args.render.out)?;
     let settings = study_settings(args)?;
     let threads = pool.current_num_threads();
+    let progress = progress.clone().showing(!args.render.json);
     if !args.render.json {
-        print_parameters("study", &scene, threads);
+        print_parameters("study", &scene, &run_settings, threads);
         say!(
             "  reference  {} samples per pixel, seed {}",
             settings.spp,
@@ -769,10 +775,11 @@ fn run_study(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
         );
     }
     let start = Instant::now();
-    let images = pool.install(|| decomposition::render_study(&scene, &settings, progress))?;
+    let images =
+        pool.install(|| decomposition::render_study(&scene, &run_settings, &settings, &progress))?;
     let metrics = pool.install(|| images.metrics(&settings))?;
     let seconds = start.elapsed().as_secs_f64();
-    let mut parameters = parameters_json(&scene, threads);
+    let mut parameters = parameters_json(&scene, &run_settings, threads);
     parameters["reference"] = json!({ "spp": settings.spp, "seed": settings.seed });
     let files = report::write_study(
         &images,
@@ -830,15 +837,14 @@ fn run_study(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
 }
 
 fn run_reference(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
-    use rsm_reference::image::{atomic, exr, png};
-    use rsm_reference::trace::{self, Estimate, SceneBvh};
+    use rsm_reference::study::reference;
     let pool = thread_pool(args.render.scene.threads)?;
-    let scene = load(&args.render.scene, &args.render.out)?;
+    let (scene, run_settings) = load(&args.render.scene, &args.render.out)?;
     let settings = study_settings(args)?;
-    let show = !args.render.json;
     let threads = pool.current_num_threads();
-    if show {
-        print_parameters("reference", &scene, threads);
+    let progress = progress.clone().showing(!args.render.json);
+    if !args.render.json {
+        print_parameters("reference", &scene, &run_settings, threads);
         say!(
             "  reference  {} samples per pixel, seed {}",
             settings.spp,
@@ -846,131 +852,16 @@ fn run_reference(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
         );
     }
     let start = Instant::now();
-    let (t, u, traced, direct) = pool.install(|| -> Result<_> {
-        let g = render::camera_gbuffer(&scene);
-        let bvh = SceneBvh::new(&scene.triangles);
-        let (w, h) = (g.width, g.height);
-        let rows = u64::from(h);
-        let mut t = Estimate::exact(rsm_reference::image::Image::new(w, h));
-        let mut u = t.clone();
-        let mut traced = rsm_reference::image::Image::new(w, h);
-        let mut direct = traced.clone();
-        for (index, light) in scene.lights.iter().enumerate() {
-            let seed = settings.seed.wrapping_add(index as u64 * 0x9E37_79B9);
-            let bar = progress.stage("T", rows, show);
-            let ti = trace::true_one_bounce(&scene, &bvh, &g, light, settings.spp, seed, &bar);
-            bar.finish();
-            let bar = progress.stage("U", rows, show);
-            let ui = trace::unoccluded_one_bounce_camera_side(
-                &scene,
-                &bvh,
-                &g,
-                light,
-                settings.spp,
-                seed,
-                scene.settings.gather.guard,
-                &bar,
-            );
-            bar.finish();
-            let bar = progress.stage("direct", rows, show);
-            let di = trace::direct_traced(&scene, &bvh, &g, light, &bar);
-            bar.finish();
-            let rsm = rsm_reference::rsm::Rsm::render(&scene, light, scene.settings.rsm.size);
-            let sm = rsm_reference::shading::direct::direct_image(
-                &g,
-                light,
-                &rsm,
-                &scene.settings.shadow,
-            );
-            let (ti, ui, di) = (ti?, ui?, di?);
-            for (a, b) in [
-                (&mut t.mean, &ti.mean),
-                (&mut t.half_a, &ti.half_a),
-                (&mut t.half_b, &ti.half_b),
-                (&mut u.mean, &ui.mean),
-                (&mut u.half_a, &ui.half_a),
-                (&mut u.half_b, &ui.half_b),
-                (&mut traced, &di),
-                (&mut direct, &sm),
-            ] {
-                for (x, y) in a.pixels.iter_mut().zip(&b.pixels) {
-                    *x += *y;
-                }
-            }
-            t.n_a = ti.n_a;
-            t.n_b = ti.n_b;
-            u.n_a = ui.n_a;
-            u.n_b = ui.n_b;
-        }
-        Ok((t, u, traced, direct))
-    })?;
+    let run =
+        pool.install(|| reference::reference_run(&scene, &run_settings, &settings, &progress))?;
     let seconds = start.elapsed().as_secs_f64();
-    let dir = &args.render.out;
-    atomic::ensure_dir(dir)?;
-    let (w, h) = (t.mean.width, t.mean.height);
-    let (t_se, u_se) = (t.standard_error(), u.standard_error());
-    let path = dir.join("reference.exr");
-    let rgb = |name: &'static str, img: &'static [glam::Vec3]| exr::Layer {
-        name,
-        channels: exr::Channels::Rgb(img),
-    };
-    let _ = rgb;
-    exr::write_layers(
-        &path,
-        w,
-        h,
-        &[
-            exr::Layer {
-                name: "T",
-                channels: exr::Channels::Rgb(&t.mean.pixels),
-            },
-            exr::Layer {
-                name: "T_a",
-                channels: exr::Channels::Rgb(&t.half_a.pixels),
-            },
-            exr::Layer {
-                name: "T_b",
-                channels: exr::Channels::Rgb(&t.half_b.pixels),
-            },
-            exr::Layer {
-                name: "T_se",
-                channels: exr::Channels::Rgb(&t_se.pixels),
-            },
-            exr::Layer {
-                name: "U",
-                channels: exr::Channels::Rgb(&u.mean.pixels),
-            },
-            exr::Layer {
-                name: "U_a",
-                channels: exr::Channels::Rgb(&u.half_a.pixels),
-            },
-            exr::Layer {
-                name: "U_b",
-                channels: exr::Channels::Rgb(&u.half_b.pixels),
-            },
-            exr::Layer {
-                name: "U_se",
-                channels: exr::Channels::Rgb(&u_se.pixels),
-            },
-            exr::Layer {
-                name: "direct_traced",
-                channels: exr::Channels::Rgb(&traced.pixels),
-            },
-            exr::Layer {
-                name: "direct",
-                channels: exr::Channels::Rgb(&direct.pixels),
-            },
-        ],
-    )?;
-    let exposure = settings
-        .exposure
-        .unwrap_or_else(|| rsm_reference::study::flip::auto_exposure(&t.mean, None));
-    let mut pngs = Vec::new();
-    for (name, img) in [("T", &t.mean), ("U", &u.mean), ("direct_traced", &traced)] {
-        let p = dir.join(format!("{name}.png"));
-        png::write_preview(&p, img, exposure)?;
-        pngs.push(p);
-    }
+    let files = reference::write_reference(&run, settings.exposure, &args.render.out)?;
+    let (path, pngs) = (&files.exr, &files.pngs);
+    let (t, u, traced) = (
+        &run.references.t,
+        &run.references.u,
+        &run.references.direct_traced,
+    );
     let (ts, us) = (t.image_stat(), u.image_stat());
     if args.render.json {
         say!(
@@ -1082,7 +973,7 @@ fn run_sweep(args: &SweepArgs, progress: &Progress) -> Result<()> {
         json: args.json,
         ..RenderArgs::default()
     };
-    let mut scene = load(&render_args.scene, &render_args.out)?;
+    let (mut scene, base) = load(&render_args.scene, &render_args.out)?;
     if args.width.is_none() && args.height.is_none() {
         let c = &mut scene.camera;
         let aspect = f64::from(c.height) / f64::from(c.width.max(1));
@@ -1103,10 +994,11 @@ fn run_sweep(args: &SweepArgs, progress: &Progress) -> Result<()> {
         spp: args.spp,
         reference_seed: args.reference_seed,
     })?;
-    let points = sweep::configurations(&scene.settings, &scene.lights, &varies)?.len();
+    let points = sweep::configurations(&base, &scene.lights, &varies)?.len();
     let threads = pool.current_num_threads();
+    let progress = progress.clone().showing(!args.json);
     if !args.json {
-        print_parameters("sweep", &scene, threads);
+        print_parameters("sweep", &scene, &base, threads);
         say!(
             "  reference  {} samples per pixel, seed {}",
             study.spp,
@@ -1124,9 +1016,9 @@ fn run_sweep(args: &SweepArgs, progress: &Progress) -> Result<()> {
     }
     let settings = SweepSettings { study, varies };
     let start = Instant::now();
-    let result = pool.install(|| sweep::run_sweep(&scene, &settings, progress))?;
+    let result = pool.install(|| sweep::run_sweep(&scene, &base, &settings, &progress))?;
     let seconds = start.elapsed().as_secs_f64();
-    let mut parameters = parameters_json(&scene, threads);
+    let mut parameters = parameters_json(&scene, &base, threads);
     parameters["reference"] = json!({ "spp": settings.study.spp, "seed": settings.study.seed });
     parameters["vary"] = json!(
         settings

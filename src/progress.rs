@@ -8,15 +8,18 @@
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+#[cfg(feature = "progress-bars")]
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::error::{Error, Result};
 
-/// A progress bar (optional) and a cancellation flag (optional).
+/// A progress bar (optional), a cancellation flag (optional), and whether the stages
+/// started from it draw bars.
 #[derive(Clone, Default)]
 pub struct Progress {
     bar: Option<ProgressBar>,
     cancel: Option<Arc<AtomicBool>>,
+    show: bool,
 }
 
 impl Progress {
@@ -30,26 +33,35 @@ impl Progress {
         Progress {
             bar: None,
             cancel: Some(cancel),
+            show: false,
         }
     }
 
+    /// This reporter, with the stages started from it drawing bars on stderr (`show`
+    /// true) or not (false, the default of [`Progress::none`] and
+    /// [`Progress::with_cancel`]).
+    pub fn showing(self, show: bool) -> Progress {
+        Progress { show, ..self }
+    }
+
+    /// Whether the stages started from this reporter draw bars ([`Progress::showing`]).
+    pub fn shows(&self) -> bool {
+        self.show
+    }
+
     /// A copy of this reporter that draws a bar of `total` units named `stage` on stderr
-    /// (when `show` is true and stderr is a terminal; indicatif hides it otherwise).
-    pub fn stage(&self, stage: &str, total: u64, show: bool) -> Progress {
-        let bar = show.then(|| {
-            let bar = ProgressBar::new(total);
-            let style = ProgressStyle::with_template(
-                "{msg:>10} [{bar:40}] {percent:>3}% {elapsed_precise} eta {eta}",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> ");
-            bar.set_style(style);
-            bar.set_message(stage.to_string());
-            bar
-        });
+    /// (when this reporter [`shows`](Progress::shows) bars and stderr is a terminal;
+    /// indicatif hides it otherwise). The copy itself starts no further bars.
+    pub fn stage(&self, stage: &str, total: u64) -> Progress {
+        let bar = if self.show {
+            new_bar(stage, total)
+        } else {
+            None
+        };
         Progress {
             bar,
             cancel: self.cancel.clone(),
+            show: false,
         }
     }
 
@@ -82,4 +94,35 @@ impl Progress {
             Ok(())
         }
     }
+}
+
+/// A bar of `total` units named `stage` (indicatif hides it where stderr is no terminal).
+#[cfg(feature = "progress-bars")]
+fn new_bar(stage: &str, total: u64) -> Option<ProgressBar> {
+    let bar = ProgressBar::new(total);
+    let style = ProgressStyle::with_template(
+        "{msg:>10} [{bar:40}] {percent:>3}% {elapsed_precise} eta {eta}",
+    )
+    .unwrap_or_else(|_| ProgressStyle::default_bar())
+    .progress_chars("=> ");
+    bar.set_style(style);
+    bar.set_message(stage.to_string());
+    Some(bar)
+}
+
+/// Without the `progress-bars` feature there are no bars.
+#[cfg(not(feature = "progress-bars"))]
+fn new_bar(_stage: &str, _total: u64) -> Option<ProgressBar> {
+    None
+}
+
+/// Without the `progress-bars` feature: a bar that is never made.
+#[cfg(not(feature = "progress-bars"))]
+#[derive(Clone)]
+struct ProgressBar;
+
+#[cfg(not(feature = "progress-bars"))]
+impl ProgressBar {
+    fn inc(&self, _units: u64) {}
+    fn finish_and_clear(&self) {}
 }

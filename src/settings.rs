@@ -5,10 +5,173 @@
 
 use crate::error::{Error, Result};
 
-/// The largest RSM side accepted, in texels. Larger maps would need more than about 4 GiB.
+/// The largest RSM side accepted, in texels. Larger maps would need more than about 6 GiB
+/// ([`RSM_BYTES_PER_TEXEL`]).
 pub const MAX_RSM_SIZE: u32 = 8192;
+/// Bytes one RSM texel occupies while rendering (all planes together, including the
+/// rasterizer's buffer): the memory model the limits on `rsm.size` are set from, and what
+/// their errors quote, so that absurd sizes are refused before allocating.
+pub const RSM_BYTES_PER_TEXEL: u64 = 96;
 /// The largest number of gather samples per pixel accepted.
 pub const MAX_SAMPLES: u32 = 1 << 20;
+
+/// One parameter of a run, declared once: the scene file's key, the command-line flag that
+/// overrides it, its unit, default, range and meaning. Range errors name the key
+/// ([`Settings::validate`]); the program names the flag instead when the value came from
+/// it ([`Parameter::flag`]); `rsm --help` and the scene-file documentation quote the rest.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Parameter {
+    /// The scene file's key, `TABLE.NAME` (`gather.r_max`).
+    pub key: &'static str,
+    /// The command-line flag that overrides the key, without its dashes (`r-max` for
+    /// `--r-max`); `None` when only the scene file sets it.
+    pub flag: Option<&'static str>,
+    /// The unit (`texels`, `metres`, ...; `1` for a pure number).
+    pub unit: &'static str,
+    /// The default, as written in a scene file.
+    pub default: &'static str,
+    /// The accepted range.
+    pub range: &'static str,
+    /// What it does, in a few words.
+    pub doc: &'static str,
+}
+
+/// Every parameter of [`Settings`], in the scene file's order.
+pub const PARAMETERS: [Parameter; 14] = [
+    Parameter {
+        key: "rsm.size",
+        flag: Some("rsm-size"),
+        unit: "texels",
+        default: "256",
+        range: "1..=8192 (a point light's cube map: 1..=3344 per face)",
+        doc: "side of the square RSM (of each cube face for a point light)",
+    },
+    Parameter {
+        key: "gather.samples",
+        flag: Some("samples"),
+        unit: "1",
+        default: "400",
+        range: "1..=1048576",
+        doc: "gather samples per receiver of the sampled estimators",
+    },
+    Parameter {
+        key: "gather.r_max",
+        flag: Some("r-max"),
+        unit: "fraction of the map's side",
+        default: "0.1",
+        range: "(0, 2]",
+        doc: "radius of the sampling disc",
+    },
+    Parameter {
+        key: "gather.estimator",
+        flag: Some("estimator"),
+        unit: "name",
+        default: "unbiased",
+        range: "paper, unbiased, exhaustive-disc, exhaustive-map",
+        doc: "how the gather weights the texels",
+    },
+    Parameter {
+        key: "gather.seed",
+        flag: Some("seed"),
+        unit: "1",
+        default: "0",
+        range: "0..=2^64-1",
+        doc: "seed of the sample pattern",
+    },
+    Parameter {
+        key: "gather.min_distance",
+        flag: Some("min-distance"),
+        unit: "metres",
+        default: "none",
+        range: "(0, infinity)",
+        doc: "singularity guard: the distance below which |x - x_p|^2 is clamped",
+    },
+    Parameter {
+        key: "shadow.constant_bias",
+        flag: None,
+        unit: "texel widths",
+        default: "1.0",
+        range: "[0, infinity)",
+        doc: "constant part of the shadow map's depth bias",
+    },
+    Parameter {
+        key: "shadow.slope_bias",
+        flag: None,
+        unit: "texel widths per unit of tan(theta)",
+        default: "1.0",
+        range: "[0, infinity)",
+        doc: "slope-scaled part of the depth bias",
+    },
+    Parameter {
+        key: "shadow.normal_offset",
+        flag: None,
+        unit: "texel widths",
+        default: "1.0",
+        range: "[0, infinity)",
+        doc: "offset of the shadow lookup along the receiver's normal",
+    },
+    Parameter {
+        key: "shadow.pcf_radius",
+        flag: None,
+        unit: "texels",
+        default: "0",
+        range: "0..=16",
+        doc: "percentage-closer filtering radius",
+    },
+    Parameter {
+        key: "interpolation.factor",
+        flag: None,
+        unit: "pixels",
+        default: "4",
+        range: "1..=1024",
+        doc: "one low-resolution gather sample per factor x factor pixels",
+    },
+    Parameter {
+        key: "interpolation.normal_threshold",
+        flag: None,
+        unit: "degrees",
+        default: "25",
+        range: "[0, 180]",
+        doc: "largest angle between a pixel's and a sample's normals",
+    },
+    Parameter {
+        key: "interpolation.distance_threshold",
+        flag: None,
+        unit: "fraction of the scene's bounding-box diagonal",
+        default: "0.05",
+        range: "[0, infinity)",
+        doc: "largest distance between a pixel's and a sample's positions",
+    },
+    Parameter {
+        key: "interpolation.min_suitable",
+        flag: None,
+        unit: "samples",
+        default: "3",
+        range: "1..=4",
+        doc: "how many of the four surrounding samples must be suitable to interpolate",
+    },
+];
+
+impl Parameter {
+    /// The parameter of scene-file key `key`, if there is one.
+    pub fn by_key(key: &str) -> Option<&'static Parameter> {
+        PARAMETERS.iter().find(|p| p.key == key)
+    }
+
+    /// The parameter a command-line flag (`rsm-size`, without dashes) overrides.
+    pub fn by_flag(flag: &str) -> Option<&'static Parameter> {
+        PARAMETERS.iter().find(|p| p.flag == Some(flag))
+    }
+
+    /// The text of the command-line help of its flag: the meaning, the unit, and the key
+    /// and default it overrides.
+    pub fn help(&self) -> String {
+        format!(
+            "{}, {} (overrides {}; default {}; range {})",
+            self.doc, self.unit, self.key, self.default, self.range
+        )
+    }
+}
 
 /// How the gather turns RSM texels into indirect irradiance at a receiver.
 ///
@@ -196,7 +359,7 @@ impl Settings {
     pub fn validate(&self) -> Result<()> {
         let size = self.rsm.size;
         if size == 0 || size > MAX_RSM_SIZE {
-            let bytes = u64::from(size) * u64::from(size) * crate::rsm::BYTES_PER_TEXEL;
+            let bytes = u64::from(size) * u64::from(size) * RSM_BYTES_PER_TEXEL;
             return Err(Error::parameter(
                 "rsm.size",
                 format!(
@@ -319,7 +482,7 @@ impl InterpolationSettings {
         let a = self.normal_threshold_degrees;
         if !(a.is_finite() && (0.0..=180.0).contains(&a)) {
             return Err(Error::parameter(
-                "interpolation.normal_threshold_degrees",
+                "interpolation.normal_threshold",
                 format!("{a} is out of range [0, 180] (degrees)"),
             ));
         }
@@ -337,5 +500,80 @@ impl InterpolationSettings {
             ));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every range error of [`Settings::validate`] names a key of [`PARAMETERS`], and every
+    /// key of the table has such an error: one bad value per parameter.
+    #[test]
+    fn every_range_error_names_a_declared_key() {
+        let bad: [(&str, fn(&mut Settings)); 13] = [
+            ("rsm.size", |s| s.rsm.size = 0),
+            ("gather.samples", |s| s.gather.samples = 0),
+            ("gather.r_max", |s| s.gather.r_max = 0.0),
+            ("gather.min_distance", |s| {
+                s.gather.guard = SingularityGuard::MinDistance(-1.0)
+            }),
+            ("shadow.constant_bias", |s| s.shadow.constant_bias = -1.0),
+            ("shadow.slope_bias", |s| s.shadow.slope_bias = f32::NAN),
+            ("shadow.normal_offset", |s| s.shadow.normal_offset = -1.0),
+            ("shadow.pcf_radius", |s| s.shadow.pcf_radius = 17),
+            ("interpolation.factor", |s| s.interpolation.factor = 0),
+            ("interpolation.normal_threshold", |s| {
+                s.interpolation.normal_threshold_degrees = 181.0
+            }),
+            ("interpolation.distance_threshold", |s| {
+                s.interpolation.distance_threshold = -1.0
+            }),
+            ("interpolation.min_suitable", |s| {
+                s.interpolation.min_suitable = 5
+            }),
+            ("rsm.size", |s| s.rsm.size = MAX_RSM_SIZE + 1),
+        ];
+        assert!(Settings::default().validate().is_ok());
+        for (key, break_it) in bad {
+            let mut s = Settings::default();
+            break_it(&mut s);
+            match s.validate() {
+                Err(Error::Parameter { field, .. }) => {
+                    assert_eq!(field, key);
+                    assert!(Parameter::by_key(&field).is_some(), "{field}");
+                }
+                other => panic!("{key}: {other:?}"),
+            }
+        }
+        // The two without a range (estimator names and seeds are all valid) are parsed,
+        // not range-checked.
+        let checked = bad.map(|(k, _)| k);
+        for p in &PARAMETERS {
+            assert!(
+                checked.contains(&p.key) || ["gather.estimator", "gather.seed"].contains(&p.key),
+                "{} has no range error",
+                p.key
+            );
+        }
+    }
+
+    /// The flags are unique and name their keys.
+    #[test]
+    fn flags_find_their_parameters() {
+        assert_eq!(
+            Parameter::by_flag("rsm-size").map(|p| p.key),
+            Some("rsm.size")
+        );
+        assert_eq!(
+            Parameter::by_flag("r-max").map(|p| p.key),
+            Some("gather.r_max")
+        );
+        for p in &PARAMETERS {
+            if let Some(f) = p.flag {
+                assert_eq!(Parameter::by_flag(f), Some(p));
+            }
+            assert!(p.help().contains(p.key));
+        }
     }
 }

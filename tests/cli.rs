@@ -3,46 +3,16 @@
 use std::path::Path;
 use std::process::Command;
 
+mod common;
+
 const CORNELL_OBJ: &str = include_str!("../scenes/cornell/cornell.obj");
 
-fn rsm(args: &[&str], dir: &Path) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_rsm"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run rsm");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+use common::rsm;
+
+/// The scene file of these tests: 64x48 pixels, one spot light, a 32^2 RSM, 16 samples.
+fn scene() -> String {
+    common::scene_toml(64, 48, "", 32, 16)
 }
-
-const SCENE: &str = r#"
-[camera]
-eye = [0.278, 0.273, -0.8]
-target = [0.278, 0.273, 0.0]
-fov = 39.3
-width = 64
-height = 48
-
-[[mesh]]
-file = "box.obj"
-
-[[light]]
-type = "spot"
-position = [0.278, 0.538, 0.2796]
-direction = [0.0, -1.0, 0.0]
-intensity = [1.2, 1.2, 1.2]
-beam_angle = 55.0
-cutoff_angle = 70.0
-
-[rsm]
-size = 32
-
-[gather]
-samples = 16
-"#;
 
 const MTL: &str = "newmtl white\nKd 0.7 0.7 0.7\n";
 
@@ -59,7 +29,7 @@ const OBJ: &str = "mtllib box.mtl\nusemtl white\nv 0 0 0\nv 0.556 0 0\nv 0.556 0
 
 #[test]
 fn render_writes_every_output_and_a_json_summary() {
-    let dir = scene_dir(SCENE, OBJ, MTL);
+    let dir = scene_dir(&scene(), OBJ, MTL);
     let (code, stdout, stderr) = rsm(
         &[
             "render",
@@ -103,7 +73,7 @@ fn render_writes_every_output_and_a_json_summary() {
 
 #[test]
 fn command_line_options_override_the_scene_file() {
-    let dir = scene_dir(SCENE, OBJ, MTL);
+    let dir = scene_dir(&scene(), OBJ, MTL);
     let (code, stdout, stderr) = rsm(
         &[
             "render",
@@ -176,7 +146,7 @@ struct Case {
 
 #[test]
 fn bad_input_is_refused_with_a_message_exit_2_and_no_output() {
-    let s = SCENE.to_string();
+    let s = scene();
     let cases = vec![
         Case {
             name: "missing mesh file",

@@ -1,8 +1,8 @@
 //! `compare` as a library call and as `rsm compare`: the metrics, the verdicts, and every
 //! kind of unusable input.
 
-use std::path::Path;
-use std::process::Command;
+mod common;
+use common::rsm;
 
 use glam::Vec3;
 use rsm_reference::compare::{self, CompareOptions, Domain, PixelTolerance, Thresholds};
@@ -196,19 +196,6 @@ fn the_error_map_is_red_where_too_bright_blue_where_too_dark() {
     assert_eq!(&px[6..9], &[0, 0, 0]);
     assert_eq!(&px[9..12], &[255, 255, 255]);
     assert_eq!(&px[21..24], &[128, 128, 128]);
-}
-
-fn rsm(args: &[&str], dir: &Path) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_rsm"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 /// A directory with `ref.exr` (plain RGB), `same.exr`, `off.exr` (1% brighter),

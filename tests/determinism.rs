@@ -6,6 +6,8 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Command;
 
+mod common;
+
 /// FNV-1a, 64 bits, over the bytes.
 fn fnv1a(bytes: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
@@ -34,43 +36,19 @@ fn hashes(dir: &Path) -> BTreeMap<String, u64> {
     out
 }
 
-const SCENE: &str = r#"
-[camera]
-eye = [0.278, 0.273, -0.8]
-target = [0.278, 0.273, 0.0]
-fov = 39.3
-width = 24
-height = 18
-
-[[mesh]]
-file = "box.obj"
-
-[[light]]
-type = "spot"
-position = [0.278, 0.538, 0.2796]
-direction = [0.0, -1.0, 0.0]
-intensity = [1.2, 1.2, 1.2]
-beam_angle = 55.0
-cutoff_angle = 70.0
-
-[[light]]
-type = "directional"
-direction = [0.3, -1.0, 0.2]
-irradiance = [0.5, 0.4, 0.3]
-
-[rsm]
-size = 24
-
-[gather]
-samples = 16
-"#;
+/// The scene file: 24x18 pixels, a spot and a directional light, a 24^2 RSM, 16 samples.
+fn scene() -> String {
+    let directional = "\n[[light]]\ntype = \"directional\"\ndirection = [0.3, -1.0, 0.2]\n\
+                       irradiance = [0.5, 0.4, 0.3]\n";
+    common::scene_toml(24, 18, directional, 24, 16)
+}
 
 /// Runs `rsm ARGS --threads T --out o` in a fresh directory holding the scene (the
 /// built-in Cornell box's OBJ and MTL); returns the hashes of everything under `o`.
 fn run(args: &[&str], threads: &str) -> BTreeMap<String, u64> {
     let dir = tempfile::tempdir().expect("tempdir");
     let root = dir.path();
-    std::fs::write(root.join("scene.toml"), SCENE).expect("write");
+    std::fs::write(root.join("scene.toml"), scene()).expect("write");
     let obj = include_str!("../scenes/cornell/cornell.obj").replace("cornell.mtl", "box.mtl");
     std::fs::write(root.join("box.obj"), obj).expect("write");
     std::fs::write(

@@ -126,17 +126,17 @@ fn a_blocker_casts_a_shadow() {
 
 #[test]
 fn a_render_is_bit_identical_with_one_and_two_threads() {
-    let mut scene = file::builtin_cornell().expect("built-in scene");
+    let (mut scene, mut settings) = file::builtin_cornell().expect("built-in scene");
     scene.camera.width = 96;
     scene.camera.height = 72;
-    scene.settings.rsm.size = 64;
-    scene.settings.gather.samples = 64;
+    settings.rsm.size = 64;
+    settings.gather.samples = 64;
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .expect("pool");
-        pool.install(|| render::render(&scene, &Progress::none(), false).expect("render"))
+        pool.install(|| render::render(&scene, &settings, &Progress::none()).expect("render"))
     };
     let a = run(1);
     let b = run(2);

@@ -9,7 +9,6 @@ mod common;
 mod gather;
 
 use std::path::Path;
-use std::process::Command;
 
 use glam::{Mat4, Vec3, Vec4};
 use rsm_reference::compare::{self, CompareOptions, PixelTolerance, Report, Thresholds};
@@ -20,20 +19,20 @@ use rsm_reference::progress::Progress;
 use rsm_reference::raster::NO_TRIANGLE;
 use rsm_reference::render;
 use rsm_reference::scene::{DirectionalLight, Light, MapRegion, Scene, file};
-use rsm_reference::settings::{Estimator, SingularityGuard};
+use rsm_reference::settings::{Estimator, Settings, SingularityGuard};
 
 /// The built-in Cornell box, small: 64x48 pixels, 32^2 RSM, 32 samples.
-fn small_cornell() -> Scene {
-    let mut scene = file::builtin_cornell().unwrap();
+fn small_cornell() -> (Scene, Settings) {
+    let (mut scene, mut settings) = file::builtin_cornell().unwrap();
     scene.camera.width = 64;
     scene.camera.height = 48;
-    scene.settings.rsm.size = 32;
-    scene.settings.gather.samples = 32;
-    scene
+    settings.rsm.size = 32;
+    settings.gather.samples = 32;
+    (scene, settings)
 }
 
 /// An open box under a tilted directional light, `paper` weights, a min-distance guard.
-fn directional_box() -> Scene {
+fn directional_box() -> (Scene, Settings) {
     let (t, m) = common::open_box(1.0, 0.6);
     let cam = common::camera(Vec3::new(0.0, 0.8, 0.7), Vec3::new(0.0, 0.1, 0.0), 48, 40);
     let light = Light::Directional(DirectionalLight {
@@ -44,30 +43,32 @@ fn directional_box() -> Scene {
             size: 1.6,
         }),
     });
-    let mut scene = common::scene(t, m, cam, vec![light]);
-    scene.settings.rsm.size = 48;
-    scene.settings.gather.samples = 40;
-    scene.settings.gather.r_max = 0.15;
-    scene.settings.gather.seed = 7;
-    scene.settings.gather.estimator = Estimator::Paper;
-    scene.settings.gather.guard = SingularityGuard::MinDistance(0.01);
-    scene
+    let scene = common::scene(t, m, cam, vec![light]);
+    let mut settings = Settings::default();
+    settings.rsm.size = 48;
+    settings.gather.samples = 40;
+    settings.gather.r_max = 0.15;
+    settings.gather.seed = 7;
+    settings.gather.estimator = Estimator::Paper;
+    settings.gather.guard = SingularityGuard::MinDistance(0.01);
+    (scene, settings)
 }
 
 /// The open box lit by a point light inside it (a cube map of 12^2 per face, discs
 /// crossing face edges).
-fn point_box() -> Scene {
+fn point_box() -> (Scene, Settings) {
     let (t, m) = common::open_box(1.0, 0.6);
     let cam = common::camera(Vec3::new(0.0, 0.5, 0.45), Vec3::new(0.0, 0.1, -0.5), 40, 30);
     let light = Light::Point(rsm_reference::scene::PointLight {
         position: Vec3::new(0.05, 0.4, 0.0),
         intensity: Vec3::new(1.0, 0.9, 0.8),
     });
-    let mut scene = common::scene(t, m, cam, vec![light]);
-    scene.settings.rsm.size = 12;
-    scene.settings.gather.samples = 48;
-    scene.settings.gather.r_max = 0.3;
-    scene
+    let scene = common::scene(t, m, cam, vec![light]);
+    let mut settings = Settings::default();
+    settings.rsm.size = 12;
+    settings.gather.samples = 48;
+    settings.gather.r_max = 0.3;
+    (scene, settings)
 }
 
 fn to_image(g: &gather::Gathered) -> Image {
@@ -117,9 +118,9 @@ fn coverage(dir: &Path, w: u32, h: u32) -> Vec<bool> {
 
 #[test]
 fn export_writes_every_file_and_s_is_what_render_computes() {
-    let scene = small_cornell();
+    let (scene, settings) = small_cornell();
     let dir = tempfile::tempdir().unwrap();
-    let out = export::export(&scene, dir.path(), &Progress::none(), false).unwrap();
+    let out = export::export(&scene, &settings, dir.path(), &Progress::none()).unwrap();
     for f in [
         "params.json",
         "rsm.exr",
@@ -131,14 +132,14 @@ fn export_writes_every_file_and_s_is_what_render_computes() {
         assert!(dir.path().join(f).is_file(), "{f} missing");
     }
     // S is bit-identical to `rsm render`'s indirect image, and to the file.
-    let frame = render::render(&scene, &Progress::none(), false).unwrap();
+    let frame = render::render(&scene, &settings, &Progress::none()).unwrap();
     let s = export::read_expected(dir.path()).unwrap();
     assert_eq!(s, frame.indirect);
     assert_eq!(out.frame.indirect, frame.indirect);
 
     // The pattern file is the gatherer's pattern, in order.
     let bytes = std::fs::read(dir.path().join("pattern.bin")).unwrap();
-    let pattern = Gatherer::new(&frame.rsms[0], &scene.settings.gather)
+    let pattern = Gatherer::new(&frame.rsms[0], &settings.gather)
         .pattern()
         .clone();
     assert_eq!(bytes.len(), 16 * pattern.len());
@@ -183,9 +184,9 @@ fn export_writes_every_file_and_s_is_what_render_computes() {
 
 #[test]
 fn exported_matrices_reproduce_the_rasterized_buffers() {
-    let scene = small_cornell();
+    let (scene, settings) = small_cornell();
     let dir = tempfile::tempdir().unwrap();
-    let out = export::export(&scene, dir.path(), &Progress::none(), false).unwrap();
+    let out = export::export(&scene, &settings, dir.path(), &Progress::none()).unwrap();
     let p = params(dir.path());
     let (w, h) = (scene.camera.width, scene.camera.height);
     // Camera: every covered pixel's position projects to its pixel centre.
@@ -233,9 +234,9 @@ fn exported_matrices_reproduce_the_rasterized_buffers() {
 
 /// Exports `scene`, runs the independent gather with `variant`, compares at the tight
 /// tolerance.
-fn independent(scene: &Scene, variant: gather::Variant) -> Report {
+fn independent((scene, settings): &(Scene, Settings), variant: gather::Variant) -> Report {
     let dir = tempfile::tempdir().unwrap();
-    export::export(scene, dir.path(), &Progress::none(), false).unwrap();
+    export::export(scene, settings, dir.path(), &Progress::none()).unwrap();
     let g = gather::gather(dir.path(), variant).unwrap();
     let s = export::read_expected(dir.path()).unwrap();
     let mask = coverage(dir.path(), s.width, s.height);
@@ -244,8 +245,8 @@ fn independent(scene: &Scene, variant: gather::Variant) -> Report {
 
 #[test]
 fn the_independent_gather_matches_s_at_a_tight_tolerance() {
-    for scene in [small_cornell(), directional_box(), point_box()] {
-        let report = independent(&scene, gather::Variant::Correct);
+    for run in [small_cornell(), directional_box(), point_box()] {
+        let report = independent(&run, gather::Variant::Correct);
         assert!(report.passed(), "{}", report.summary());
         // Measured: the two implementations agree to a few f32 ulps (max relative error
         // about 3e-7 on the Cornell box); the test allows 1e-5.
@@ -261,9 +262,9 @@ fn summed_in_the_reference_order_the_independent_gather_is_bit_identical() {
     // The order is documented in docs/validation.md (and src/gather/kernel.rs); if the
     // reference's summation order changes, the documentation and this test change with it.
     // The point light's cube map too: home face and re-projection across face edges.
-    for scene in [small_cornell(), directional_box(), point_box()] {
+    for (scene, settings) in [small_cornell(), directional_box(), point_box()] {
         let dir = tempfile::tempdir().unwrap();
-        export::export(&scene, dir.path(), &Progress::none(), false).unwrap();
+        export::export(&scene, &settings, dir.path(), &Progress::none()).unwrap();
         let g =
             gather::gather_in_order(dir.path(), gather::Variant::Correct, gather::Order::Lanes8)
                 .unwrap();
@@ -276,8 +277,8 @@ fn summed_in_the_reference_order_the_independent_gather_is_bit_identical() {
 
 #[test]
 fn planted_bugs_fail_with_a_report_that_points_at_them() {
-    let scene = small_cornell();
-    let pi = independent(&scene, gather::Variant::MissingInvPi);
+    let run = small_cornell();
+    let pi = independent(&run, gather::Variant::MissingInvPi);
     assert!(!pi.passed());
     let ratio = pi.mean_ratio.unwrap();
     assert!((ratio / std::f64::consts::PI - 1.0).abs() < 1e-4, "{ratio}");
@@ -289,7 +290,7 @@ fn planted_bugs_fail_with_a_report_that_points_at_them() {
     assert!(pi.summary().contains("FAIL"));
 
     for variant in [gather::Variant::PaperWeights, gather::Variant::HalfTexel] {
-        let r = independent(&scene, variant);
+        let r = independent(&run, variant);
         assert!(!r.passed(), "{variant:?} passed:\n{}", r.summary());
         assert!(r.fraction_over > 0.1, "{variant:?}: {}", r.summary());
         assert!(r.relative_mse > 1e-4, "{variant:?}: {}", r.summary());
@@ -300,23 +301,10 @@ fn planted_bugs_fail_with_a_report_that_points_at_them() {
     assert!(!r.passed(), "{}", r.summary());
 }
 
-fn rsm_cli(args: &[&str], dir: &Path) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_rsm"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
 #[test]
 fn the_export_command_writes_the_files_and_compare_passes_on_them() {
     let dir = tempfile::tempdir().unwrap();
-    let (code, stdout, stderr) = rsm_cli(
+    let (code, stdout, stderr) = common::rsm(
         &[
             "export",
             "--out",
@@ -348,7 +336,7 @@ fn the_export_command_writes_the_files_and_compare_passes_on_them() {
     let e = dir.path().join("e");
     let g = gather::gather(&e, gather::Variant::Correct).unwrap();
     exr::write_rgb(&dir.path().join("mine.exr"), &to_image(&g), "").unwrap();
-    let (code, stdout, stderr) = rsm_cli(
+    let (code, stdout, stderr) = common::rsm(
         &[
             "compare",
             "mine.exr",
@@ -371,23 +359,23 @@ fn the_export_command_writes_the_files_and_compare_passes_on_them() {
 #[test]
 fn a_bad_export_option_exits_2_and_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();
-    let (code, _, stderr) = rsm_cli(
+    let (code, _, stderr) = common::rsm(
         &["export", "--out", "e", "--estimator", "nonsense"],
         dir.path(),
     );
     assert_eq!(code, 2);
     assert!(stderr.contains("--estimator"), "{stderr}");
     assert!(!dir.path().join("e").exists());
-    let (code, _, stderr) = rsm_cli(&["export", "--out", "e", "--rsm-size", "0"], dir.path());
+    let (code, _, stderr) = common::rsm(&["export", "--out", "e", "--rsm-size", "0"], dir.path());
     assert_eq!(code, 2, "{stderr}");
     assert!(!dir.path().join("e").exists());
 }
 
 #[test]
 fn a_point_lights_cube_map_is_exported_as_an_n_by_6n_strip() {
-    let scene = point_box();
+    let (scene, settings) = point_box();
     let dir = tempfile::tempdir().unwrap();
-    let out = export::export(&scene, dir.path(), &Progress::none(), false).unwrap();
+    let out = export::export(&scene, &settings, dir.path(), &Progress::none()).unwrap();
     let p = params(dir.path());
     let l = &p["lights"][0];
     assert_eq!(l["light"]["type"], "point");

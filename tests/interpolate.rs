@@ -397,21 +397,21 @@ fn invalid_settings_are_refused_naming_the_field() {
                 normal_threshold_degrees: -1.0,
                 ..d.clone()
             },
-            "interpolation.normal_threshold_degrees",
+            "interpolation.normal_threshold",
         ),
         (
             InterpolationSettings {
                 normal_threshold_degrees: f32::NAN,
                 ..d.clone()
             },
-            "interpolation.normal_threshold_degrees",
+            "interpolation.normal_threshold",
         ),
         (
             InterpolationSettings {
                 normal_threshold_degrees: 181.0,
                 ..d.clone()
             },
-            "interpolation.normal_threshold_degrees",
+            "interpolation.normal_threshold",
         ),
         (
             InterpolationSettings {

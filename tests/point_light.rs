@@ -309,10 +309,11 @@ fn exhaustive_map_sums_all_six_faces() {
 fn point_light_frames_and_references_do_not_depend_on_the_thread_count() {
     use rsm_reference::render;
     use rsm_reference::trace::{SceneBvh, true_one_bounce, unoccluded_one_bounce};
-    let (mut scene, _) = room_with_point_light(24, 18);
-    scene.settings.rsm.size = 16;
-    scene.settings.gather.samples = 64;
-    scene.settings.gather.r_max = 0.3;
+    let (scene, _) = room_with_point_light(24, 18);
+    let mut settings = rsm_reference::settings::Settings::default();
+    settings.rsm.size = 16;
+    settings.gather.samples = 64;
+    settings.gather.r_max = 0.3;
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -322,9 +323,9 @@ fn point_light_frames_and_references_do_not_depend_on_the_thread_count() {
             let none = Progress::none();
             let mut images = Vec::new();
             for estimator in Estimator::ALL {
-                let mut s = scene.clone();
-                s.settings.gather.estimator = estimator;
-                let frame = render::render(&s, &none, false).unwrap();
+                let mut s = settings.clone();
+                s.gather.estimator = estimator;
+                let frame = render::render(&scene, &s, &none).unwrap();
                 images.push(frame.combined);
             }
             let bvh = SceneBvh::new(&scene.triangles);

@@ -117,7 +117,7 @@ fn gather_settings() -> impl Strategy<Value = GatherSettings> {
         })
 }
 
-fn scene() -> impl Strategy<Value = Scene> {
+fn scene() -> impl Strategy<Value = (Scene, Settings)> {
     (
         prop::collection::vec((0u32..3).prop_flat_map(triangle), 1..4),
         prop::collection::vec((0.0f32..=1.0, 0.0f32..=1.0, 0.0f32..=1.0), 3),
@@ -157,16 +157,16 @@ fn scene() -> impl Strategy<Value = Scene> {
             let mut settings = Settings::default();
             settings.rsm.size = size;
             settings.gather = gather;
-            Scene {
+            let scene = Scene {
                 source: "<proptest>".into(),
                 triangles,
                 materials,
                 textures: Default::default(),
                 camera,
                 lights,
-                settings,
                 skipped_triangles: 0,
-            }
+            };
+            (scene, settings)
         })
 }
 
@@ -217,8 +217,8 @@ proptest! {
 
     /// Every output pixel of a render is finite and non-negative, for every estimator.
     #[test]
-    fn rendered_pixels_are_finite_and_non_negative(scene in scene()) {
-        let frame = render::render(&scene, &Progress::none(), false).expect("render");
+    fn rendered_pixels_are_finite_and_non_negative((scene, settings) in scene()) {
+        let frame = render::render(&scene, &settings, &Progress::none()).expect("render");
         finite_non_negative("direct", &frame.direct.pixels)?;
         finite_non_negative("indirect", &frame.indirect.pixels)?;
         finite_non_negative("combined", &frame.combined.pixels)?;
@@ -235,9 +235,9 @@ proptest! {
     /// `n eps` of the total over `n` texels. With `eps = 2^-24`, the test allows
     /// `64 eps B + 2 n eps L + 1e-30`, a little over twice the derived bound.
     #[test]
-    fn exhaustive_map_equals_the_closed_form(mut scene in scene()) {
-        scene.settings.gather.estimator = Estimator::ExhaustiveMap;
-        let frame = render::render(&scene, &Progress::none(), false).expect("render");
+    fn exhaustive_map_equals_the_closed_form((scene, mut settings) in scene()) {
+        settings.gather.estimator = Estimator::ExhaustiveMap;
+        let frame = render::render(&scene, &settings, &Progress::none()).expect("render");
         let g = &frame.gbuffer;
         let eps = f64::from(f32::EPSILON) / 2.0;
         let mut worst = 0.0f64;
@@ -251,7 +251,7 @@ proptest! {
             let mut tol = DVec3::splat(1e-30);
             for rsm in &frame.rsms {
                 let n = rsm.covered_texels() as f64;
-                let (l, b) = closed_form(rsm, g.position[k], g.normal[k], g.albedo[k], scene.settings.gather.guard);
+                let (l, b) = closed_form(rsm, g.position[k], g.normal[k], g.albedo[k], settings.gather.guard);
                 want += l;
                 tol += 64.0 * eps * b + 2.0 * n * eps * l;
             }
@@ -272,13 +272,13 @@ proptest! {
     /// normals, is finite and non-negative (and does not read outside its buffers).
     #[test]
     fn gather_at_arbitrary_receivers_is_finite(
-        scene in scene(),
+        (scene, settings) in scene(),
         receivers in prop::collection::vec(((-5.0f32..6.0, -5.0f32..6.0, -5.0f32..6.0), unit_dir()), 16),
     ) {
         for light in &scene.lights {
-            let rsm = Rsm::render(&scene, light, scene.settings.rsm.size);
+            let rsm = Rsm::render(&scene, light, settings.rsm.size);
             for estimator in Estimator::ALL {
-                let settings = GatherSettings { estimator, ..scene.settings.gather.clone() };
+                let settings = GatherSettings { estimator, ..settings.gather.clone() };
                 let gatherer = Gatherer::new(&rsm, &settings);
                 for &((x, y, z), n) in &receivers {
                     let e = gatherer.irradiance(Vec3::new(x, y, z), n);
@@ -299,14 +299,14 @@ proptest! {
 
     /// The ground truth T and U are finite and non-negative.
     #[test]
-    fn ground_truth_is_finite_and_non_negative(scene in scene(), seed in any::<u64>()) {
+    fn ground_truth_is_finite_and_non_negative((scene, settings) in scene(), seed in any::<u64>()) {
         use rsm_reference::trace::{self, SceneBvh};
         let g = render::camera_gbuffer(&scene);
         let bvh = SceneBvh::new(&scene.triangles);
         let none = Progress::none();
         for light in &scene.lights {
             let t = trace::true_one_bounce(&scene, &bvh, &g, light, 2, seed, &none).expect("T");
-            let u = trace::unoccluded_one_bounce(&scene, &bvh, &g, light, 2, seed, scene.settings.gather.guard, &none).expect("U");
+            let u = trace::unoccluded_one_bounce(&scene, &bvh, &g, light, 2, seed, settings.gather.guard, &none).expect("U");
             finite_non_negative("T", &t.mean.pixels)?;
             finite_non_negative("U", &u.mean.pixels)?;
             let d = trace::direct_traced(&scene, &bvh, &g, light, &none).expect("direct");

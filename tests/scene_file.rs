@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 use rsm_reference::Error;
-use rsm_reference::scene::file::{BUILTIN_CORNELL_SOURCE, builtin_cornell, load_scene};
+use rsm_reference::scene::file::{self, BUILTIN_CORNELL_SOURCE};
 use rsm_reference::scene::{Camera, Light, Scene, SpotLight};
 use rsm_reference::settings::{Estimator, Settings, SingularityGuard};
 
@@ -17,6 +17,33 @@ const LIGHT: &str = "[[light]]\ntype = \"spot\"\nposition = [0.5, 0.5, 2.0]\n\
                      direction = [0, 0, -1]\nintensity = [1, 1, 1]\n";
 const OBJ: &str = "mtllib tri.mtl\nusemtl grey\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
 const MTL: &str = "newmtl grey\nKd 0.5 0.5 0.5\n";
+
+/// What a scene file holds: the scene, and beside it the run's settings (`settings`);
+/// the scene's fields read through.
+#[derive(Debug)]
+struct Loaded {
+    scene: Scene,
+    settings: Settings,
+}
+
+impl std::ops::Deref for Loaded {
+    type Target = Scene;
+    fn deref(&self) -> &Scene {
+        &self.scene
+    }
+}
+
+fn loaded(r: Result<(Scene, Settings), Error>) -> Result<Loaded, Error> {
+    r.map(|(scene, settings)| Loaded { scene, settings })
+}
+
+fn load_scene(path: &Path) -> Result<Loaded, Error> {
+    loaded(file::load_scene(path))
+}
+
+fn builtin_cornell() -> Result<Loaded, Error> {
+    loaded(file::builtin_cornell())
+}
 
 /// A temporary directory holding `scene.toml` (the given text), `tri.obj` and `tri.mtl`.
 struct Dir {
@@ -41,7 +68,7 @@ impl Dir {
         self.dir.path().join(name)
     }
 
-    fn load(&self) -> Result<Scene, Error> {
+    fn load(&self) -> Result<Loaded, Error> {
         load_scene(&self.path("scene.toml"))
     }
 

@@ -164,7 +164,7 @@ fn the_shading_factor_is_one_on_flat_faces_and_a_cosine_ratio_otherwise() {
 #[test]
 fn flat_faces_keep_the_papers_flux_bit_for_bit() {
     // The Cornell box has no vertex normals: every texel's flux is rho I dOmega exactly.
-    let scene = rsm_reference::scene::file::builtin_cornell().expect("cornell");
+    let (scene, _) = rsm_reference::scene::file::builtin_cornell().expect("cornell");
     let light = &scene.lights[0];
     let rsm = Rsm::render(&scene, light, 64);
     let mut covered = 0;

@@ -7,23 +7,26 @@ use rsm_reference::progress::Progress;
 use rsm_reference::scene::file;
 use rsm_reference::study::decomposition::{StudySettings, render_study};
 
-fn small_cornell() -> rsm_reference::scene::Scene {
-    let mut scene = file::builtin_cornell().expect("built-in scene");
+fn small_cornell() -> (
+    rsm_reference::scene::Scene,
+    rsm_reference::settings::Settings,
+) {
+    let (mut scene, mut run) = file::builtin_cornell().expect("built-in scene");
     scene.camera.width = 48;
     scene.camera.height = 36;
-    scene.settings.rsm.size = 32;
-    scene.settings.gather.samples = 32;
-    scene
+    run.rsm.size = 32;
+    run.gather.samples = 32;
+    (scene, run)
 }
 
 #[test]
 fn the_terms_add_up_to_the_total_and_carry_their_noise() {
-    let scene = small_cornell();
+    let (scene, run) = small_cornell();
     let settings = StudySettings {
         spp: 8,
         ..StudySettings::default()
     };
-    let images = render_study(&scene, &settings, &Progress::none()).expect("study");
+    let images = render_study(&scene, &run, &settings, &Progress::none()).expect("study");
     let m = images.metrics(&settings).expect("metrics");
     let term = |name: &str| m.terms.iter().find(|t| t.name == name).expect(name);
     let parts = [
@@ -184,7 +187,7 @@ fn several_lights_are_split_per_light_and_add_up() {
     // computes for it is exactly twice the first's (a factor of two is exact in floating
     // point), its T and U twice the first's within their noise (they use their own random
     // numbers), and the scene's images are the sums of the lights'.
-    let mut scene = small_cornell();
+    let (mut scene, run) = small_cornell();
     let rsm_reference::scene::Light::Spot(spot) = scene.lights[0].clone() else {
         panic!("the Cornell box has a spot light");
     };
@@ -197,7 +200,7 @@ fn several_lights_are_split_per_light_and_add_up() {
         spp: 8,
         ..StudySettings::default()
     };
-    let images = render_study(&scene, &settings, &Progress::none()).expect("study");
+    let images = render_study(&scene, &run, &settings, &Progress::none()).expect("study");
     assert_eq!(images.lights.len(), 2);
     let [a, b] = [&images.lights[0], &images.lights[1]];
     for (name, x, y, total) in [
@@ -283,14 +286,14 @@ fn several_lights_are_split_per_light_and_add_up() {
 
 #[test]
 fn the_report_of_several_lights_has_their_layers_and_numbers() {
-    let mut scene = small_cornell();
+    let (mut scene, run) = small_cornell();
     let first = scene.lights[0].clone();
     scene.lights.push(first);
     let settings = StudySettings {
         spp: 4,
         ..StudySettings::default()
     };
-    let images = render_study(&scene, &settings, &Progress::none()).expect("study");
+    let images = render_study(&scene, &run, &settings, &Progress::none()).expect("study");
     let m = images.metrics(&settings).expect("metrics");
     let dir = tempfile::tempdir().expect("temp dir");
     rsm_reference::study::report::write_study(

@@ -5,13 +5,14 @@ mod common;
 use glam::Vec3;
 use rsm_reference::progress::Progress;
 use rsm_reference::scene::{Light, PointLight, Scene, SpotLight};
+use rsm_reference::settings::Settings;
 use rsm_reference::study::decomposition::StudySettings;
 use rsm_reference::study::plot;
 use rsm_reference::study::report::{self, fmt_flip, fmt_share, fmt_value};
 use rsm_reference::study::sweep::{self, Parameter, SweepSettings, Vary};
 
 /// An open box lit from above by a wide spot light: smooth indirect light everywhere.
-fn smooth_scene(width: u32, height: u32, rsm: u32) -> Scene {
+fn smooth_scene(width: u32, height: u32, rsm: u32) -> (Scene, Settings) {
     let (tris, mats) = common::open_box(2.0, 1.5);
     let light = Light::Spot(SpotLight {
         position: Vec3::new(0.0, 1.4, 0.0),
@@ -26,11 +27,12 @@ fn smooth_scene(width: u32, height: u32, rsm: u32) -> Scene {
         width,
         height,
     );
-    let mut scene = common::scene(tris, mats, cam, vec![light]);
-    scene.settings.rsm.size = rsm;
+    let scene = common::scene(tris, mats, cam, vec![light]);
+    let mut settings = Settings::default();
+    settings.rsm.size = rsm;
     // A wide disc, so that the walls gather the floor's light within it.
-    scene.settings.gather.r_max = 0.5;
-    scene
+    settings.gather.r_max = 0.5;
+    (scene, settings)
 }
 
 fn settings(spp: u32, varies: &[&str]) -> SweepSettings {
@@ -45,9 +47,9 @@ fn settings(spp: u32, varies: &[&str]) -> SweepSettings {
 
 #[test]
 fn the_csv_has_one_row_per_configuration_and_parses_back() {
-    let scene = smooth_scene(48, 36, 32);
+    let (scene, base) = smooth_scene(48, 36, 32);
     let s = settings(8, &["samples=4,16,64", "rsm-size=16,32"]);
-    let result = sweep::run_sweep(&scene, &s, &Progress::none()).unwrap();
+    let result = sweep::run_sweep(&scene, &base, &s, &Progress::none()).unwrap();
     assert_eq!(result.rows.len(), 6);
     // RSM size is the slowest level: it changes once.
     let sizes: Vec<String> = result
@@ -83,7 +85,7 @@ fn bad_vary_specifications_name_the_parameter() {
         assert_eq!(e.exit_code(), 2);
         assert!(e.to_string().contains(name), "{spec}: {e}");
     }
-    let base = rsm_reference::settings::Settings::default();
+    let base = Settings::default();
     let v = [Vary::parse("rsm-size=0,32").unwrap()];
     let e = sweep::configurations(&base, &[], &v)
         .unwrap_err()
@@ -104,9 +106,9 @@ fn bad_vary_specifications_name_the_parameter() {
 
 #[test]
 fn the_report_contains_every_image_and_number_it_claims() {
-    let scene = smooth_scene(48, 36, 32);
+    let (scene, base) = smooth_scene(48, 36, 32);
     let s = settings(4, &["samples=8,32"]);
-    let result = sweep::run_sweep(&scene, &s, &Progress::none()).unwrap();
+    let result = sweep::run_sweep(&scene, &base, &s, &Progress::none()).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let files = report::write_sweep(&result, "<test>", &serde_json::json!({}), dir.path()).unwrap();
     let html = std::fs::read_to_string(&files.report).unwrap();
@@ -161,13 +163,14 @@ fn the_report_contains_every_image_and_number_it_claims() {
 
 #[test]
 fn the_study_report_is_self_contained() {
-    let scene = smooth_scene(48, 36, 32);
+    let (scene, base) = smooth_scene(48, 36, 32);
     let st = StudySettings {
         spp: 4,
         ..StudySettings::default()
     };
     let images =
-        rsm_reference::study::decomposition::render_study(&scene, &st, &Progress::none()).unwrap();
+        rsm_reference::study::decomposition::render_study(&scene, &base, &st, &Progress::none())
+            .unwrap();
     let m = images.metrics(&st).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let files = report::write_study(
@@ -193,7 +196,7 @@ fn the_study_report_is_self_contained() {
 #[test]
 #[ignore]
 fn unbiased_sampling_error_converges_at_monte_carlo_rate() {
-    let scene = smooth_scene(64, 48, 64);
+    let (scene, base) = smooth_scene(64, 48, 64);
     let seeds = 8;
     let seed_list: Vec<String> = (0..seeds).map(|s| s.to_string()).collect();
     let s = settings(
@@ -204,7 +207,7 @@ fn unbiased_sampling_error_converges_at_monte_carlo_rate() {
             "estimator=unbiased",
         ],
     );
-    let result = sweep::run_sweep(&scene, &s, &Progress::none()).unwrap();
+    let result = sweep::run_sweep(&scene, &base, &s, &Progress::none()).unwrap();
     let samples = [16.0, 64.0, 256.0, 1024.0];
     let err = |seed: u64, n: f64| -> f64 {
         result

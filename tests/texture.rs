@@ -285,7 +285,8 @@ fn a_textured_obj_loads_through_the_scene_file() {
          type = \"directional\"\ndirection = [0.0, -1.0, 0.0]\nirradiance = [1.0, 1.0, 1.0]\n",
     )
     .expect("write");
-    let scene = rsm_reference::scene::file::load_scene(&root.join("scene.toml")).expect("load");
+    let (scene, _) =
+        rsm_reference::scene::file::load_scene(&root.join("scene.toml")).expect("load");
     assert_eq!(scene.textures.maps.len(), 1);
     assert_eq!(scene.textures.map(0), Some(&texture));
     assert_eq!(scene.textures.texcoords.len(), 2);

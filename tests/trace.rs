@@ -25,8 +25,8 @@ use rsm_reference::scene::{DirectionalLight, Light, PointLight, Scene, SpotLight
 use rsm_reference::settings::{Estimator, GatherSettings, ShadowSettings, SingularityGuard};
 use rsm_reference::shading::direct::direct_image;
 use rsm_reference::trace::{
-    Estimate, RegionStat, SceneBvh, direct_traced, light_side_one_bounce, light_visibility,
-    true_one_bounce, unoccluded_one_bounce, unoccluded_one_bounce_camera_side,
+    Estimate, RegionStat, SceneBvh, direct_traced, light_visibility, true_one_bounce,
+    true_one_bounce_light_side, unoccluded_one_bounce, unoccluded_one_bounce_camera_side,
 };
 
 const SIGMAS: f64 = 4.5;
@@ -234,18 +234,7 @@ fn two_estimators_of_t_agree(scene: &Scene) {
     let light = &scene.lights[0];
     let none = Progress::none();
     let camera_side = true_one_bounce(&scene, &bvh, &g, light, 256, 1, &none).unwrap();
-    let light_side = light_side_one_bounce(
-        &scene,
-        &bvh,
-        &g,
-        light,
-        1024,
-        2,
-        true,
-        SingularityGuard::None,
-        &none,
-    )
-    .unwrap();
+    let light_side = true_one_bounce_light_side(&scene, &bvh, &g, light, 1024, 2, &none).unwrap();
     let mask = far_from_corners(&scene, true, 0.1);
     assert_agree(
         "T camera-side",
@@ -571,18 +560,7 @@ fn closed_form_case(scene: &Scene, patch_first: u32, exact: &dyn Fn(DVec3, bool)
         ),
         (
             "T light-side",
-            light_side_one_bounce(
-                scene,
-                &bvh,
-                &g,
-                &light,
-                light_spp,
-                32,
-                true,
-                SingularityGuard::None,
-                &none,
-            )
-            .unwrap(),
+            true_one_bounce_light_side(scene, &bvh, &g, &light, light_spp, 32, &none).unwrap(),
         ),
         (
             "U light-side",
@@ -830,18 +808,7 @@ fn results_do_not_depend_on_the_thread_count() {
                 true_one_bounce(&scene, &bvh, &g, light, 8, 5, &none).unwrap(),
                 unoccluded_one_bounce(&scene, &bvh, &g, light, 8, 5, SingularityGuard::None, &none)
                     .unwrap(),
-                light_side_one_bounce(
-                    &scene,
-                    &bvh,
-                    &g,
-                    light,
-                    8,
-                    5,
-                    true,
-                    SingularityGuard::None,
-                    &none,
-                )
-                .unwrap(),
+                true_one_bounce_light_side(&scene, &bvh, &g, light, 8, 5, &none).unwrap(),
                 unoccluded_one_bounce_camera_side(
                     &scene,
                     &bvh,
@@ -937,7 +904,7 @@ fn the_standard_error_matches_the_spread_of_the_mean_over_seeds() {
     // about 1 / sqrt(2 (K - 1)), 0.089 for K = 64 (the means, over 768 pixels, are close
     // to normal); the reported errors, averaged over the seeds in quadrature, are far less
     // noisy. So the ratio must lie within 4 x 0.089 of 1.
-    let mut scene = rsm_reference::scene::file::builtin_cornell().unwrap();
+    let (mut scene, _) = rsm_reference::scene::file::builtin_cornell().unwrap();
     scene.camera.width = 32;
     scene.camera.height = 24;
     let bvh = SceneBvh::new(&scene.triangles);

@@ -95,7 +95,7 @@ fn check_against_brute_force(tris: &[Triangle], rays: u64, seed: u64) {
 
 #[test]
 fn closest_hits_equal_brute_force_on_the_cornell_box() {
-    let scene = file::builtin_cornell().expect("built-in scene");
+    let (scene, _) = file::builtin_cornell().expect("built-in scene");
     check_against_brute_force(&scene.triangles, 5000, 1);
 }
 
@@ -114,7 +114,7 @@ fn closest_hits_equal_brute_force_in_a_closed_room() {
 
 #[test]
 fn hits_name_the_original_triangle_and_its_barycentrics() {
-    let scene = file::builtin_cornell().expect("built-in scene");
+    let (scene, _) = file::builtin_cornell().expect("built-in scene");
     let bvh = SceneBvh::new(&scene.triangles);
     let mut checked = 0;
     for (o, d) in random_rays(&scene.triangles, 2000, 4) {
@@ -151,7 +151,7 @@ fn empty_and_degenerate_inputs_give_no_hits() {
         None
     );
     assert!(!bvh.occluded(Vec3::ZERO, Vec3::X, 0.0, f32::INFINITY));
-    let scene = file::builtin_cornell().expect("built-in scene");
+    let (scene, _) = file::builtin_cornell().expect("built-in scene");
     let bvh = SceneBvh::new(&scene.triangles);
     let o = Vec3::new(0.28, 0.27, 0.28);
     for d in [Vec3::ZERO, Vec3::NAN, Vec3::new(f32::INFINITY, 0.0, 0.0)] {

@@ -30,12 +30,12 @@ fuzz_target!(|data: &[u8]| {
         mesh::load_obj_text(name, &obj, &|lib: &str| Ok((lib.to_owned(), mtl.clone())))
     };
     match file::parse_scene_text(scene, "fuzz.toml", &load_mesh) {
-        Ok(s) => {
+        Ok((s, settings)) => {
             // A loaded scene passed every check: it must be usable as is.
             assert!(!s.triangles.is_empty());
             assert!(!s.lights.is_empty());
             assert!(s.camera.validate().is_ok());
-            assert!(s.settings.validate().is_ok());
+            assert!(settings.validate().is_ok());
             for t in &s.triangles {
                 assert!((t.material as usize) < s.materials.len());
                 assert!(t.positions.iter().all(|p| p.is_finite()));

@@ -27,13 +27,13 @@ fn rsm_gpu(args: &[&str], envs: &[(&str, &str)]) -> (i32, String, String) {
 
 /// A small export (80x60, 64^2 RSM) of the built-in Cornell box.
 fn small_export(dir: &Path, estimator: Estimator) {
-    let mut scene = file::builtin_cornell().expect("the built-in scene loads");
+    let (mut scene, mut settings) = file::builtin_cornell().expect("the built-in scene loads");
     scene.camera.width = 80;
     scene.camera.height = 60;
-    scene.settings.rsm.size = 64;
-    scene.settings.gather.samples = 48;
-    scene.settings.gather.estimator = estimator;
-    export::export(&scene, dir, &Progress::none(), false).expect("the export succeeds");
+    settings.rsm.size = 64;
+    settings.gather.samples = 48;
+    settings.gather.estimator = estimator;
+    export::export(&scene, &settings, dir, &Progress::none()).expect("the export succeeds");
 }
 
 fn path(p: &Path) -> &str {

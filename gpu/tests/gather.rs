@@ -19,7 +19,7 @@ use rsm_reference::export;
 use rsm_reference::image::Image;
 use rsm_reference::progress::Progress;
 use rsm_reference::scene::{DirectionalLight, Light, MapRegion, Scene, file};
-use rsm_reference::settings::{self, SingularityGuard};
+use rsm_reference::settings::{self, Settings, SingularityGuard};
 
 /// The GPU, or `None` (with a message) when there is no adapter and `RSM_GPU_REQUIRED`
 /// is not `1`.
@@ -44,20 +44,20 @@ fn gpu() -> Option<Gpu> {
 }
 
 /// The built-in Cornell box at 160x120, a 128^2 RSM, `samples` samples of `estimator`.
-fn cornell(estimator: settings::Estimator, samples: u32) -> Scene {
-    let mut scene = file::builtin_cornell().expect("the built-in scene loads");
+fn cornell(estimator: settings::Estimator, samples: u32) -> (Scene, Settings) {
+    let (mut scene, mut run) = file::builtin_cornell().expect("the built-in scene loads");
     scene.camera.width = 160;
     scene.camera.height = 120;
-    scene.settings.rsm.size = 128;
-    scene.settings.gather.samples = samples;
-    scene.settings.gather.estimator = estimator;
-    scene
+    run.rsm.size = 128;
+    run.gather.samples = samples;
+    run.gather.estimator = estimator;
+    (scene, run)
 }
 
 /// The Cornell box with a second, directional light (an orthographic map), `paper` weights
 /// and a min-distance guard: several lights, both map kinds, the guard.
-fn two_lights() -> Scene {
-    let mut scene = cornell(settings::Estimator::Paper, 96);
+fn two_lights() -> (Scene, Settings) {
+    let (mut scene, mut run) = cornell(settings::Estimator::Paper, 96);
     scene.lights.push(Light::Directional(DirectionalLight {
         direction: Vec3::new(0.3, -1.0, 0.4).normalize(),
         irradiance: Vec3::new(0.8, 0.7, 0.6),
@@ -66,9 +66,9 @@ fn two_lights() -> Scene {
             size: 0.9,
         }),
     }));
-    scene.settings.gather.guard = SingularityGuard::MinDistance(0.02);
-    scene.settings.gather.seed = 3;
-    scene
+    run.gather.guard = SingularityGuard::MinDistance(0.02);
+    run.gather.seed = 3;
+    (scene, run)
 }
 
 /// The gate of docs/validation.md ("What to expect from a GPU"): every channel within
@@ -91,10 +91,10 @@ fn gate(mask: Vec<bool>) -> CompareOptions {
     }
 }
 
-/// Exports `scene` into a fresh directory.
-fn exported(scene: &Scene) -> tempfile::TempDir {
+/// Exports `scene` with its run's settings into a fresh directory.
+fn exported((scene, run): &(Scene, Settings)) -> tempfile::TempDir {
     let dir = tempfile::tempdir().expect("a temporary directory");
-    export::export(scene, dir.path(), &Progress::none(), false).expect("the export succeeds");
+    export::export(scene, run, dir.path(), &Progress::none()).expect("the export succeeds");
     dir
 }
 

@@ -88,6 +88,32 @@ pub struct Layer<'a> {
     pub channels: Channels<'a>,
 }
 
+impl<'a> Layer<'a> {
+    /// A colour layer `name.R/G/B` of `pixels` ([`Channels::Rgb`]).
+    pub fn rgb(name: &'a str, pixels: &'a [Vec3]) -> Layer<'a> {
+        Layer {
+            name,
+            channels: Channels::Rgb(pixels),
+        }
+    }
+
+    /// A vector layer `name.X/Y/Z` of `pixels` ([`Channels::Xyz`]).
+    pub fn xyz(name: &'a str, pixels: &'a [Vec3]) -> Layer<'a> {
+        Layer {
+            name,
+            channels: Channels::Xyz(pixels),
+        }
+    }
+
+    /// A scalar layer `name.Z` of `values` ([`Channels::Depth`]).
+    pub fn depth(name: &'a str, values: &'a [f32]) -> Layer<'a> {
+        Layer {
+            name,
+            channels: Channels::Depth(values),
+        }
+    }
+}
+
 /// Writes `layers` as one multi-layer 32-bit float EXR file, atomically (see
 /// [`crate::image::atomic`]). See the [module documentation](self) for the layout.
 ///

@@ -14,6 +14,7 @@ use crate::progress::Progress;
 use crate::raster::{self, SurfaceBuffer, Viewpoint};
 use crate::rsm::Rsm;
 use crate::scene::Scene;
+use crate::settings::Settings;
 use crate::shading::direct;
 
 /// Seconds spent in one named stage.
@@ -102,9 +103,20 @@ pub fn camera_gbuffer(scene: &Scene) -> SurfaceBuffer {
     )
 }
 
-/// Renders one frame of `scene` with its settings (see [`Scene::settings`]).
-pub fn render(scene: &Scene, progress: &Progress, show_progress: bool) -> Result<Frame> {
-    let settings = &scene.settings;
+/// Checks that `scene` can be run with `settings`: the camera's and every parameter's
+/// ranges, and the checks that need both (the RSM side against a point light's cube map,
+/// [`crate::rsm::cube::check_size`]). The errors name the field. Every entry point of a
+/// run ([`render`], [`crate::export::export`], the study and the sweep) calls it first.
+pub fn check(scene: &Scene, settings: &Settings) -> Result<()> {
+    scene.camera.validate()?;
+    settings.validate()?;
+    crate::rsm::cube::check_size(&scene.lights, settings.rsm.size)
+}
+
+/// Renders one frame of `scene` with `settings` (checked first, [`check`]); bars on
+/// stderr when `progress` [`shows`](Progress::shows) them.
+pub fn render(scene: &Scene, settings: &Settings, progress: &Progress) -> Result<Frame> {
+    check(scene, settings)?;
     let mut timings = Vec::new();
     let mut time = |stage: &str, since: Instant| {
         let seconds = since.elapsed().as_secs_f64();
@@ -141,7 +153,7 @@ pub fn render(scene: &Scene, progress: &Progress, show_progress: bool) -> Result
 
         let t = Instant::now();
         let gatherer = Gatherer::new(&rsm, &settings.gather);
-        let bar = progress.stage("gather", u64::from(h), show_progress);
+        let bar = progress.stage("gather", u64::from(h));
         let ind = gatherer.radiance_image(&gbuffer, &bar);
         bar.finish();
         let ind = ind?;

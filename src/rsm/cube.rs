@@ -50,8 +50,8 @@ use crate::rsm::Rsm;
 use crate::rsm::faces::{FACES, face_coordinates, face_of, plane_direction, texel_of_direction};
 use crate::rsm::frame::{LightFrame, face_frame};
 use crate::scene::{Light, PointLight, Scene};
-use crate::settings::MAX_RSM_SIZE;
 use crate::settings::ShadowSettings;
+use crate::settings::{MAX_RSM_SIZE, RSM_BYTES_PER_TEXEL};
 
 /// The largest face side a point light's cube map may have, texels: `6 N^2` texels at most
 /// as many as the largest planar map, [`MAX_RSM_SIZE`]`^2` (so `6 * 3344^2 <= 8192^2`).
@@ -62,7 +62,7 @@ pub const MAX_CUBE_FACE_SIZE: u32 = 3344;
 pub fn check_size(lights: &[Light], size: u32) -> Result<()> {
     debug_assert!(6 * u64::from(MAX_CUBE_FACE_SIZE).pow(2) <= u64::from(MAX_RSM_SIZE).pow(2));
     if size > MAX_CUBE_FACE_SIZE && lights.iter().any(|l| matches!(l, Light::Point(_))) {
-        let bytes = 6 * u64::from(size) * u64::from(size) * crate::rsm::BYTES_PER_TEXEL;
+        let bytes = 6 * u64::from(size) * u64::from(size) * RSM_BYTES_PER_TEXEL;
         return Err(Error::parameter(
             "rsm.size",
             format!(

@@ -57,10 +57,6 @@ use crate::scene::{Light, Scene, SpotLight};
 
 pub use frame::{LightFrame, MapKind};
 
-/// Bytes one RSM texel occupies while rendering (all planes together, including the
-/// rasterizer's buffer), used to refuse absurd sizes before allocating.
-pub const BYTES_PER_TEXEL: u64 = 96;
-
 /// A reflective shadow map: plain per-texel planes, row-major, row 0 at the top (for a
 /// cube map, six faces one after the other: see [`cube`]).
 #[derive(Clone, Debug)]

@@ -127,11 +127,14 @@ const CORNELL_TOML: &str = include_str!("../../scenes/cornell/scene.toml");
 const CORNELL_OBJ: &str = include_str!("../../scenes/cornell/cornell.obj");
 const CORNELL_MTL: &str = include_str!("../../scenes/cornell/cornell.mtl");
 
-/// Loads a scene file; mesh paths are relative to the scene file's directory.
+/// Loads a scene file; mesh paths are relative to the scene file's directory. Returns the
+/// scene and, beside it, the run's settings the file sets (the defaults for what it leaves
+/// out), each range-checked on its own; the checks that need both (a point light's cube map
+/// against `rsm.size`) are the run's ([`crate::render::check`]).
 ///
 /// Errors: [`Error::Read`] when the file cannot be read, [`Error::Scene`] when it is
 /// malformed or a value is out of range, the errors of [`mesh::load_obj`] for its meshes.
-pub fn load_scene(path: &Path) -> Result<Scene> {
+pub fn load_scene(path: &Path) -> Result<(Scene, Settings)> {
     let text = mesh::read_text(path)?;
     let dir = path.parent().unwrap_or(Path::new(""));
     parse_scene(&text, &path.display().to_string(), &|file: &str| {
@@ -141,8 +144,8 @@ pub fn load_scene(path: &Path) -> Result<Scene> {
 
 /// The Cornell box embedded in the program (`scenes/cornell/`): the geometry Cornell
 /// University published, in metres, lit by a spot light under the ceiling.
-/// Its [`Scene::source`] is [`BUILTIN_CORNELL_SOURCE`].
-pub fn builtin_cornell() -> Result<Scene> {
+/// Its [`Scene::source`] is [`BUILTIN_CORNELL_SOURCE`]; its settings are the defaults.
+pub fn builtin_cornell() -> Result<(Scene, Settings)> {
     parse_scene(CORNELL_TOML, BUILTIN_CORNELL_SOURCE, &|file: &str| {
         if file != "cornell.obj" {
             return Err(Error::Scene {
@@ -389,7 +392,7 @@ pub fn parse_scene_text(
     text: &str,
     source: &str,
     load_mesh: &dyn Fn(&str) -> Result<LoadedMesh>,
-) -> Result<Scene> {
+) -> Result<(Scene, Settings)> {
     parse_scene(text, source, load_mesh)
 }
 
@@ -399,7 +402,7 @@ pub(crate) fn parse_scene(
     text: &str,
     source: &str,
     load_mesh: &dyn Fn(&str) -> Result<LoadedMesh>,
-) -> Result<Scene> {
+) -> Result<(Scene, Settings)> {
     let scene_error = |message: String| Error::Scene {
         file: source.to_owned(),
         message,
@@ -515,7 +518,6 @@ pub(crate) fn parse_scene(
         settings.interpolation.min_suitable = m;
     }
     settings.validate().map_err(in_file)?;
-    crate::rsm::cube::check_size(&lights, settings.rsm.size).map_err(in_file)?;
 
     let mut geometry = LoadedMesh::default();
     for (i, m) in doc.mesh.iter().enumerate() {
@@ -538,16 +540,18 @@ pub(crate) fn parse_scene(
     }
     check_lights_off_surfaces(&lights, &geometry.triangles).map_err(scene_error)?;
 
-    Ok(Scene {
-        source: source.to_owned(),
-        triangles: geometry.triangles,
-        materials: geometry.materials,
-        textures: geometry.textures,
-        camera,
-        lights,
+    Ok((
+        Scene {
+            source: source.to_owned(),
+            triangles: geometry.triangles,
+            materials: geometry.materials,
+            textures: geometry.textures,
+            camera,
+            lights,
+            skipped_triangles: geometry.skipped,
+        },
         settings,
-        skipped_triangles: geometry.skipped,
-    })
+    ))
 }
 
 /// The triangles and materials of the `[[shape]]` tables: one material per shape.

@@ -5,7 +5,6 @@ use glam::Vec3;
 
 use crate::scene::shape::{cuboid, grid, sphere};
 use crate::scene::{Camera, Light, Material, Scene, SpotLight};
-use crate::settings::Settings;
 
 /// [`Scene::source`] of the scenes [`closed_room`] makes.
 pub const CLOSED_ROOM_SOURCE: &str = "<generated closed room>";
@@ -101,7 +100,6 @@ pub fn closed_room(n_triangles: usize) -> Scene {
             beam_angle: 50f32.to_radians(),
             cutoff_angle: 70f32.to_radians(),
         })],
-        settings: Settings::default(),
         skipped_triangles: 0,
     }
 }

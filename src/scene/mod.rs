@@ -1,7 +1,8 @@
 //! The scene: triangles with diffuse materials, a camera and lights.
 //!
 //! A [`Scene`] is plain data. It is made by [`file::load_scene`] from a scene file (or
-//! [`file::builtin_cornell`] for the embedded Cornell box) and read by every later stage.
+//! [`file::builtin_cornell`] for the embedded Cornell box), which returns the run's
+//! [`crate::settings::Settings`] beside it, and read by every later stage.
 //! Surfaces are two-sided Lambertian reflectors: every stage uses the side that faces the
 //! point it is looking from (see [`Triangle::facing_normal`]).
 
@@ -21,8 +22,6 @@ use glam::{Vec2, Vec3};
 pub use camera::Camera;
 pub use light::{DirectionalLight, Light, MapRegion, PointLight, SpotLight};
 pub use texture::Texture;
-
-use crate::settings::Settings;
 
 /// A diffuse material.
 #[derive(Clone, Debug, PartialEq)]
@@ -195,8 +194,6 @@ pub struct Scene {
     pub camera: Camera,
     /// The lights (at least one).
     pub lights: Vec<Light>,
-    /// The RSM, gather and shadow parameters from the scene file.
-    pub settings: Settings,
     /// How many zero-area or non-finite triangles the loader skipped.
     pub skipped_triangles: usize,
 }

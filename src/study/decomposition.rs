@@ -37,7 +37,9 @@ use crate::raster::{NO_TRIANGLE, SurfaceBuffer};
 use crate::render::camera_gbuffer;
 use crate::rsm::Rsm;
 use crate::scene::Scene;
-use crate::settings::{Estimator, GatherSettings, InterpolationSettings, Settings};
+use crate::settings::{
+    Estimator, GatherSettings, InterpolationSettings, Settings, SingularityGuard,
+};
 use crate::study::{flip, metrics};
 use crate::trace::{self, Estimate, SceneBvh};
 
@@ -50,8 +52,6 @@ pub struct StudySettings {
     pub seed: u64,
     /// `eps` of the relative MSE, (W/m^2/sr)^2. Default [`metrics::DEFAULT_RELATIVE_EPS`].
     pub relative_eps: f64,
-    /// Whether to show progress bars on stderr. Default false.
-    pub show_progress: bool,
     /// Exposure in stops of the previews and of FLIP's tone mapping; `None` (the default)
     /// maps the mean luminance of `T` over the covered pixels to 0.18.
     pub exposure: Option<f32>,
@@ -63,7 +63,6 @@ impl Default for StudySettings {
             spp: 64,
             seed: 1,
             relative_eps: metrics::DEFAULT_RELATIVE_EPS,
-            show_progress: false,
             exposure: None,
         }
     }
@@ -219,31 +218,26 @@ pub struct LightMetrics {
     pub terms: Vec<TermMetrics>,
 }
 
-/// Renders every quantity of the study of `scene` (all lights summed).
+/// Renders every quantity of the study of `scene` with the run's `settings` (all lights
+/// summed; checked first, [`crate::render::check`]).
 ///
 /// The same as [`references`], then [`RsmStage::render`], [`RsmStage::disc`],
-/// [`RsmStage::sampled`] and [`RsmStage::interpolated`] with the scene's settings, put
+/// [`RsmStage::sampled`] and [`RsmStage::interpolated`] with `settings`, put
 /// together by [`StudyImages::assemble`]; a sweep ([`crate::study::sweep`]) calls these
 /// pieces itself to reuse what does not change between its configurations.
 pub fn render_study(
     scene: &Scene,
-    settings: &StudySettings,
+    s: &Settings,
+    study: &StudySettings,
     progress: &Progress,
 ) -> Result<StudyImages> {
-    let show = settings.show_progress;
-    let refs = references(scene, settings, progress)?;
-    let s = &scene.settings;
-    let rsm = RsmStage::render(scene, &refs.gbuffer, s, show, progress)?;
-    let dr = rsm.disc(&refs.gbuffer, &s.gather, show, progress)?;
-    let sampled = rsm.sampled(&refs.gbuffer, &s.gather, show, progress)?;
-    let interpolated = rsm.interpolated(
-        scene,
-        &refs.gbuffer,
-        &s.gather,
-        &s.interpolation,
-        show,
-        progress,
-    )?;
+    crate::render::check(scene, s)?;
+    let refs = references(scene, study, s.gather.guard, progress)?;
+    let rsm = RsmStage::render(scene, &refs.gbuffer, s, progress)?;
+    let dr = rsm.disc(&refs.gbuffer, &s.gather, progress)?;
+    let sampled = rsm.sampled(&refs.gbuffer, &s.gather, progress)?;
+    let interpolated =
+        rsm.interpolated(scene, &refs.gbuffer, &s.gather, &s.interpolation, progress)?;
     Ok(StudyImages::assemble(
         &refs,
         &rsm,
@@ -261,7 +255,7 @@ pub struct References {
     pub gbuffer: SurfaceBuffer,
     /// Ray-traced direct light (exact shadow rays), W/m^2/sr.
     pub direct_traced: Image,
-    /// `U`: unoccluded one-bounce with its noise, W/m^2/sr (uses the scene's
+    /// `U`: unoccluded one-bounce with its noise, W/m^2/sr (with the run's
     /// [`crate::settings::GatherSettings::guard`]).
     pub u: Estimate,
     /// `T`: true one-bounce with its noise, W/m^2/sr.
@@ -285,18 +279,19 @@ pub struct LightReferences {
 }
 
 /// Renders the references `T`, `U` and the ray-traced direct light of `scene` (all lights
-/// summed) with `settings.spp` samples per pixel from `settings.seed`.
+/// summed) with `settings.spp` samples per pixel from `settings.seed`; `U` with the
+/// singularity guard `guard` (the run's [`crate::settings::GatherSettings::guard`]).
+/// Light `k` draws its random numbers from the seed [`light_seed`]`(settings.seed, k)`.
 pub fn references(
     scene: &Scene,
     settings: &StudySettings,
+    guard: SingularityGuard,
     progress: &Progress,
 ) -> Result<References> {
     let gbuffer = camera_gbuffer(scene);
     let (w, h) = (gbuffer.width, gbuffer.height);
     let bvh = SceneBvh::new(&scene.triangles);
-    let show = settings.show_progress;
     let rows = u64::from(h);
-    let guard = scene.settings.gather.guard;
     let mut refs = References {
         direct_traced: Image::new(w, h),
         u: Estimate::exact(Image::new(w, h)),
@@ -309,15 +304,14 @@ pub fn references(
     for (index, light) in scene.lights.iter().enumerate() {
         let g = &refs.gbuffer;
         let clock = Instant::now();
-        let bar = progress.stage("direct-rt", rows, show);
+        let bar = progress.stage("direct-rt", rows);
         let direct_traced = trace::direct_traced(scene, &bvh, g, light, &bar);
         bar.finish();
         let direct_traced = direct_traced?;
         refs.seconds[0] += clock.elapsed().as_secs_f64();
-        // Each light gets its own stream of ground-truth random numbers.
-        let seed = settings.seed.wrapping_add(index as u64 * 0x9E37_79B9);
+        let seed = light_seed(settings.seed, index);
         let clock = Instant::now();
-        let u = stage(progress, "U", rows, show, |p| {
+        let u = stage(progress, "U", rows, |p| {
             trace::unoccluded_one_bounce_camera_side(
                 scene,
                 &bvh,
@@ -331,7 +325,7 @@ pub fn references(
         })?;
         refs.seconds[1] += clock.elapsed().as_secs_f64();
         let clock = Instant::now();
-        let t = stage(progress, "T", rows, show, |p| {
+        let t = stage(progress, "T", rows, |p| {
             trace::true_one_bounce(scene, &bvh, g, light, settings.spp, seed, p)
         })?;
         refs.seconds[2] += clock.elapsed().as_secs_f64();
@@ -347,6 +341,13 @@ pub fn references(
         }
     }
     Ok(refs)
+}
+
+/// The ground truth's seed for light `index` (0-based, in the scene's order) of a run whose
+/// reference seed is `seed`: each light gets its own stream of random numbers, and light 0
+/// that of `seed` itself.
+pub fn light_seed(seed: u64, index: usize) -> u64 {
+    seed.wrapping_add(index as u64 * 0x9E37_79B9)
 }
 
 /// The RSMs of every light, with what depends on them and the singularity guard alone:
@@ -380,7 +381,6 @@ impl RsmStage {
         scene: &Scene,
         gbuffer: &SurfaceBuffer,
         settings: &Settings,
-        show: bool,
         progress: &Progress,
     ) -> Result<RsmStage> {
         let (w, h) = (gbuffer.width, gbuffer.height);
@@ -405,9 +405,7 @@ impl RsmStage {
             let mut map = settings.gather.clone();
             map.estimator = Estimator::ExhaustiveMap;
             let gather_d = Gatherer::new(&rsm, &map);
-            let d = stage(progress, "D", rows, show, |p| {
-                gather_d.radiance_image(gbuffer, p)
-            })?;
+            let d = stage(progress, "D", rows, |p| gather_d.radiance_image(gbuffer, p))?;
             out.seconds[2] += clock.elapsed().as_secs_f64();
             add(&mut out.direct, &direct);
             add(&mut out.d, &d);
@@ -424,12 +422,11 @@ impl RsmStage {
         &self,
         gbuffer: &SurfaceBuffer,
         gather: &GatherSettings,
-        show: bool,
         progress: &Progress,
     ) -> Result<Timed<LightSum>> {
         let mut disc = gather.clone();
         disc.estimator = Estimator::ExhaustiveDisc;
-        self.sum_over_lights("Dr", gbuffer, &disc, show, progress)
+        self.sum_over_lights("Dr", gbuffer, &disc, progress)
     }
 
     /// `S`: the sampled RSM with `gather` (an estimator that is not sampled is replaced
@@ -438,10 +435,9 @@ impl RsmStage {
         &self,
         gbuffer: &SurfaceBuffer,
         gather: &GatherSettings,
-        show: bool,
         progress: &Progress,
     ) -> Result<Timed<LightSum>> {
-        self.sum_over_lights("S", gbuffer, &sampled_settings(gather), show, progress)
+        self.sum_over_lights("S", gbuffer, &sampled_settings(gather), progress)
     }
 
     /// `I`: the sampled RSM with `gather` (as [`RsmStage::sampled`]) interpolated in screen
@@ -452,7 +448,6 @@ impl RsmStage {
         gbuffer: &SurfaceBuffer,
         gather: &GatherSettings,
         interpolation: &InterpolationSettings,
-        show: bool,
         progress: &Progress,
     ) -> Result<Timed<InterpolatedSum>> {
         let (lo, hi) = scene.bounds();
@@ -464,7 +459,7 @@ impl RsmStage {
         let mut recomputed = vec![false; gbuffer.triangle.len()];
         for rsm in &self.rsms {
             let gather_s = Gatherer::new(rsm, &sampled);
-            let bar = progress.stage("I", u64::from(gbuffer.height), show);
+            let bar = progress.stage("I", u64::from(gbuffer.height));
             let interpolated = interpolate(&gather_s, gbuffer, interpolation, diagonal, &bar);
             bar.finish();
             let interpolated = interpolated?;
@@ -491,7 +486,6 @@ impl RsmStage {
         name: &str,
         gbuffer: &SurfaceBuffer,
         gather: &GatherSettings,
-        show: bool,
         progress: &Progress,
     ) -> Result<Timed<LightSum>> {
         let clock = Instant::now();
@@ -502,7 +496,7 @@ impl RsmStage {
         };
         for rsm in &self.rsms {
             let gatherer = Gatherer::new(rsm, gather);
-            let image = stage(progress, name, rows, show, |p| {
+            let image = stage(progress, name, rows, |p| {
                 gatherer.radiance_image(gbuffer, p)
             })?;
             add(&mut sum.total, &image);
@@ -550,10 +544,9 @@ fn stage<T>(
     progress: &Progress,
     name: &str,
     rows: u64,
-    show: bool,
     f: impl FnOnce(&Progress) -> Result<T>,
 ) -> Result<T> {
-    let bar = progress.stage(name, rows, show);
+    let bar = progress.stage(name, rows);
     let r = f(&bar);
     bar.finish();
     r

@@ -1,11 +1,19 @@
 //! Measuring images against each other: the metrics ([`metrics`]) and the perceptual
 //! difference FLIP ([`flip`]) that `rsm compare` reports, and that the error study uses;
-//! the error study itself ([`decomposition`], [`report`]), parameter sweeps of it
-//! ([`sweep`]) and their plots ([`plot`]).
+//! the error study itself ([`decomposition`], [`report`]), the ground truth alone
+//! ([`reference`]), parameter sweeps of it
+//! ([`sweep`]) and their plots ([`plot`]). All but [`metrics`] and [`flip`] need the
+//! `trace` feature (default).
 
+#[cfg(feature = "trace")]
 pub mod decomposition;
 pub mod flip;
 pub mod metrics;
+#[cfg(feature = "trace")]
 pub mod plot;
+#[cfg(feature = "trace")]
+pub mod reference;
+#[cfg(feature = "trace")]
 pub mod report;
+#[cfg(feature = "trace")]
 pub mod sweep;

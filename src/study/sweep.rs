@@ -591,23 +591,23 @@ pub fn noise_floors(images: &StudyImages, eps: f64) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// Runs the sweep of `scene` (its settings are the base every point changes).
+/// Runs the sweep of `scene`; `base` is the run's settings, which every point changes.
 ///
-/// Shows a bar over the points (and the references' bars) when
-/// `settings.study.show_progress`; stops with [`Error::Interrupted`] when `progress` is
+/// Shows a bar over the points (and the references' bars) when `progress`
+/// [`shows`](Progress::shows) them; stops with [`Error::Interrupted`] when `progress` is
 /// cancelled.
 pub fn run_sweep(
     scene: &Scene,
+    base: &Settings,
     settings: &SweepSettings,
     progress: &Progress,
 ) -> Result<SweepResult> {
-    let configs = configurations(&scene.settings, &scene.lights, &settings.varies)?;
+    scene.camera.validate()?;
+    let configs = configurations(base, &scene.lights, &settings.varies)?;
     let study = &settings.study;
-    let show = study.show_progress;
-    let refs = references(scene, study, progress)?;
+    let refs = references(scene, study, base.gather.guard, progress)?;
     let g = &refs.gbuffer;
-    let bar = progress.stage("sweep", configs.len() as u64, show);
-    let quiet = false;
+    let bar = progress.stage("sweep", configs.len() as u64);
     let mut rsm_cache: Option<(Settings, RsmStage)> = None;
     let mut dr_cache: Option<(Settings, Timed<LightSum>)> = None;
     let mut s_cache: Option<(Settings, Timed<LightSum>)> = None;
@@ -621,7 +621,7 @@ pub fn run_sweep(
         if !rsm_cache.as_ref().is_some_and(|(k, _)| same_rsm(k, s)) {
             // Free the previous maps before rendering the next.
             drop(rsm_cache.take());
-            let stage = RsmStage::render(scene, g, s, quiet, &bar)?;
+            let stage = RsmStage::render(scene, g, s, &bar)?;
             rsm_cache = Some((s.clone(), stage));
         }
         let Some((_, rsm)) = rsm_cache.as_ref() else {
@@ -631,18 +631,18 @@ pub fn run_sweep(
             .as_ref()
             .is_some_and(|(k, _)| same_rsm(k, s) && k.gather.r_max == s.gather.r_max)
         {
-            dr_cache = Some((s.clone(), rsm.disc(g, &s.gather, quiet, &bar)?));
+            dr_cache = Some((s.clone(), rsm.disc(g, &s.gather, &bar)?));
         }
         if !s_cache
             .as_ref()
             .is_some_and(|(k, _)| same_rsm(k, s) && k.gather == s.gather)
         {
-            s_cache = Some((s.clone(), rsm.sampled(g, &s.gather, quiet, &bar)?));
+            s_cache = Some((s.clone(), rsm.sampled(g, &s.gather, &bar)?));
         }
         if !i_cache.as_ref().is_some_and(|(k, _)| {
             same_rsm(k, s) && k.gather == s.gather && k.interpolation == s.interpolation
         }) {
-            let i = rsm.interpolated(scene, g, &s.gather, &s.interpolation, quiet, &bar)?;
+            let i = rsm.interpolated(scene, g, &s.gather, &s.interpolation, &bar)?;
             i_cache = Some((s.clone(), i));
         }
         let (Some((_, dr)), Some((_, sampled)), Some((_, interpolated))) =
@@ -673,7 +673,7 @@ pub fn run_sweep(
             i: interpolated.seconds,
             metrics: metrics_seconds,
         };
-        rows.push(row(index, config, scene, study, &metrics, floors, seconds));
+        rows.push(row(index, config, base, study, &metrics, floors, seconds));
         last = Some((images, metrics));
         bar.advance(1);
     }
@@ -698,7 +698,7 @@ fn same_rsm(a: &Settings, b: &Settings) -> bool {
 fn row(
     index: usize,
     config: &Configuration,
-    scene: &Scene,
+    base: &Settings,
     study: &StudySettings,
     metrics: &StudyMetrics,
     floors: &[(f64, f64)],
@@ -719,7 +719,7 @@ fn row(
     SweepRow {
         index,
         parameters,
-        min_distance: scene.settings.gather.guard.min_distance(),
+        min_distance: base.gather.guard.min_distance(),
         spp: study.spp,
         reference_seed: study.seed,
         terms: metrics

@@ -198,28 +198,70 @@ pub fn unoccluded_one_bounce(
     guard: SingularityGuard,
     progress: &Progress,
 ) -> Result<Estimate> {
-    light_side_one_bounce(
-        scene, bvh, gbuffer, light, spp, seed, false, guard, progress,
+    light_side(
+        scene,
+        bvh,
+        gbuffer,
+        light,
+        spp,
+        seed,
+        Visibility::Unoccluded,
+        guard,
+        progress,
     )
 }
 
-/// The light-side estimator of the module documentation: `T` when `visibility` is true
-/// (a shadow ray between `x` and every `y`; use [`SingularityGuard::None`] for `T`), `U`
-/// when false. An [`Estimate`] of outgoing radiance [W/m^2/sr] per pixel of `gbuffer`,
-/// `spp` light samples per pixel (at least 2), independent for every pixel.
-/// Preconditions, units and errors as [`crate::trace::true_one_bounce`].
-#[allow(clippy::too_many_arguments)]
-pub fn light_side_one_bounce(
+/// `T`, the true one-bounce radiance, by light-side sampling with a shadow ray between the
+/// receiver `x` and every bouncing point `y`: an estimator of `T` independent of the
+/// camera-side [`crate::trace::true_one_bounce`] (no singularity guard). An [`Estimate`] of
+/// outgoing radiance [W/m^2/sr] per pixel of `gbuffer`, `spp` light samples per pixel (at
+/// least 2), independent for every pixel. See the module documentation for the estimator;
+/// preconditions, units and errors as [`crate::trace::true_one_bounce`].
+pub fn true_one_bounce_light_side(
     scene: &Scene,
     bvh: &SceneBvh,
     gbuffer: &SurfaceBuffer,
     light: &Light,
     spp: u32,
     seed: u64,
-    visibility: bool,
+    progress: &Progress,
+) -> Result<Estimate> {
+    light_side(
+        scene,
+        bvh,
+        gbuffer,
+        light,
+        spp,
+        seed,
+        Visibility::Traced,
+        SingularityGuard::None,
+        progress,
+    )
+}
+
+/// Whether the light-side estimator traces the visibility between `x` and `y`.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Visibility {
+    /// A shadow ray between `x` and every `y`: `T`.
+    Traced,
+    /// No visibility: `U`.
+    Unoccluded,
+}
+
+/// The light-side estimator of the module documentation, `T` or `U` by `visibility`.
+#[allow(clippy::too_many_arguments)]
+fn light_side(
+    scene: &Scene,
+    bvh: &SceneBvh,
+    gbuffer: &SurfaceBuffer,
+    light: &Light,
+    spp: u32,
+    seed: u64,
+    visibility: Visibility,
     guard: SingularityGuard,
     progress: &Progress,
 ) -> Result<Estimate> {
+    let visibility = visibility == Visibility::Traced;
     let sampler = LightSampler::new(scene, light);
     let tag = if visibility {
         TAG_VISIBLE

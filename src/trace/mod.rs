@@ -8,7 +8,7 @@
 //! | function | quantity (DESIGN.md) | how |
 //! | --- | --- | --- |
 //! | [`true_one_bounce`] | `T` | camera-side: cosine-sampled bounce, shadow ray at `y` ([`one_bounce`]) |
-//! | [`light_side_one_bounce`] with `visibility = true` | `T`, independently | light-side samples `y`, shadow ray `x`–`y` ([`light_side`]) |
+//! | [`true_one_bounce_light_side`] | `T`, independently | light-side samples `y`, shadow ray `x`–`y` ([`light_side`]) |
 //! | [`unoccluded_one_bounce`] | `U` | light-side samples `y`, no `x`–`y` visibility ([`light_side`]) |
 //! | [`unoccluded_one_bounce_camera_side`] | `U`, independently | cosine-sampled rays from `x`, every lit surface they cross ([`one_bounce`]) |
 //! | [`direct_traced`] | direct light | one exact shadow ray per receiver ([`direct`]) |
@@ -40,5 +40,5 @@ pub mod surface;
 pub use bvh::{Hit, SceneBvh};
 pub use direct::{direct_traced, light_visibility};
 pub use estimate::{Estimate, RegionStat};
-pub use light_side::{light_side_one_bounce, unoccluded_one_bounce};
+pub use light_side::{true_one_bounce_light_side, unoccluded_one_bounce};
 pub use one_bounce::{true_one_bounce, unoccluded_one_bounce_camera_side};

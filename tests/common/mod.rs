@@ -1,9 +1,12 @@
-//! Scenes built in code for the tests.
+//! Scenes built in code for the tests, the small scene file the command-line tests share,
+//! and the runner of the `rsm` program.
 #![allow(dead_code)]
+
+use std::path::Path;
+use std::process::Command;
 
 use glam::Vec3;
 use rsm_reference::scene::{Camera, Light, Material, Scene, Triangle};
-use rsm_reference::settings::Settings;
 
 /// The two triangles of the quad `a, b, c, d` (counter-clockwise seen from its front).
 pub fn quad(a: Vec3, b: Vec3, c: Vec3, d: Vec3, material: u32) -> [Triangle; 2] {
@@ -33,7 +36,8 @@ pub fn floor(y: f32, half: f32, material: u32) -> [Triangle; 2] {
     )
 }
 
-/// A scene from parts, with default settings.
+/// A scene from parts (its runs use [`rsm_reference::settings::Settings::default`] unless
+/// a test says otherwise).
 pub fn scene(
     triangles: Vec<Triangle>,
     materials: Vec<Material>,
@@ -47,7 +51,6 @@ pub fn scene(
         textures: Default::default(),
         camera,
         lights,
-        settings: Settings::default(),
         skipped_triangles: 0,
     }
 }
@@ -124,4 +127,59 @@ pub fn open_box(side: f32, height: f32) -> (Vec<Triangle>, Vec<Material>) {
         },
     ];
     (t, materials)
+}
+
+/// Runs the `rsm` program with `args` in `dir`: its exit status (-1 when killed by a
+/// signal), stdout and stderr.
+pub fn rsm(args: &[&str], dir: &Path) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_rsm"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run rsm");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// The small scene file of the command-line tests: the Cornell box's camera at
+/// `width x height` pixels, the mesh `box.obj`, the Cornell box's spot light, then
+/// `extra_lights` (TOML `[[light]]` tables, or empty), an RSM of `rsm_size` texels and
+/// `samples` gather samples.
+pub fn scene_toml(
+    width: u32,
+    height: u32,
+    extra_lights: &str,
+    rsm_size: u32,
+    samples: u32,
+) -> String {
+    format!(
+        r#"
+[camera]
+eye = [0.278, 0.273, -0.8]
+target = [0.278, 0.273, 0.0]
+fov = 39.3
+width = {width}
+height = {height}
+
+[[mesh]]
+file = "box.obj"
+
+[[light]]
+type = "spot"
+position = [0.278, 0.538, 0.2796]
+direction = [0.0, -1.0, 0.0]
+intensity = [1.2, 1.2, 1.2]
+beam_angle = 55.0
+cutoff_angle = 70.0
+{extra_lights}
+[rsm]
+size = {rsm_size}
+
+[gather]
+samples = {samples}
+"#
+    )
 }

@@ -47,8 +47,6 @@
 //! [`Report::passed`] is true when every check passes, the candidate has no non-finite
 //! pixel inside the mask, and at least one pixel was compared.
 
-use std::f64::consts::PI;
-use std::io::Read;
 use std::path::Path;
 
 use image::ImageEncoder;
@@ -57,8 +55,14 @@ use serde::Serialize;
 
 use crate::error::{Error, Result};
 use crate::image::atomic::write_atomically;
-use crate::image::{Image, exr, png};
+use crate::image::{Image, png};
 use crate::study::{flip, metrics};
+
+mod hints;
+mod load;
+mod verdict;
+
+pub use load::{LoadedImage, is_exr, load_image, load_mask, load_pair, to_display};
 
 /// What the pixel values of the compared images are.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
@@ -560,116 +564,30 @@ pub fn compare(candidate: &Image, reference: &Image, options: &CompareOptions) -
         Some(f) => Some(flip_report(a, b, &selected, options.domain, f)?),
     };
 
-    let t = &options.thresholds;
-    let mut checks = Vec::new();
-    let mut check = |metric: &'static str, value: f64, limit: Option<f64>| -> Result<()> {
-        if let Some(limit) = limit {
-            if !(limit.is_finite() && limit >= 0.0) {
-                return Err(Error::parameter(
-                    format!("limit on {metric}"),
-                    format!("{limit} must be finite and >= 0"),
-                ));
-            }
-            checks.push(Check {
-                metric,
-                value,
-                limit,
-                passed: value <= limit,
-            });
-        }
-        Ok(())
-    };
-    check("relative_mse", relative_mse, t.max_rel_mse)?;
-    check(
-        "max_abs_error",
-        max_abs_error.map_or(0.0, |m| m.value),
-        t.max_abs,
+    let (checks, failures) = verdict::judge(
+        &options.thresholds,
+        verdict::Measured {
+            relative_mse,
+            max_abs_error: max_abs_error.map_or(0.0, |m| m.value),
+            mean_abs_error,
+            rmse,
+            flip: flip.as_ref().map(|f| f.mean),
+            fraction_over,
+            compared_pixels,
+            candidate_nonfinite: &candidate_nonfinite,
+        },
     )?;
-    check("mean_abs_error", mean_abs_error, t.max_mean_abs)?;
-    check("rmse", rmse, t.max_rmse)?;
-    if t.max_flip.is_some() {
-        let Some(f) = &flip else {
-            return Err(Error::parameter(
-                "limit on FLIP",
-                "a FLIP limit needs FLIP to be computed",
-            ));
-        };
-        check("flip", f.mean, t.max_flip)?;
-    }
-    check("fraction_over", fraction_over, t.max_fraction_over)?;
-
-    let mut failures = Vec::new();
-    if candidate_nonfinite.count > 0 {
-        failures.push(format!(
-            "the candidate has {} NaN or infinite pixels{}",
-            candidate_nonfinite.count,
-            locations(&candidate_nonfinite.first)
-        ));
-    }
-    if compared_pixels == 0 {
-        failures.push("no pixel could be compared".to_string());
-    }
-    for c in checks.iter().filter(|c| !c.passed) {
-        failures.push(format!(
-            "{} = {:.6e} exceeds the limit {:e}",
-            c.metric, c.value, c.limit
-        ));
-    }
     let passed = failures.is_empty();
 
-    let mut hints = Vec::new();
-    if let Some(r) = mean_ratio
-        && compared_pixels > 0
-        && mean_abs_error > 0.0
-    {
-        let named = [
-            (
-                PI,
-                "pi times the reference: a missing 1/pi (the texel's Lambertian 1/pi, or the receiver's rho/pi)?",
-            ),
-            (1.0 / PI, "1/pi times the reference: an extra 1/pi?"),
-            (
-                PI * PI,
-                "pi^2 times the reference: both 1/pi factors missing?",
-            ),
-            (
-                1.0 / (PI * PI),
-                "1/pi^2 times the reference: two extra 1/pi factors?",
-            ),
-        ];
-        let mut found = false;
-        for (k, text) in named {
-            if (r / k - 1.0).abs() < 5e-3 {
-                hints.push(format!("the candidate's mean is {r:.4} = {text}"));
-                found = true;
-            }
-        }
-        if !found && (r - 1.0).abs() < 0.02 && !passed {
-            hints.push(format!(
-                "the means agree within {:.2}% (ratio {r:.5}): not a global scale; look at \
-                 where samples land (texel offset, floor versus round, the (s, t) flip) or \
-                 at the weights (paper versus unbiased)",
-                100.0 * (r - 1.0).abs()
-            ));
-        } else if !found && !passed {
-            hints.push(format!(
-                "the candidate's mean is {r:.4} times the reference's"
-            ));
-        }
-    }
-    if lit > 0 && zero_where_lit * 4 > lit {
-        hints.push(format!(
-            "the candidate is zero in {zero_where_lit} of the {lit} compared pixels where the \
-             reference is lit: check the projection into the map, the behind-the-light rule \
-             and the coverage"
-        ));
-    }
-    if reference_nonfinite.count > 0 {
-        hints.push(format!(
-            "the reference has {} non-finite pixels, left out",
-            reference_nonfinite.count
-        ));
-    }
+    let hints = hints::hints(&hints::Signs {
+        mean_ratio,
+        compared_pixels,
+        mean_abs_error,
+        passed,
+        lit,
+        zero_where_lit,
+        reference_nonfinite: reference_nonfinite.count,
+    });
 
     Ok(Report {
         width: a.width,
@@ -806,195 +724,6 @@ pub fn write_error_map(report: &Report, path: &Path, max: Option<f32>) -> Result
             })
     })?;
     Ok(max)
-}
-
-/// An image read from a file by [`load_image`].
-#[derive(Clone, Debug, PartialEq)]
-pub struct LoadedImage {
-    /// The pixels: radiance for EXR, code values / 255 for PNG.
-    pub image: Image,
-    /// [`Domain::Linear`] for EXR, [`Domain::Display`] for PNG (and JPEG).
-    pub domain: Domain,
-}
-
-/// Whether the file at `path` starts with the OpenEXR magic number.
-///
-/// # Errors
-///
-/// [`Error::Read`] naming `path` when it cannot be opened or read.
-pub fn is_exr(path: &Path) -> Result<bool> {
-    let mut f = std::fs::File::open(path).map_err(|e| Error::read(path, e))?;
-    let mut magic = [0u8; 4];
-    let mut got = 0;
-    while got < 4 {
-        match f.read(&mut magic[got..]) {
-            Ok(0) => break,
-            Ok(k) => got += k,
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-            Err(e) => return Err(Error::read(path, e)),
-        }
-    }
-    Ok(got == 4 && magic == [0x76, 0x2f, 0x31, 0x01])
-}
-
-/// Reads an image to compare: an EXR file's RGB layer `layer` (`None`: the plain `R`, `G`,
-/// `B` channels or the only RGB layer; see [`exr::ChannelSet::rgb`]), or an 8-bit PNG
-/// (JPEG too) as code values / 255. The format is detected from the content.
-///
-/// # Errors
-///
-/// [`Error::Read`] when the file cannot be read; [`Error::Image`] when it cannot be decoded
-/// or lacks the channels (listing those present); [`Error::Parameter`] when `layer` is given
-/// for a PNG.
-pub fn load_image(path: &Path, layer: Option<&str>) -> Result<LoadedImage> {
-    if is_exr(path)? {
-        return Ok(LoadedImage {
-            image: exr::read_rgb(path, layer)?,
-            domain: Domain::Linear,
-        });
-    }
-    if path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("exr"))
-    {
-        // Named as an EXR but not one by content: say so, not "not a PNG".
-        return Err(Error::Image {
-            path: path.to_path_buf(),
-            message: "not an OpenEXR file (its first bytes are not the OpenEXR magic \
-                      number), though its name ends in .exr"
-                .into(),
-        });
-    }
-    if let Some(l) = layer {
-        return Err(Error::parameter(
-            "--layer",
-            format!(
-                "{} is not an EXR file, so it has no layer `{l}`",
-                path.display()
-            ),
-        ));
-    }
-    let (width, height, bytes) = png::read_srgb8(path)?;
-    let pixels = bytes
-        .chunks_exact(3)
-        .map(|c| {
-            glam::Vec3::new(
-                f32::from(c[0]) / 255.0,
-                f32::from(c[1]) / 255.0,
-                f32::from(c[2]) / 255.0,
-            )
-        })
-        .collect();
-    Ok(LoadedImage {
-        image: Image {
-            width,
-            height,
-            pixels,
-        },
-        domain: Domain::Display,
-    })
-}
-
-/// What an 8-bit PNG made from the radiance image `image` would hold, as code values / 255:
-/// `round(255 * T(clamp(L * 2^exposure, 0, 1))) / 255` with `T` the sRGB transfer function
-/// or the identity ([`Transfer`]). A non-finite value stays non-finite (NaN), although a
-/// PNG cannot hold one, so that [`compare`] counts it: a NaN or infinite candidate pixel
-/// fails against a PNG reference as against an EXR.
-pub fn to_display(image: &Image, exposure: f32, transfer: Transfer) -> Image {
-    let code = |l: f32| -> f32 {
-        if !l.is_finite() {
-            return f32::NAN;
-        }
-        let v = png::tone_map(l, exposure);
-        let v = match transfer {
-            Transfer::Srgb => png::srgb_encode(v),
-            Transfer::Linear => v,
-        };
-        (v * 255.0).round().clamp(0.0, 255.0) / 255.0
-    };
-    Image {
-        width: image.width,
-        height: image.height,
-        pixels: image
-            .pixels
-            .iter()
-            .map(|p| glam::Vec3::new(code(p.x), code(p.y), code(p.z)))
-            .collect(),
-    }
-}
-
-/// Reads a mask of `width x height` pixels: nonzero (and not NaN) values select a pixel.
-///
-/// For an EXR, the channel `channel`, by default `coverage.Z` (the G-buffer coverage
-/// `rsm export` writes) if present, else the file's only channel, else `R`, else `Y`. For a
-/// PNG, a pixel is selected when any of its bytes is nonzero.
-///
-/// # Errors
-///
-/// [`Error::Read`] / [`Error::Image`] as [`load_image`], naming the channels present when
-/// the channel is missing; [`Error::Parameter`] when the mask's size is not
-/// `width x height` (naming both) or `channel` is given for a PNG.
-pub fn load_mask(path: &Path, channel: Option<&str>, width: u32, height: u32) -> Result<Vec<bool>> {
-    let size_error = |w: u32, h: u32| {
-        Error::parameter(
-            "--mask",
-            format!(
-                "the mask {} is {w}x{h} but the images are {width}x{height}",
-                path.display()
-            ),
-        )
-    };
-    if is_exr(path)? {
-        let set = exr::read_channels(path)?;
-        if set.width != width || set.height != height {
-            return Err(size_error(set.width, set.height));
-        }
-        let names = set.names();
-        let chosen: Option<&str> = match channel {
-            Some(c) => Some(c),
-            None => ["coverage.Z"]
-                .into_iter()
-                .find(|c| names.contains(c))
-                .or(if names.len() == 1 {
-                    Some(names[0])
-                } else {
-                    None
-                })
-                .or_else(|| ["R", "Y"].into_iter().find(|c| names.contains(c))),
-        };
-        let values = chosen
-            .and_then(|c| set.get(c))
-            .ok_or_else(|| Error::Image {
-                path: path.to_path_buf(),
-                message: format!(
-                    "no mask channel {}; channels present: {}",
-                    chosen.map_or_else(
-                        || "(coverage.Z, R or Y, or a single channel)".to_string(),
-                        |c| format!("`{c}`")
-                    ),
-                    if names.is_empty() {
-                        "none".to_string()
-                    } else {
-                        names.join(", ")
-                    }
-                ),
-            })?;
-        return Ok(values.iter().map(|&v| v != 0.0 && !v.is_nan()).collect());
-    }
-    if channel.is_some() {
-        return Err(Error::parameter(
-            "--mask-channel",
-            format!("{} is not an EXR file", path.display()),
-        ));
-    }
-    let (w, h, bytes) = png::read_srgb8(path)?;
-    if w != width || h != height {
-        return Err(size_error(w, h));
-    }
-    Ok(bytes
-        .chunks_exact(3)
-        .map(|c| c.iter().any(|&b| b != 0))
-        .collect())
 }
 
 #[cfg(test)]

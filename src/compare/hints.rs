@@ -1,0 +1,79 @@
+//! Hints: patterns in a comparison that point at a cause (a ratio of means of `pi` is a
+//! missing `1/pi`).
+
+use std::f64::consts::PI;
+
+/// What the hints read of a comparison.
+pub(super) struct Signs {
+    /// `sum(candidate_mean) / sum(reference_mean)`.
+    pub mean_ratio: Option<f64>,
+    pub compared_pixels: usize,
+    pub mean_abs_error: f64,
+    /// The verdict.
+    pub passed: bool,
+    /// Compared pixels where the reference is lit (some channel above zero).
+    pub lit: usize,
+    /// Of those, the pixels where the candidate is exactly zero.
+    pub zero_where_lit: usize,
+    /// The reference's non-finite pixels inside the mask.
+    pub reference_nonfinite: usize,
+}
+
+/// The hints of the [module documentation](self), one sentence each.
+pub(super) fn hints(s: &Signs) -> Vec<String> {
+    let mut hints = Vec::new();
+    if let Some(r) = s.mean_ratio
+        && s.compared_pixels > 0
+        && s.mean_abs_error > 0.0
+    {
+        let named = [
+            (
+                PI,
+                "pi times the reference: a missing 1/pi (the texel's Lambertian 1/pi, or the receiver's rho/pi)?",
+            ),
+            (1.0 / PI, "1/pi times the reference: an extra 1/pi?"),
+            (
+                PI * PI,
+                "pi^2 times the reference: both 1/pi factors missing?",
+            ),
+            (
+                1.0 / (PI * PI),
+                "1/pi^2 times the reference: two extra 1/pi factors?",
+            ),
+        ];
+        let mut found = false;
+        for (k, text) in named {
+            if (r / k - 1.0).abs() < 5e-3 {
+                hints.push(format!("the candidate's mean is {r:.4} = {text}"));
+                found = true;
+            }
+        }
+        if !found && (r - 1.0).abs() < 0.02 && !s.passed {
+            hints.push(format!(
+                "the means agree within {:.2}% (ratio {r:.5}): not a global scale; look at \
+                 where samples land (texel offset, floor versus round, the (s, t) flip) or \
+                 at the weights (paper versus unbiased)",
+                100.0 * (r - 1.0).abs()
+            ));
+        } else if !found && !s.passed {
+            hints.push(format!(
+                "the candidate's mean is {r:.4} times the reference's"
+            ));
+        }
+    }
+    let (lit, zero_where_lit) = (s.lit, s.zero_where_lit);
+    if lit > 0 && zero_where_lit * 4 > lit {
+        hints.push(format!(
+            "the candidate is zero in {zero_where_lit} of the {lit} compared pixels where the \
+             reference is lit: check the projection into the map, the behind-the-light rule \
+             and the coverage"
+        ));
+    }
+    if s.reference_nonfinite > 0 {
+        hints.push(format!(
+            "the reference has {} non-finite pixels, left out",
+            s.reference_nonfinite
+        ));
+    }
+    hints
+}

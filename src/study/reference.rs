@@ -1,0 +1,107 @@
+//! `rsm reference`: the path-traced ground truth of a scene on its own, without the RSM
+//! method: `T`, `U` and the ray-traced direct light with their noise
+//! ([`crate::study::decomposition::references`], the same images and seeds as the study),
+//! and beside them the shadow-mapped direct light, and the files they are written to.
+
+use std::path::{Path, PathBuf};
+
+use crate::error::Result;
+use crate::image::{Image, atomic, exr, png};
+use crate::progress::Progress;
+use crate::rsm::Rsm;
+use crate::scene::Scene;
+use crate::settings::Settings;
+use crate::shading::direct::direct_image;
+use crate::study::decomposition::{References, StudySettings, references};
+use crate::study::flip;
+
+/// The ground truth of one run.
+pub struct ReferenceRun {
+    /// `T`, `U` and the ray-traced direct light, all lights summed.
+    pub references: References,
+    /// The shadow-mapped direct light (RSM side `settings.rsm.size`, `settings.shadow`),
+    /// all lights summed, W/m^2/sr.
+    pub direct: Image,
+}
+
+/// Renders the references of `scene` with `study.spp` samples per pixel from `study.seed`
+/// (`U` with `settings.gather.guard`), and the shadow-mapped direct light with
+/// `settings`. Checks `scene` and `settings` first ([`crate::render::check`]).
+pub fn reference_run(
+    scene: &Scene,
+    settings: &Settings,
+    study: &StudySettings,
+    progress: &Progress,
+) -> Result<ReferenceRun> {
+    crate::render::check(scene, settings)?;
+    let refs = references(scene, study, settings.gather.guard, progress)?;
+    let g = &refs.gbuffer;
+    let mut direct = Image::new(g.width, g.height);
+    for light in &scene.lights {
+        progress.check()?;
+        let rsm = Rsm::render(scene, light, settings.rsm.size);
+        let d = direct_image(g, light, &rsm, &settings.shadow);
+        for (a, b) in direct.pixels.iter_mut().zip(&d.pixels) {
+            *a += *b;
+        }
+    }
+    Ok(ReferenceRun {
+        references: refs,
+        direct,
+    })
+}
+
+/// The files [`write_reference`] wrote.
+pub struct ReferenceFiles {
+    /// `reference.exr`: layers `T`, `T_a`, `T_b`, `T_se`, `U`, `U_a`, `U_b`, `U_se`,
+    /// `direct_traced`, `direct` (linear radiance, W/m^2/sr; `_a`/`_b` the independent
+    /// half-sample images, `_se` the per-pixel standard error).
+    pub exr: PathBuf,
+    /// `T.png`, `U.png`, `direct_traced.png`: previews with one exposure.
+    pub pngs: Vec<PathBuf>,
+}
+
+/// Writes `run` into `dir` (created if needed): `reference.exr` and the previews, at
+/// `exposure` stops, or, when `None`, at the exposure that maps the mean luminance of `T`
+/// to 0.18 ([`flip::auto_exposure`]).
+pub fn write_reference(
+    run: &ReferenceRun,
+    exposure: Option<f32>,
+    dir: &Path,
+) -> Result<ReferenceFiles> {
+    atomic::ensure_dir(dir)?;
+    let r = &run.references;
+    let (t, u) = (&r.t, &r.u);
+    let (w, h) = (t.mean.width, t.mean.height);
+    let (t_se, u_se) = (t.standard_error(), u.standard_error());
+    let path = dir.join("reference.exr");
+    exr::write_layers(
+        &path,
+        w,
+        h,
+        &[
+            exr::Layer::rgb("T", &t.mean.pixels),
+            exr::Layer::rgb("T_a", &t.half_a.pixels),
+            exr::Layer::rgb("T_b", &t.half_b.pixels),
+            exr::Layer::rgb("T_se", &t_se.pixels),
+            exr::Layer::rgb("U", &u.mean.pixels),
+            exr::Layer::rgb("U_a", &u.half_a.pixels),
+            exr::Layer::rgb("U_b", &u.half_b.pixels),
+            exr::Layer::rgb("U_se", &u_se.pixels),
+            exr::Layer::rgb("direct_traced", &r.direct_traced.pixels),
+            exr::Layer::rgb("direct", &run.direct.pixels),
+        ],
+    )?;
+    let exposure = exposure.unwrap_or_else(|| flip::auto_exposure(&t.mean, None));
+    let mut pngs = Vec::new();
+    for (name, img) in [
+        ("T", &t.mean),
+        ("U", &u.mean),
+        ("direct_traced", &r.direct_traced),
+    ] {
+        let p = dir.join(format!("{name}.png"));
+        png::write_preview(&p, img, exposure)?;
+        pngs.push(p);
+    }
+    Ok(ReferenceFiles { exr: path, pngs })
+}
