@@ -18,7 +18,7 @@
 //!    irradiance is gathered from the texels around its projection into the map with the
 //!    paper's polar sample pattern (`paper`, `unbiased`) or exhaustively (`exhaustive-disc`,
 //!    `exhaustive-map`), and turned into outgoing radiance `L = rho / pi * E`.
-//! 5. [`render`]: one frame, all lights; [`render::output`] writes the EXR (linear
+//! 5. [`render`](mod@render): one frame, all lights; [`render::output`] writes the EXR (linear
 //!    radiance) and PNG (tone-mapped sRGB) files atomically ([`image`]).
 //!
 //! Every image is radiance in W/(m^2 sr); there are no fudge factors. Randomness is a pure
@@ -28,7 +28,7 @@
 //! Beside the method, the crate holds its judge and the tools to check other
 //! implementations: the path-traced ground truth and the error study (`trace`, `study`,
 //! behind the default feature `trace`), the exact inputs of the gather for a GPU port
-//! ([`export`]) and the comparison of any image against a reference ([`compare`]).
+//! ([`export`](mod@export)) and the comparison of any image against a reference ([`compare`](mod@compare)).
 //!
 //! # Example
 //!

@@ -872,7 +872,7 @@ fn run_reference(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
                 "spp": settings.spp,
                 "mean": { "T": ts.mean.to_array(), "U": us.mean.to_array(), "direct_traced": traced.mean().to_array() },
                 "standard_error": { "T": ts.standard_error.to_array(), "U": us.standard_error.to_array() },
-                "outputs": { "exr": path_str(&path), "pngs": pngs.iter().map(|p| path_str(p)).collect::<Vec<_>>() },
+                "outputs": { "exr": path_str(path), "pngs": pngs.iter().map(|p| path_str(p)).collect::<Vec<_>>() },
             })
         );
     } else {

@@ -511,7 +511,9 @@ mod tests {
     /// key of the table has such an error: one bad value per parameter.
     #[test]
     fn every_range_error_names_a_declared_key() {
-        let bad: [(&str, fn(&mut Settings)); 13] = [
+        /// Puts one parameter out of range.
+        type Breaker = fn(&mut Settings);
+        let bad: [(&str, Breaker); 13] = [
             ("rsm.size", |s| s.rsm.size = 0),
             ("gather.samples", |s| s.gather.samples = 0),
             ("gather.r_max", |s| s.gather.r_max = 0.0),

@@ -147,7 +147,7 @@ pub fn load_pair(
 /// What an 8-bit PNG made from the radiance image `image` would hold, as code values / 255:
 /// `round(255 * T(clamp(L * 2^exposure, 0, 1))) / 255` with `T` the sRGB transfer function
 /// or the identity ([`Transfer`]). A non-finite value stays non-finite (NaN), although a
-/// PNG cannot hold one, so that [`compare`] counts it: a NaN or infinite candidate pixel
+/// PNG cannot hold one, so that [`compare`](super::compare()) counts it: a NaN or infinite candidate pixel
 /// fails against a PNG reference as against an EXR.
 pub fn to_display(image: &Image, exposure: f32, transfer: Transfer) -> Image {
     let code = |l: f32| -> f32 {

@@ -1,7 +1,7 @@
 //! Measuring images against each other: the metrics ([`metrics`]) and the perceptual
 //! difference FLIP ([`flip`]) that `rsm compare` reports, and that the error study uses;
 //! the error study itself ([`decomposition`], [`report`]), the ground truth alone
-//! ([`reference`]), parameter sweeps of it
+//! ([`reference`](mod@reference)), parameter sweeps of it
 //! ([`sweep`]) and their plots ([`plot`]). All but [`metrics`] and [`flip`] need the
 //! `trace` feature (default).
 
