@@ -108,30 +108,28 @@ struct SceneArgs {
     /// Image height in pixels (overrides camera.height).
     #[arg(long)]
     height: Option<u32>,
-    /// RSM side in texels (overrides rsm.size; default 256).
-    #[arg(long)]
+    // The settings' flags: their help is the declaration in `settings::PARAMETERS`.
+    #[arg(long, help = flag_help("rsm-size"))]
     rsm_size: Option<u32>,
-    /// Gather samples per pixel (overrides gather.samples; default 400).
-    #[arg(long)]
+    #[arg(long, help = flag_help("samples"))]
     samples: Option<u32>,
-    /// Sampling disc radius as a fraction of the map's side (overrides gather.r_max;
-    /// default 0.1).
-    #[arg(long)]
+    #[arg(long, help = flag_help("r-max"))]
     r_max: Option<f32>,
-    /// Estimator: paper, unbiased, exhaustive-disc or exhaustive-map (overrides
-    /// gather.estimator; default unbiased).
-    #[arg(long)]
+    #[arg(long, help = flag_help("estimator"))]
     estimator: Option<String>,
-    /// Seed of the sample pattern (overrides gather.seed; default 0).
-    #[arg(long)]
+    #[arg(long, help = flag_help("seed"))]
     seed: Option<u64>,
-    /// Singularity guard: minimum distance in metres between receiver and texel
-    /// (overrides gather.min_distance; default none).
-    #[arg(long)]
+    #[arg(long, help = flag_help("min-distance"))]
     min_distance: Option<f32>,
     /// Worker threads (default: one per core). Results do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
+}
+
+/// The help of the flag `--FLAG` that overrides a setting: from its declaration
+/// ([`Parameter::help`]).
+fn flag_help(flag: &str) -> String {
+    Parameter::by_flag(flag).map_or_else(String::new, Parameter::help)
 }
 
 /// Options of `rsm render` (and, flattened, of `reference` and `study`).

@@ -44,7 +44,7 @@ pub const PARAMETERS: [Parameter; 14] = [
         unit: "texels",
         default: "256",
         range: "1..=8192 (a point light's cube map: 1..=3344 per face)",
-        doc: "side of the square RSM (of each cube face for a point light)",
+        doc: "side of the square RSM, of each cube face for a point light",
     },
     Parameter {
         key: "gather.samples",
@@ -57,7 +57,7 @@ pub const PARAMETERS: [Parameter; 14] = [
     Parameter {
         key: "gather.r_max",
         flag: Some("r-max"),
-        unit: "fraction of the map's side",
+        unit: "a fraction of the map's side",
         default: "0.1",
         range: "(0, 2]",
         doc: "radius of the sampling disc",
@@ -137,7 +137,7 @@ pub const PARAMETERS: [Parameter; 14] = [
     Parameter {
         key: "interpolation.distance_threshold",
         flag: None,
-        unit: "fraction of the scene's bounding-box diagonal",
+        unit: "a fraction of the scene's bounding-box diagonal",
         default: "0.05",
         range: "[0, infinity)",
         doc: "largest distance between a pixel's and a sample's positions",
@@ -166,9 +166,17 @@ impl Parameter {
     /// The text of the command-line help of its flag: the meaning, the unit, and the key
     /// and default it overrides.
     pub fn help(&self) -> String {
+        let mut doc = self.doc.to_string();
+        if let Some(first) = doc.get(..1).map(str::to_ascii_uppercase) {
+            doc.replace_range(..1, &first);
+        }
+        let unit = match self.unit {
+            "1" | "name" => String::new(),
+            unit => format!(" ({unit})"),
+        };
         format!(
-            "{}, {} (overrides {}; default {}; range {})",
-            self.doc, self.unit, self.key, self.default, self.range
+            "{doc}{unit}. Overrides {}; default {}; range {}",
+            self.key, self.default, self.range
         )
     }
 }
@@ -358,7 +366,13 @@ impl Settings {
     /// Checks every parameter's range; the error names the field.
     pub fn validate(&self) -> Result<()> {
         let size = self.rsm.size;
-        if size == 0 || size > MAX_RSM_SIZE {
+        if size == 0 {
+            return Err(Error::parameter(
+                "rsm.size",
+                format!("0 is out of range 1..={MAX_RSM_SIZE} (texels per side)"),
+            ));
+        }
+        if size > MAX_RSM_SIZE {
             let bytes = u64::from(size) * u64::from(size) * RSM_BYTES_PER_TEXEL;
             return Err(Error::parameter(
                 "rsm.size",
@@ -557,6 +571,38 @@ mod tests {
                 "{} has no range error",
                 p.key
             );
+        }
+    }
+
+    /// The declared defaults are [`Settings::default`]'s.
+    #[test]
+    fn declared_defaults_are_the_defaults() {
+        let d = Settings::default();
+        let actual = |key: &str| -> String {
+            match key {
+                "rsm.size" => d.rsm.size.to_string(),
+                "gather.samples" => d.gather.samples.to_string(),
+                "gather.r_max" => d.gather.r_max.to_string(),
+                "gather.estimator" => d.gather.estimator.name().to_string(),
+                "gather.seed" => d.gather.seed.to_string(),
+                "gather.min_distance" => d.gather.guard.name().to_string(),
+                "shadow.constant_bias" => format!("{:?}", d.shadow.constant_bias),
+                "shadow.slope_bias" => format!("{:?}", d.shadow.slope_bias),
+                "shadow.normal_offset" => format!("{:?}", d.shadow.normal_offset),
+                "shadow.pcf_radius" => d.shadow.pcf_radius.to_string(),
+                "interpolation.factor" => d.interpolation.factor.to_string(),
+                "interpolation.normal_threshold" => {
+                    d.interpolation.normal_threshold_degrees.to_string()
+                }
+                "interpolation.distance_threshold" => {
+                    d.interpolation.distance_threshold.to_string()
+                }
+                "interpolation.min_suitable" => d.interpolation.min_suitable.to_string(),
+                other => panic!("{other} is not a parameter"),
+            }
+        };
+        for p in &PARAMETERS {
+            assert_eq!(p.default, actual(p.key), "{}", p.key);
         }
     }
 
