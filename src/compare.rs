@@ -51,13 +51,10 @@ use std::f64::consts::PI;
 use std::io::Read;
 use std::path::Path;
 
-use image::ImageEncoder;
-use image::codecs::png::PngEncoder;
 use serde::Serialize;
 
 use crate::error::{Error, Result};
-use crate::image::atomic::write_atomically;
-use crate::image::{Image, exr, png};
+use crate::image::{Image, exr, legend, png};
 use crate::study::{flip, metrics};
 
 /// What the pixel values of the compared images are.
@@ -761,11 +758,13 @@ fn flip_report(
     })
 }
 
-/// Writes the report's error map as an 8-bit PNG, atomically: the signed error `a - b` of
-/// each pixel's worst channel through [`png::false_colour`] (red where the candidate is
-/// too bright, blue where too dark, white where equal), saturated at `max` (default: the
-/// report's maximum absolute error); non-finite pixels black; pixels outside the mask mid
-/// grey `(128, 128, 128)`. Returns the saturation value used.
+/// Writes the report's error map as an 8-bit PNG with its legend burnt in below it
+/// ([`legend`]), atomically: the signed error `a - b` of each pixel's worst channel
+/// through [`png::false_colour`] (red where the candidate is too bright, blue where too
+/// dark, white where equal), saturated at `max` (default: [`legend::robust_scale`], the
+/// 99th percentile of `|a - b|` over the compared pixels); non-finite pixels black; pixels
+/// outside the mask [`legend::NO_SURFACE`] grey. The map's pixel `(i, j)` is the PNG's.
+/// Returns the saturation value used.
 ///
 /// # Errors
 ///
@@ -779,33 +778,33 @@ pub fn write_error_map(report: &Report, path: &Path, max: Option<f32>) -> Result
             message: "the report holds no error map".into(),
         });
     }
-    let max = max.unwrap_or_else(|| report.max_abs_error.map_or(0.0, |m| m.value as f32));
-    let rgb: Vec<u8> = report
-        .signed_error
-        .iter()
-        .zip(&report.selected)
-        .flat_map(|(&e, &s)| {
-            if s {
-                png::false_colour(e, max)
-            } else {
-                [128, 128, 128]
-            }
-        })
-        .collect();
-    write_atomically(path, |w| {
-        PngEncoder::new(w)
-            .write_image(
-                &rgb,
-                report.width,
-                report.height,
-                image::ExtendedColorType::Rgb8,
-            )
-            .map_err(|e| match e {
-                image::ImageError::IoError(io) => io,
-                other => std::io::Error::other(other.to_string()),
-            })
-    })?;
-    Ok(max)
+    let scale = match max {
+        Some(value) => legend::Scale {
+            value,
+            rule: "set by --error-map-max".into(),
+        },
+        None => legend::robust_scale(&report.signed_error, &report.selected),
+    };
+    let unit = match report.domain {
+        Domain::Linear => "linear units (radiance: W/(m^2 sr))",
+        Domain::Display => "displayed code value / 255",
+    };
+    let value = scale.value;
+    legend::ErrorLegend {
+        title: "candidate - reference, per pixel the channel of largest |difference|".into(),
+        unit: unit.into(),
+        positive: "candidate brighter".into(),
+        scale,
+        not_measured: "masked out".into(),
+    }
+    .write_png(
+        path,
+        &report.signed_error,
+        &report.selected,
+        report.width,
+        report.height,
+    )?;
+    Ok(value)
 }
 
 /// An image read from a file by [`load_image`].

@@ -588,11 +588,12 @@ struct CompareArgs {
     #[arg(long)]
     json: Option<PathBuf>,
     /// Write a false-colour PNG of the signed error (red: candidate too bright, blue: too
-    /// dark, white: equal, black: NaN/inf, grey: masked out).
+    /// dark, white: equal, black: NaN/inf, grey: masked out), its legend (colour bar,
+    /// scale, unit) below the map.
     #[arg(long)]
     error_map: Option<PathBuf>,
-    /// The error map's saturation value, > 0, in the images' unit (default: the maximum
-    /// absolute error).
+    /// The error map's saturation value, > 0, in the images' unit (default: the 99th
+    /// percentile of the absolute error over the compared pixels).
     #[arg(long)]
     error_map_max: Option<f32>,
 }

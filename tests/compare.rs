@@ -189,13 +189,15 @@ fn the_error_map_is_red_where_too_bright_blue_where_too_dark() {
     let path = dir.path().join("err.png");
     let max = compare::write_error_map(&r, &path, None).unwrap();
     assert!((max - 0.5).abs() < 1e-6);
+    // The map keeps its pixels' places; its legend lies below and right of it.
     let (w, h, px) = png::read_srgb8(&path).unwrap();
-    assert_eq!((w, h), (4, 2));
-    assert_eq!(&px[0..3], &[255, 0, 0]);
-    assert_eq!(&px[3..6], &[0, 0, 255]);
-    assert_eq!(&px[6..9], &[0, 0, 0]);
-    assert_eq!(&px[9..12], &[255, 255, 255]);
-    assert_eq!(&px[21..24], &[128, 128, 128]);
+    assert!(w >= 4 && h > 2, "{w}x{h}");
+    let at = |i: usize, j: usize| &px[3 * (j * w as usize + i)..3 * (j * w as usize + i) + 3];
+    assert_eq!(at(0, 0), &[255, 0, 0]);
+    assert_eq!(at(1, 0), &[0, 0, 255]);
+    assert_eq!(at(2, 0), &[0, 0, 0]);
+    assert_eq!(at(3, 0), &[255, 255, 255]);
+    assert_eq!(at(3, 1), &[128, 128, 128]);
 }
 
 fn rsm(args: &[&str], dir: &Path) -> (i32, String, String) {

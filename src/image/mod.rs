@@ -1,7 +1,9 @@
-//! Float image buffers and their files: multi-layer EXR (linear radiance) and PNG previews.
+//! Float image buffers and their files: multi-layer EXR (linear radiance), PNG previews,
+//! and false-colour error maps with their legend ([`legend`]).
 
 pub mod atomic;
 pub mod exr;
+pub mod legend;
 pub mod png;
 
 use glam::Vec3;

@@ -90,22 +90,62 @@ pub fn to_srgb8(image: &Image, exposure: f32) -> Vec<u8> {
         .collect()
 }
 
-/// Writes `rgb` (interleaved 8-bit RGB) as a PNG, atomically.
-fn write_rgb8(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<()> {
+/// Encodes `rgb` (interleaved 8-bit RGB, `3 * width * height` bytes, row 0 at the top) as
+/// the bytes of a PNG file. The one PNG encoder of the crate: every PNG it writes (previews,
+/// error maps, plots, the images inlined in reports) goes through here.
+///
+/// # Errors
+///
+/// [`Error::Image`] naming `path` (used only in the message) for an empty image or a
+/// buffer whose length is not `3 * width * height`.
+pub fn encode_rgb8(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<Vec<u8>> {
+    let mut out = Vec::new();
+    encode_into(&mut out, width, height, rgb).map_err(|e| Error::Image {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    Ok(out)
+}
+
+/// Checks the size and encodes into `w`.
+fn encode_into<W: std::io::Write>(
+    w: W,
+    width: u32,
+    height: u32,
+    rgb: &[u8],
+) -> std::io::Result<()> {
     if width == 0 || height == 0 {
-        return Err(Error::Image {
-            path: path.to_path_buf(),
-            message: format!("cannot write an empty {width}x{height} PNG image"),
-        });
+        return Err(std::io::Error::other(format!(
+            "cannot write an empty {width}x{height} PNG image"
+        )));
     }
-    write_atomically(path, |w| {
-        PngEncoder::new(w)
-            .write_image(rgb, width, height, image::ExtendedColorType::Rgb8)
-            .map_err(|e| match e {
-                image::ImageError::IoError(io) => io,
-                other => std::io::Error::other(other.to_string()),
-            })
-    })
+    if rgb.len() != 3 * width as usize * height as usize {
+        return Err(std::io::Error::other(format!(
+            "{} bytes of RGB, expected 3 x {width} x {height}",
+            rgb.len()
+        )));
+    }
+    PngEncoder::new(w)
+        .write_image(rgb, width, height, image::ExtendedColorType::Rgb8)
+        .map_err(|e| match e {
+            image::ImageError::IoError(io) => io,
+            other => std::io::Error::other(other.to_string()),
+        })
+}
+
+/// Writes `rgb` (interleaved 8-bit RGB, `3 * width * height` bytes, row 0 at the top) as a
+/// PNG file, atomically ([`crate::image::atomic`]).
+///
+/// # Errors
+///
+/// [`Error::Image`] naming `path` for an empty image or a buffer of the wrong length;
+/// [`Error::Write`] naming `path` when the file cannot be written.
+pub fn write_rgb8(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<()> {
+    if width == 0 || height == 0 || rgb.len() != 3 * width as usize * height as usize {
+        // The same checks as the encoder, reported as a bad image rather than a failed write.
+        encode_rgb8(path, width, height, rgb)?;
+    }
+    write_atomically(path, |w| encode_into(w, width, height, rgb))
 }
 
 /// Writes an 8-bit RGB PNG preview of `image` (linear radiance) at `exposure` stops, as

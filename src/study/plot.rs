@@ -13,7 +13,9 @@
 
 use std::fmt::Write as _;
 
-use crate::error::{Error, Result};
+use crate::error::Result;
+use crate::image::png;
+use crate::study::html::escape;
 
 /// Width of every plot, in pixels.
 pub const WIDTH: u32 = 800;
@@ -528,20 +530,8 @@ impl Plot {
             canvas.draw(&shape);
         }
         let rgb = canvas.downsample();
-        let mut out = Vec::new();
-        use image::ImageEncoder as _;
-        image::codecs::png::PngEncoder::new(&mut out)
-            .write_image(&rgb, w, h, image::ExtendedColorType::Rgb8)
-            .map_err(|e| Error::write("plot.png", std::io::Error::other(e.to_string())))?;
-        Ok(out)
+        png::encode_rgb8(std::path::Path::new("plot.png"), w, h, &rgb)
     }
-}
-
-fn escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
 }
 
 /// An RGB canvas at twice the output resolution; every shape's coordinates are doubled.

@@ -9,8 +9,10 @@ use base64::Engine as _;
 use serde_json::json;
 
 use crate::error::{Error, Result};
-use crate::image::{Image, atomic, exr, png};
+use crate::image::{Image, atomic, exr, legend, png};
 use crate::study::decomposition::{StudyImages, StudyMetrics, StudySettings};
+use crate::study::flip;
+use crate::study::html::escape;
 use crate::study::sweep::{self, SweepResult};
 
 /// The paths [`write_study`] wrote.
@@ -26,49 +28,14 @@ pub struct StudyFiles {
     pub pngs: Vec<PathBuf>,
 }
 
-/// The 99th percentile of `|v|` over the masked values (a shared scale for error maps).
-fn percentile_99(values: &[Vec<f32>], mask: &[bool]) -> f32 {
-    let mut all: Vec<f32> = values
-        .iter()
-        .flat_map(|v| {
-            v.iter()
-                .zip(mask)
-                .filter(|(_, m)| **m)
-                .map(|(x, _)| x.abs())
-        })
-        .filter(|x| x.is_finite())
-        .collect();
-    if all.is_empty() {
-        return 1.0;
-    }
-    all.sort_by(f32::total_cmp);
-    let p = all[((all.len() - 1) as f64 * 0.99) as usize];
-    if p > 0.0 { p } else { 1.0 }
-}
-
-fn png_bytes(rgb: &[u8], width: u32, height: u32, path: &Path) -> Result<Vec<u8>> {
-    use image::ImageEncoder as _;
-    let mut out = Vec::new();
-    image::codecs::png::PngEncoder::new(&mut out)
-        .write_image(rgb, width, height, image::ExtendedColorType::Rgb8)
-        .map_err(|e| Error::write(path, std::io::Error::other(e.to_string())))?;
-    Ok(out)
-}
-
 fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
     atomic::write_atomically(path, |w| std::io::Write::write_all(w, bytes))
 }
 
-fn error_rgb(values: &[f32], max: f32) -> Vec<u8> {
-    values
-        .iter()
-        .flat_map(|&v| png::false_colour(v, max))
-        .collect()
-}
-
-/// Writes the study into `dir`: `study.exr`, a PNG per quantity (shared exposure), an
-/// error map per term (`error_NAME.png`, blue negative, red positive, shared scale),
-/// `metrics.json` and `report.html`. `scene_name` and `parameters` describe the run.
+/// Writes the study into `dir`: `study.exr`, a PNG per quantity (one exposure shared by
+/// the indirect quantities, another by the two direct-light images), an error map per
+/// term with its legend (`error_NAME.png`, blue negative, red positive, grey no surface,
+/// each with its own scale, [`crate::image::legend`]), `metrics.json` and `report.html`. `scene_name` and `parameters` describe the run.
 pub fn write_study(
     images: &StudyImages,
     metrics: &StudyMetrics,
@@ -159,7 +126,11 @@ pub fn write_study(
         write_bytes(&path, &f.png)?;
         pngs.push(path);
     }
-    let scale = figures.scale;
+    let scales: serde_json::Map<String, serde_json::Value> = figures
+        .errors
+        .iter()
+        .map(|f| (f.name.clone(), json!(f.scale)))
+        .collect();
     let floors = sweep::noise_floors(images, metrics.relative_eps);
 
     let metrics_path = dir.join("metrics.json");
@@ -175,7 +146,7 @@ pub fn write_study(
             "noise_floor": "standard error of the term's mean from the Monte Carlo noise of T and U",
         },
         "metrics": metrics,
-        "error_map_scale": scale,
+        "error_map_scales": scales,
     });
     let text = serde_json::to_string_pretty(&doc)
         .map_err(|e| Error::write(&metrics_path, std::io::Error::other(e.to_string())))?;
@@ -194,6 +165,8 @@ pub fn write_study(
 
 /// One inline image of a report.
 pub struct Figure {
+    /// The quantity's or the term's name (`S`, `sampling`).
+    pub name: String,
     /// Its title (`S`, `sampling: S - Dr`, ...).
     pub title: String,
     /// Its caption.
@@ -202,21 +175,24 @@ pub struct Figure {
     pub file: String,
     /// The PNG file's bytes.
     pub png: Vec<u8>,
+    /// For an error map, its saturation value, W/m^2/sr; `None` for a preview.
+    pub scale: Option<f32>,
 }
 
-/// A study's images as PNGs: the previews (one shared exposure, [`StudyMetrics::exposure`])
-/// in the order direct, `S`, `I`, `T`, then `Dr`, `D`, `U`, the ray-traced direct light;
-/// and the error maps of every term (one shared scale).
+/// A study's images as PNGs: the previews, and the error maps of every term with their
+/// legends.
 pub struct Figures {
-    /// The previews.
+    /// The previews in pipeline order: the two direct-light images (shadow-mapped, ray
+    /// traced; at [`Figures::direct_exposure`]), then the indirect quantities from the
+    /// truth to the method, `T, U, D, Dr, S, I` (at [`StudyMetrics::exposure`]).
     pub previews: Vec<Figure>,
-    /// The error maps, in the order of [`StudyImages::terms`].
+    /// The error maps, in the order of [`StudyImages::terms`], each at its own scale:
+    /// [`legend::robust_scale`] of the term's channel mean over the covered pixels.
     pub errors: Vec<Figure>,
-    /// The error maps' saturation, W/m^2/sr: the 99th percentile of `|I - T|`'s channel
-    /// mean over the covered pixels.
-    pub scale: f32,
-    /// A colour bar of the error maps' scale, from `-scale` (left) to `+scale`.
-    pub colour_bar: Vec<u8>,
+    /// The exposure (stops) of the direct-light previews: their own
+    /// ([`flip::auto_exposure`] of the shadow-mapped direct light over the covered pixels),
+    /// since direct light is far brighter than one bounce.
+    pub direct_exposure: f32,
 }
 
 /// Encodes a study's previews and error maps (see [`Figures`]).
@@ -224,127 +200,159 @@ pub fn figures(images: &StudyImages, metrics: &StudyMetrics) -> Result<Figures> 
     let (w, h) = (images.s.width, images.s.height);
     let mask = images.mask();
     let exposure = metrics.exposure;
-    let previews_list: [(&str, &str, &Image); 8] = [
-        ("direct", "shadow-mapped direct light", &images.direct),
-        ("S", "sampled RSM", &images.s),
-        ("I", "interpolated RSM", &images.i),
-        ("T", "true one-bounce (path traced)", &images.t.mean),
-        ("Dr", "exhaustive RSM over the disc", &images.dr),
-        ("D", "exhaustive RSM over the map", &images.d),
-        ("U", "unoccluded one-bounce", &images.u.mean),
+    let direct_exposure = flip::auto_exposure(&images.direct, Some(&mask));
+    let previews_list: [(&str, &str, &Image, f32); 8] = [
+        (
+            "direct",
+            "shadow-mapped direct light",
+            &images.direct,
+            direct_exposure,
+        ),
         (
             "direct_traced",
             "ray-traced direct light",
             &images.direct_traced,
+            direct_exposure,
         ),
+        (
+            "T",
+            "true one-bounce (path traced)",
+            &images.t.mean,
+            exposure,
+        ),
+        ("U", "unoccluded one-bounce", &images.u.mean, exposure),
+        ("D", "exhaustive RSM over the map", &images.d, exposure),
+        ("Dr", "exhaustive RSM over the disc", &images.dr, exposure),
+        ("S", "sampled RSM", &images.s, exposure),
+        ("I", "interpolated RSM", &images.i, exposure),
     ];
     let mut previews = Vec::new();
-    for (name, what, img) in previews_list {
+    for (name, what, img, stops) in previews_list {
         let file = format!("{name}.png");
-        let png = png_bytes(&png::to_srgb8(img, exposure), w, h, Path::new(&file))?;
+        let png = png::encode_rgb8(Path::new(&file), w, h, &png::to_srgb8(img, stops))?;
         previews.push(Figure {
+            name: name.to_string(),
             title: name.to_string(),
-            caption: format!("{what}; exposure {exposure:+.2} stops"),
+            caption: format!("{what}; exposure {stops:+.2} stops"),
             file,
             png,
+            scale: None,
         });
     }
-    let signed: Vec<(&str, &str, Vec<f32>)> = images
-        .terms()
-        .iter()
-        .map(|(name, expr, a, b)| {
-            let d = StudyImages::difference(a, b);
-            let v = d
-                .pixels
-                .iter()
-                .zip(&mask)
-                .map(|(p, &m)| if m { (p.x + p.y + p.z) / 3.0 } else { 0.0 })
-                .collect();
-            (*name, *expr, v)
-        })
-        .collect();
-    let total: Vec<Vec<f32>> = signed.last().map(|s| s.2.clone()).into_iter().collect();
-    let scale = percentile_99(&total, &mask);
     let mut errors = Vec::new();
-    for (name, expr, values) in &signed {
+    for (name, expr, a, b) in images.terms() {
+        let d = StudyImages::difference(a, b);
+        let values: Vec<f32> = d
+            .pixels
+            .iter()
+            .zip(&mask)
+            .map(|(p, &m)| if m { (p.x + p.y + p.z) / 3.0 } else { 0.0 })
+            .collect();
+        let scale = legend::robust_scale(&values, &mask);
+        let value = scale.value;
+        let (left, right) = expr.split_once(" - ").unwrap_or((expr, "the reference"));
         let file = format!("error_{name}.png");
-        let png = png_bytes(&error_rgb(values, scale), w, h, Path::new(&file))?;
+        let png = legend::ErrorLegend {
+            title: format!("{name} error {expr}, mean of R, G, B"),
+            unit: "W/(m^2 sr)".into(),
+            positive: format!("{left} > {right}"),
+            scale,
+            not_measured: "no surface".into(),
+        }
+        .encode_png(Path::new(&file), &values, &mask, w, h)?;
         errors.push(Figure {
+            name: name.to_string(),
             title: format!("{name}: {expr}"),
-            caption: format!("signed error, saturating at +-{scale:.3e}"),
+            caption: format!("saturates at +-{} W/(m^2 sr)", legend::format_value(value)),
             file,
             png,
+            scale: Some(value),
         });
     }
-    let (bar_w, bar_h) = (256u32, 12u32);
-    let row: Vec<f32> = (0..bar_w)
-        .map(|i| scale * (2.0 * (i as f32 + 0.5) / bar_w as f32 - 1.0))
-        .collect();
-    let mut bar = Vec::new();
-    for _ in 0..bar_h {
-        bar.extend(error_rgb(&row, scale));
-    }
-    let colour_bar = png_bytes(&bar, bar_w, bar_h, Path::new("colour_bar.png"))?;
     Ok(Figures {
         previews,
         errors,
-        scale,
-        colour_bar,
+        direct_exposure,
     })
 }
 
-/// The reports' style sheet.
-const STYLE: &str = "body{font-family:sans-serif;margin:2em;max-width:1500px}\
+/// The reports' style sheet: figures in a six-column grid that follows the pipeline, and
+/// tables whose numbers never wrap (a wide table scrolls sideways instead).
+const STYLE: &str = "body{font-family:sans-serif;margin:2em;max-width:1500px;line-height:1.35}\
 table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #999;padding:3px 8px;text-align:right}\
-th{background:#eee}td:first-child{text-align:left}.grid{display:flex;flex-wrap:wrap;gap:6px}\
-figure{margin:0}figure img{width:300px;image-rendering:pixelated;display:block}\
-figcaption{font-size:80%;max-width:300px}.plot svg{max-width:100%;height:auto}\
-img.bar{width:256px;height:12px;vertical-align:middle}code{background:#f4f4f4}";
+td{white-space:nowrap;font-variant-numeric:tabular-nums}th{background:#eee;vertical-align:bottom}\
+td:first-child,th:first-child{text-align:left}.scroll{overflow-x:auto}\
+.grid{display:grid;grid-template-columns:repeat(6,minmax(0,1fr));gap:8px;align-items:start}\
+figure{margin:0}figure img{width:100%;image-rendering:pixelated;display:block}\
+figcaption{font-size:80%}.plot svg{max-width:100%;height:auto}code{background:#f4f4f4}\
+h3{margin:1em 0 0.3em}";
 
 /// An `<img>` with a PNG data URI.
-fn img_tag(alt: &str, png: &[u8], class: &str) -> String {
+fn img_tag(alt: &str, png: &[u8]) -> String {
     format!(
-        "<img class=\"{class}\" alt=\"{}\" src=\"data:image/png;base64,{}\">",
+        "<img alt=\"{}\" src=\"data:image/png;base64,{}\">",
         escape(alt),
         b64(png)
     )
 }
 
-/// The images section: previews side by side, then the error maps with their colour bar.
+/// One `<figure>` of the grid, or an empty cell for `None`.
+fn figure_html(f: Option<&Figure>) -> String {
+    match f {
+        Some(f) => format!(
+            "<figure>{}<figcaption><b>{}</b>: {}</figcaption></figure>",
+            img_tag(&f.title, &f.png),
+            escape(&f.title),
+            escape(&f.caption)
+        ),
+        None => "<div></div>".into(),
+    }
+}
+
+/// The images section, laid out as a paper's figure in pipeline order: the direct light;
+/// then the one-bounce quantities from the truth to the method (`T, U, D, Dr, S, I`: each
+/// step drops one thing), with the error term of each step under the quantity it leads
+/// to; then the totals.
 fn images_html(f: &Figures, exposure: f32) -> String {
+    let preview = |n: &str| f.previews.iter().find(|p| p.name == n);
+    let error = |n: &str| f.errors.iter().find(|e| e.name == n);
     let mut h = String::new();
     let _ = write!(
         h,
-        "<h2>Images</h2><p>Outgoing radiance, tone mapped with one shared exposure \
-         ({exposure:+.2} stops, chosen from T), clamped and sRGB-encoded, so that the images \
-         compare by eye.</p><div class=\"grid\">"
+        "<h2>Images</h2><p>Outgoing radiance, tone mapped (exposure, clamp, sRGB). The \
+         direct light has its own exposure ({:+.2} stops); the one-bounce images share one \
+         ({exposure:+.2} stops, chosen from T), so that they compare by eye. Each error map \
+         has its own scale (the 99th percentile of its |error| over the covered pixels, \
+         written in its caption and in its legend): blue negative, white zero, red \
+         positive, grey no surface. Open an image alone to see it at full size with its \
+         legend.</p><h3>Direct light</h3><div class=\"grid\">{}{}</div>",
+        f.direct_exposure,
+        figure_html(preview("direct")),
+        figure_html(preview("direct_traced")),
     );
-    for p in &f.previews {
-        let _ = write!(
-            h,
-            "<figure>{}<figcaption><b>{}</b>: {}</figcaption></figure>",
-            img_tag(&p.title, &p.png, "preview"),
-            escape(&p.title),
-            escape(&p.caption)
-        );
-    }
-    let _ = write!(
-        h,
-        "</div><h2>Error maps</h2><p>Signed channel mean of each term over the covered pixels; \
-         blue negative, white zero, red positive, one shared scale saturating at \
-         &plusmn;{s:.3e} W/(m<sup>2</sup> sr) (the 99th percentile of |I - T|).</p>\
-         <p>-{s:.3e} {} +{s:.3e}</p><div class=\"grid\">",
-        img_tag("colour bar", &f.colour_bar, "bar"),
-        s = f.scale
+    h.push_str(
+        "<h3>One-bounce indirect light, from the truth to the method</h3><p>Left to right, \
+         each step drops one thing: visibility between the bounce and the receiver (U), the \
+         continuous surfaces for the map's texels (D), the texels outside the disc (Dr), the \
+         texels not sampled (S), the pixels not gathered (I). Under each quantity, the error \
+         of the step that led to it.</p><div class=\"grid\">",
     );
-    for e in &f.errors {
-        let _ = write!(
-            h,
-            "<figure>{}<figcaption><b>{}</b></figcaption></figure>",
-            img_tag(&e.title, &e.png, "error"),
-            escape(&e.title)
-        );
+    for n in ["T", "U", "D", "Dr", "S", "I"] {
+        h.push_str(&figure_html(preview(n)));
     }
+    h.push_str(&figure_html(None));
+    for n in [
+        "visibility",
+        "discretization",
+        "truncation",
+        "sampling",
+        "interpolation",
+    ] {
+        h.push_str(&figure_html(error(n)));
+    }
+    h.push_str("</div><h3>Total error</h3><div class=\"grid\">");
+    h.push_str(&figure_html(error("total")));
+    h.push_str(&figure_html(error("total_sampled")));
     h.push_str("</div>");
     h
 }
@@ -354,7 +362,7 @@ fn terms_table_html(m: &StudyMetrics, floors: &[(f64, f64)]) -> String {
     let mut h = String::new();
     let _ = write!(
         h,
-        "<table><tr><th>term</th><th>expression</th><th>mean (channel avg)</th>\
+        "<div class=\"scroll\"><table><tr><th>term</th><th>expression</th><th>mean (channel avg)</th>\
          <th>share of mean(T)</th><th>noise floor of the mean</th><th>mean abs</th><th>RMSE</th>\
          <th>relative MSE (eps {:.0e})</th><th>relative MSE noise floor</th><th>FLIP</th></tr>",
         m.relative_eps
@@ -378,7 +386,7 @@ fn terms_table_html(m: &StudyMetrics, floors: &[(f64, f64)]) -> String {
             fmt_flip(t.flip)
         );
     }
-    h.push_str("</table>");
+    h.push_str("</table></div>");
     h
 }
 
@@ -503,11 +511,71 @@ fn intro_html(covered: usize) -> String {
     )
 }
 
+/// The run's parameters as a table: one row per leaf of `parameters`, named by its path
+/// (`gather.r_max`), arrays on one row; numbers as [`fmt_parameter`] writes them.
 fn parameters_html(parameters: &serde_json::Value) -> String {
-    format!(
-        "<h2>Parameters</h2><pre>{}</pre>",
-        escape(&serde_json::to_string_pretty(parameters).unwrap_or_default())
-    )
+    let mut rows = Vec::new();
+    parameter_rows("", parameters, &mut rows);
+    let mut h = String::from("<h2>Parameters</h2><table><tr><th>parameter</th><th>value</th></tr>");
+    for (name, value) in rows {
+        let _ = write!(
+            h,
+            "<tr><td><code>{}</code></td><td>{}</td></tr>",
+            escape(&name),
+            escape(&value)
+        );
+    }
+    h.push_str("</table>");
+    h
+}
+
+/// Flattens `v` into `(path, text)` rows: objects by key, everything else one row.
+fn parameter_rows(path: &str, v: &serde_json::Value, rows: &mut Vec<(String, String)>) {
+    match v {
+        serde_json::Value::Object(map) if !map.is_empty() => {
+            for (k, child) in map {
+                let p = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
+                parameter_rows(&p, child, rows);
+            }
+        }
+        other => rows.push((path.to_string(), fmt_parameter(other))),
+    }
+}
+
+/// A parameter's value as the reports write it. A number that is an `f32` widened to
+/// `f64` (every float parameter is an `f32`) is written in the shortest form that reads
+/// back as that `f32` (`0.278`, not `0.27799999713897705`); other numbers in their
+/// shortest `f64` form; strings bare; arrays as comma-separated lists.
+pub fn fmt_parameter(v: &serde_json::Value) -> String {
+    match v {
+        serde_json::Value::Number(n) => {
+            if let Some(i) = n.as_i64() {
+                i.to_string()
+            } else if let Some(u) = n.as_u64() {
+                u.to_string()
+            } else {
+                let x = n.as_f64().unwrap_or(f64::NAN);
+                let narrow = x as f32;
+                if f64::from(narrow) == x {
+                    narrow.to_string()
+                } else {
+                    x.to_string()
+                }
+            }
+        }
+        serde_json::Value::String(s) => s.clone(),
+        serde_json::Value::Array(items) => items
+            .iter()
+            .map(fmt_parameter)
+            .collect::<Vec<_>>()
+            .join(", "),
+        serde_json::Value::Null => "none".into(),
+        other => other.to_string(),
+    }
 }
 
 /// The paths [`write_sweep`] wrote.
@@ -653,12 +721,6 @@ fn sweep_html(
 
 fn b64(bytes: &[u8]) -> String {
     base64::engine::general_purpose::STANDARD.encode(bytes)
-}
-
-fn escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
 }
 
 fn fmt3(v: [f64; 3]) -> String {
