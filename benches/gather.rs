@@ -2,7 +2,7 @@
 //!
 //! `cargo bench --bench gather` renders the built-in Cornell box's G-buffer at 1280x720 and
 //! its RSM at 512x512 once, then times the full `unbiased` gather with 400 samples per
-//! pixel (the configuration of the speed issues). Throughput in evaluations per second is
+//! pixel (the configuration of the README's performance table). Throughput in evaluations per second is
 //! `pixels * samples / time` (criterion reports it as elements per second).
 //!
 //! The same gather on a generated closed room of 1M triangles
@@ -11,7 +11,7 @@
 //! 1 (the RSM, 1024x1024) for that room. The closed room has more pixels to gather than the
 //! Cornell box (its camera sees no background); `scenes/large` is the Cornell box itself
 //! with three tessellated spheres, 1,005,750 triangles, same camera and light: the direct
-//! comparison of issue 3's target 3.
+//! comparison for that claim.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 

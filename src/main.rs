@@ -453,7 +453,7 @@ fn print_parameters(command: &str, scene: &Scene, threads: usize) {
 }
 
 // ---------------------------------------------------------------------------------------
-// `rsm export` and `rsm compare` (issue 4). Self-contained: the work is in the library
+// `rsm export` and `rsm compare`. Self-contained: the work is in the library
 // (`rsm_reference::export`, `rsm_reference::compare`); these functions only parse options.
 
 /// Options of `rsm export`. Each option given overrides the scene file.
@@ -1008,7 +1008,7 @@ fn run_reference(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
 }
 
 // ---------------------------------------------------------------------------------------
-// `rsm sweep` (issue 7). Self-contained: the work is in `rsm_reference::study::sweep`.
+// `rsm sweep`. Self-contained: the work is in `rsm_reference::study::sweep`.
 
 /// Options of `rsm sweep`. Each option given overrides the scene file.
 #[derive(Args, Debug, Default)]

@@ -1,7 +1,7 @@
 //! Counter-based random numbers: every value is a pure function of `(seed, stream, index)`.
 //!
 //! There is no generator state to carry between pixels or threads, so results are
-//! bit-identical for any thread count and any work order (DESIGN.md, conventions). The mixer
+//! bit-identical for any thread count and any work order (`docs/definitions.md`, conventions). The mixer
 //! is SplitMix64's finaliser applied to a combination of the three inputs.
 
 /// A 64-bit hash of `(seed, stream, index)` with good avalanche behaviour.

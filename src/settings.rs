@@ -24,9 +24,9 @@ pub enum Estimator {
     /// Its expectation over seeds is [`Estimator::ExhaustiveDisc`].
     Unbiased,
     /// Every texel overlapping the disc, weighted by the exact area of its overlap with the
-    /// disc: the sampled estimators' expectation (`Dr` in DESIGN.md).
+    /// disc: the sampled estimators' expectation (`Dr` in `docs/definitions.md`).
     ExhaustiveDisc,
-    /// Every texel of the map, weight one: the converged RSM (`D` in DESIGN.md).
+    /// Every texel of the map, weight one: the converged RSM (`D` in `docs/definitions.md`).
     ExhaustiveMap,
 }
 
@@ -77,7 +77,7 @@ impl std::fmt::Display for Estimator {
 /// happens near it).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum SingularityGuard {
-    /// No guard: the formula of DESIGN.md as written. Default.
+    /// No guard: the formula of `docs/definitions.md` as written. Default.
     None,
     /// The squared distance in the denominator is clamped from below:
     /// `|x - x_p|^4` becomes `max(|x - x_p|^2, d_min^2)^2`, with `d_min` in metres.

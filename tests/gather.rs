@@ -29,7 +29,7 @@ fn box_scene() -> Scene {
     common::scene(t, m, cam, vec![light])
 }
 
-/// DESIGN.md's formula in f64, written out independently of `src/gather`.
+/// The formula of `docs/definitions.md` in f64, written out independently of `src/gather`.
 fn closed_form(x: Vec3, n: Vec3, xp: Vec3, np: Vec3, phi: f64) -> f64 {
     let d = (x - xp).as_dvec3();
     let d2 = d.length_squared();

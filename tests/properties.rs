@@ -12,7 +12,7 @@
 //! * the gather at arbitrary receivers (inside, outside or far away from the map) is
 //!   finite, non-negative and does not panic;
 //! * `exhaustive-map` equals an independent f64 loop over the RSM's texels of the
-//!   closed form of DESIGN.md, within a tolerance derived from f32 rounding;
+//!   closed form of `docs/definitions.md`, within a tolerance derived from f32 rounding;
 //! * the ground truth T and U (2 samples per pixel) are finite and non-negative.
 
 use std::f64::consts::PI;
@@ -180,7 +180,7 @@ fn finite_non_negative(name: &str, pixels: &[Vec3]) -> Result<(), TestCaseError>
     Ok(())
 }
 
-/// The closed form of DESIGN.md in f64, summed over every covered texel of `rsm`:
+/// The closed form of `docs/definitions.md` in f64, summed over every covered texel of `rsm`:
 /// `(L, B)` with `L = rho/pi * sum_p Phi_p/pi * max(0, n_p.(x-x_p)) max(0, n.(x_p-x)) / den^2`
 /// and `B` the same sum with both cosines replaced by `|x - x_p|` (the scale of the f32
 /// rounding error of the cosines).

@@ -51,7 +51,7 @@ fn the_terms_add_up_to_the_total_and_carry_their_noise() {
     }
     assert!(m.t_standard_error > 0.0 && m.u_standard_error > 0.0);
     // The truncation term is large and negative on the Cornell box with r_max = 0.1
-    // (DESIGN.md: receivers see only the texels near their projection).
+    // (`docs/definitions.md`: receivers see only the texels near their projection).
     assert!(
         term("truncation").share_of_t < -0.5,
         "{}",

@@ -116,11 +116,12 @@ fn the_report_contains_every_image_and_number_it_claims() {
                 == html.matches("xmlns=\"http://www.w3.org/2000/svg\"").count(),
         "no network resources"
     );
-    // 8 previews, 7 error maps and the colour bar, all PNG data URIs in img tags.
+    // 8 previews and 7 error maps (each with its colour bar burnt in), all PNG data URIs
+    // in img tags.
     let imgs = html.matches("<img ").count();
     let uris = html.matches("src=\"data:image/png;base64,").count();
-    assert_eq!(imgs, 16);
-    assert_eq!(uris, 16);
+    assert_eq!(imgs, 15);
+    assert_eq!(uris, 15);
     for name in ["direct", "S", "I", "T", "Dr", "D", "U"] {
         assert!(html.contains(&format!("alt=\"{name}\"")), "{name}");
     }
@@ -180,7 +181,32 @@ fn the_study_report_is_self_contained() {
     )
     .unwrap();
     let html = std::fs::read_to_string(files.report).unwrap();
-    assert_eq!(html.matches("src=\"data:image/png;base64,").count(), 16);
+    assert_eq!(html.matches("src=\"data:image/png;base64,").count(), 15);
+    // The figure follows the pipeline: direct light, then T, U, D, Dr, S, I, each step's
+    // error map after the quantities.
+    let at = |alt: &str| {
+        html.find(&format!("alt=\"{alt}\""))
+            .unwrap_or_else(|| panic!("no image {alt}"))
+    };
+    let order = [
+        "direct",
+        "direct_traced",
+        "T",
+        "U",
+        "D",
+        "Dr",
+        "S",
+        "I",
+        "visibility: U - T",
+        "discretization: D - U",
+        "truncation: Dr - D",
+        "sampling: S - Dr",
+        "interpolation: I - S",
+        "total: I - T",
+    ];
+    for pair in order.windows(2) {
+        assert!(at(pair[0]) < at(pair[1]), "{} before {}", pair[0], pair[1]);
+    }
     for t in &m.terms {
         assert!(html.contains(&fmt_value(t.relative_mse)), "{}", t.name);
     }

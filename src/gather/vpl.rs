@@ -2,7 +2,7 @@
 //!
 //! A texel `p` is a small Lambertian emitter of flux `Phi_p` at `x_p` with normal `n_p`;
 //! its intensity toward `w` is `Phi_p cos / pi`, so its irradiance at `x` with normal `n` is
-//! (DESIGN.md; the paper prints it without the `1/pi`)
+//! (`docs/definitions.md`; the paper prints it without the `1/pi`)
 //!
 //! ```text
 //! E_p(x, n) = Phi_p / pi * max(0, n_p . (x - x_p)) * max(0, n . (x_p - x)) / |x - x_p|^4

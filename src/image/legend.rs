@@ -21,6 +21,10 @@
 //!   swatches of the "no surface" and the non-finite colours. Text is drawn with the
 //!   public-domain 8x8 bitmap font of the `font8x8` crate (no system fonts), ASCII only.
 //!
+//! Tone-mapped previews get a caption the same way ([`with_caption`],
+//! [`preview_caption`]): what they show, the unit, the exposure and the radiance that is
+//! white.
+//!
 //! [`ErrorLegend::colour_bar`] gives the bar's rectangle, so that tests (and users) can
 //! read the bar's colours back: column `x` of the bar shows
 //! `false_colour(t, 1)` with `t = 2 (x - x0 + 0.5) / w - 1`, i.e. the value `t * scale`.
@@ -372,6 +376,55 @@ impl ErrorLegend {
     }
 }
 
+/// The caption of a tone-mapped preview: what it shows, its unit, and its exposure with
+/// the radiance that reaches white (`2^-exposure` W/(m^2 sr)).
+#[must_use]
+pub fn preview_caption(title: &str, exposure: f32) -> Vec<String> {
+    vec![
+        title.to_string(),
+        format!(
+            "radiance W/(m^2 sr), exposure {exposure:+.2} stops: white at {} and above, sRGB",
+            format_value((-exposure).exp2())
+        ),
+    ]
+}
+
+/// An 8-bit RGB image (`3 * width * height` bytes, row 0 at the top) with `lines` of text
+/// burnt in below it, on the [`LEGEND_BACKGROUND`]: `(width, height, bytes)` of the result,
+/// at least [`MIN_WIDTH`] wide. The image's pixel `(i, j)` stays pixel `(i, j)`. Lines
+/// longer than the width are wrapped at spaces.
+#[must_use]
+pub fn with_caption(rgb: &[u8], width: u32, height: u32, lines: &[String]) -> (u32, u32, Vec<u8>) {
+    let w = width.max(MIN_WIDTH);
+    let size = (w / 640).max(1);
+    let columns = ((w - 2 * PAD * size) / (8 * size)).max(1) as usize;
+    let wrapped: Vec<String> = lines.iter().flat_map(|l| wrap(l, columns)).collect();
+    let h = height + 2 * PAD * size + wrapped.len() as u32 * LINE * size;
+    let mut c = Canvas {
+        w,
+        h,
+        px: vec![LEGEND_BACKGROUND; w as usize * h as usize],
+    };
+    for j in 0..height {
+        for i in 0..width {
+            let k = 3 * (j as usize * width as usize + i as usize);
+            if let Some(p) = rgb.get(k..k + 3) {
+                c.set(i, j, [p[0], p[1], p[2]]);
+            }
+        }
+    }
+    for (n, line) in wrapped.iter().enumerate() {
+        c.text(
+            PAD * size,
+            height + PAD * size + n as u32 * LINE * size,
+            line,
+            size,
+            Anchor::Start,
+        );
+    }
+    (w, h, c.px.into_iter().flatten().collect())
+}
+
 /// Splits `text` into lines of at most `columns` characters at spaces (a longer word is
 /// cut).
 fn wrap(text: &str, columns: usize) -> Vec<String> {
@@ -574,6 +627,26 @@ mod tests {
             .count();
         // Title, three bar labels, two notes and the swatch labels: hundreds of pixels.
         assert!(black > 500, "{black}");
+    }
+
+    #[test]
+    fn a_caption_keeps_the_image_and_adds_text_below() {
+        let rgb: Vec<u8> = (0..4 * 3 * 3).map(|k| (k * 7 % 256) as u8).collect();
+        let lines = preview_caption("S: sampled RSM", 1.0);
+        assert!(lines[1].contains("5.000e-1"), "{lines:?}");
+        let (w, h, out) = with_caption(&rgb, 4, 3, &lines);
+        assert_eq!(w, MIN_WIDTH);
+        for j in 0..3u32 {
+            for i in 0..4u32 {
+                let k = 3 * (j * 4 + i) as usize;
+                assert_eq!(pixel(&out, w, i, j), [rgb[k], rgb[k + 1], rgb[k + 2]]);
+            }
+        }
+        let text = (3..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .filter(|&(x, y)| pixel(&out, w, x, y) == TEXT_COLOUR)
+            .count();
+        assert!(text > 200, "{text}");
     }
 
     #[test]

@@ -3,7 +3,7 @@
 //! The scene is rasterized from the light ([`crate::raster::rasterize`]) into a square map
 //! of `N x N` texels. Every texel `p` that sees a surface stores its world position `x_p`,
 //! its unit normal `n_p` (facing the light), its linear depth along the light's axis, and
-//! its *reflected flux* (DESIGN.md):
+//! its *reflected flux* (`docs/definitions.md`):
 //!
 //! * spot light: `Phi_p = rho(x_p) * I(w_p) * dOmega_p`, where `w_p` is the direction
 //!   through the texel's centre and `dOmega_p` the texel's exact solid angle

@@ -1,6 +1,6 @@
 //! The pinhole camera.
 //!
-//! Conventions (DESIGN.md): right-handed world, y up; pixel `(i, j)` has `j = 0` at the top
+//! Conventions (`docs/definitions.md`): right-handed world, y up; pixel `(i, j)` has `j = 0` at the top
 //! of the image; pixel centres are at `+0.5`. Normalised device coordinates follow glam's
 //! [`transform`]: `x` right and `y` up in [-1, 1], depth `z` in [0, 1].
 

@@ -1,4 +1,4 @@
-//! The error study: every quantity of DESIGN.md for one camera, and the error split into
+//! The error study: every quantity of `docs/definitions.md` for one camera, and the error split into
 //! its causes.
 //!
 //! | name | quantity | computed by |

@@ -29,6 +29,17 @@ const AXIS_BOTTOM: f64 = 52.0;
 const LEGEND_ROW: f64 = 18.0;
 const TEXT: f64 = 12.0;
 const TITLE: f64 = 16.0;
+/// The size of the labels beside points.
+const POINT_TEXT: f64 = 8.0;
+/// The left edge of the vertical y axis title.
+const Y_TITLE_X: f64 = 10.0;
+
+/// How far the PNG's bitmap font advances per character at text size `size`, in output
+/// pixels ([`Canvas::text`]: glyphs of 8 font pixels at `round(size / 4)` canvas pixels
+/// each, the canvas being twice the output's resolution).
+fn glyph_advance(size: f64) -> f64 {
+    8.0 * ((2.0 * size) / 8.0).round().max(1.0) / 2.0
+}
 
 /// The colours of the series, in order (sRGB).
 pub const PALETTE: [[u8; 3]; 8] = [
@@ -51,6 +62,11 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     /// Whether to join the points by lines (otherwise markers only).
     pub line: bool,
+    /// A label written beside each point (`samples=64`), in the order of `points`; empty
+    /// for none. Labels are written right of their points (left where they would leave
+    /// the plot), above them for even-numbered series and below for odd-numbered ones, so
+    /// that two series' labels at one point do not overlap.
+    pub point_labels: Vec<String>,
 }
 
 /// A horizontal reference line across the plot (dashed grey), e.g. a noise floor.
@@ -211,25 +227,60 @@ impl Axis {
                     }
                 }
             }
-            ticks
-        } else {
-            let span = self.hi - self.lo;
-            let raw = span / 6.0;
-            let mag = 10f64.powf(raw.log10().floor());
-            let step = [1.0, 2.0, 5.0, 10.0]
-                .iter()
-                .map(|m| m * mag)
-                .find(|s| *s >= raw)
-                .unwrap_or(10.0 * mag);
-            let mut v = (self.lo / step).ceil() * step;
-            let mut ticks = Vec::new();
-            while v <= self.hi + 1e-9 * span && ticks.len() < 20 {
-                let shown = if v.abs() < step * 1e-6 { 0.0 } else { v };
-                ticks.push((shown, format_tick(shown)));
-                v += step;
+            if ticks.len() < 3 {
+                // A narrow range (less than a factor of 2.5): evenly spaced round values,
+                // which a log axis this narrow shows almost evenly.
+                ticks = linear_ticks(10f64.powf(self.lo), 10f64.powf(self.hi));
             }
             ticks
+        } else {
+            linear_ticks(self.lo, self.hi)
         }
+    }
+}
+
+/// Round tick values from `lo` to `hi` (about six: steps of 1, 2 or 5 times a power of
+/// ten), labelled with as many digits as the step needs.
+fn linear_ticks(lo: f64, hi: f64) -> Vec<(f64, String)> {
+    let span = hi - lo;
+    let raw = span / 6.0;
+    let mag = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .map(|m| m * mag)
+        .find(|s| *s >= raw)
+        .unwrap_or(10.0 * mag);
+    let mut v = (lo / step).ceil() * step;
+    let mut ticks = Vec::new();
+    while v <= hi + 1e-9 * span && ticks.len() < 20 {
+        let shown = if v.abs() < step * 1e-6 { 0.0 } else { v };
+        ticks.push((shown, format_tick_with_step(shown, step)));
+        v += step;
+    }
+    ticks
+}
+
+/// A tick label precise enough that neighbours `step` apart differ: [`format_tick`]
+/// where that suffices, more digits otherwise.
+fn format_tick_with_step(v: f64, step: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 || !step.is_finite() || step <= 0.0 {
+        return format_tick(v);
+    }
+    let step_exp = step.log10().floor() as i32;
+    if (1e-2..1e5).contains(&a) {
+        let decimals = (-step_exp).max(0) as usize;
+        let s = format!("{v:.decimals$}");
+        if decimals > 0 {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    } else {
+        let e = a.log10().floor() as i32;
+        let digits = (e - step_exp).max(1) as usize;
+        let m = v / 10f64.powi(e);
+        format!("{m:.digits$}e{e}")
     }
 }
 
@@ -265,21 +316,29 @@ impl Plot {
     fn shapes(&self) -> Vec<Shape> {
         let (w, h) = self.size();
         let (w, h) = (f64::from(w), f64::from(h));
-        let x0 = LEFT;
-        let x1 = w - RIGHT;
         let y0 = TOP;
         let y1 = f64::from(PLOT_HEIGHT) - AXIS_BOTTOM;
-        let xs = self
-            .series
-            .iter()
-            .flat_map(|s| s.points.iter().map(|p| p.0));
         let ys = self
             .series
             .iter()
             .flat_map(|s| s.points.iter().map(|p| p.1))
             .chain(self.hlines.iter().map(|l| l.y));
-        let ax = Axis::new(self.log_x, xs, x0, x1);
         let ay = Axis::new(self.log_y, ys, y1, y0);
+        // Room on the left for the vertical axis title and the widest y tick label (as
+        // wide as the PNG's bitmap font draws it; the SVG's font is narrower).
+        let widest = ay
+            .ticks()
+            .iter()
+            .map(|(_, l)| l.chars().count())
+            .max()
+            .unwrap_or(0) as f64;
+        let x0 = LEFT.max(Y_TITLE_X + TEXT + 8.0 + widest * glyph_advance(TEXT) + 8.0);
+        let x1 = w - RIGHT;
+        let xs = self
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p.0));
+        let ax = Axis::new(self.log_x, xs, x0, x1);
         let grid = [225, 225, 225];
         let black = [0, 0, 0];
         let mut out = vec![Shape::Rect {
@@ -358,7 +417,7 @@ impl Plot {
             vertical: false,
         });
         out.push(Shape::Text {
-            x: 10.0,
+            x: Y_TITLE_X,
             y: (y0 + y1) / 2.0,
             text: self.y_label.clone(),
             size: TEXT,
@@ -414,6 +473,35 @@ impl Plot {
                     y,
                     r: 3.5,
                     colour,
+                });
+            }
+            let labelled = s
+                .points
+                .iter()
+                .zip(&s.point_labels)
+                .filter(|((x, y), _)| ax.accepts(*x) && ay.accepts(*y));
+            for (&(x, y), label) in labelled {
+                let (px, py) = (ax.map(x), ay.map(y));
+                // Right of the point, or left where it would leave the plot.
+                let width = label.chars().count() as f64 * glyph_advance(POINT_TEXT);
+                let (x, anchor) = if px + 5.0 + width <= x1 {
+                    (px + 5.0, Anchor::Start)
+                } else {
+                    (px - 5.0, Anchor::End)
+                };
+                // Even-numbered series above their points, odd ones below.
+                let y = if k % 2 == 0 {
+                    py - POINT_TEXT - 3.0
+                } else {
+                    py + 4.0
+                };
+                out.push(Shape::Text {
+                    x,
+                    y,
+                    text: label.clone(),
+                    size: POINT_TEXT,
+                    anchor,
+                    vertical: false,
                 });
             }
             out.push(Shape::Line {
@@ -702,5 +790,87 @@ impl Canvas {
             }
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plot(ys: &[f64]) -> Plot {
+        Plot {
+            title: "t".into(),
+            x_label: "samples".into(),
+            y_label: "relative MSE".into(),
+            log_x: true,
+            log_y: true,
+            series: vec![Series {
+                label: "s".into(),
+                points: ys
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &y)| (16.0 * 4f64.powi(k as i32), y))
+                    .collect(),
+                line: true,
+                point_labels: vec!["samples=16".into()],
+            }],
+            hlines: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn a_narrow_log_axis_has_at_least_three_distinct_ticks() {
+        for (lo, hi) in [(0.286, 0.301), (2.86e-3, 3.01e-3), (0.9, 1.1), (17.0, 19.0)] {
+            let axis = Axis::new(true, [lo, hi].into_iter(), 0.0, 1.0);
+            let ticks = axis.ticks();
+            assert!(ticks.len() >= 3, "{lo}..{hi}: {ticks:?}");
+            let mut labels: Vec<&str> = ticks.iter().map(|(_, l)| l.as_str()).collect();
+            labels.dedup();
+            assert_eq!(labels.len(), ticks.len(), "{ticks:?}");
+            for (v, _) in &ticks {
+                let l = v.log10();
+                assert!(l >= axis.lo && l <= axis.hi, "{v} outside {lo}..{hi}");
+            }
+        }
+    }
+
+    #[test]
+    fn y_tick_labels_stay_clear_of_the_axis_title() {
+        for ys in [
+            [1.234e-3, 1.3e-3, 1.5e-3],
+            [0.5, 0.2, 0.01],
+            [123.0, 4.0, 0.5],
+        ] {
+            let shapes = plot(&ys).shapes();
+            let title_right = Y_TITLE_X + TEXT;
+            let mut checked = 0;
+            for s in &shapes {
+                if let Shape::Text {
+                    x,
+                    text,
+                    size,
+                    anchor: Anchor::End,
+                    vertical: false,
+                    ..
+                } = s
+                {
+                    let left = x - text.chars().count() as f64 * glyph_advance(*size);
+                    assert!(left > title_right, "{text:?} at {left} for {ys:?}");
+                    checked += 1;
+                }
+            }
+            assert!(checked >= 3, "{checked} y tick labels for {ys:?}");
+        }
+    }
+
+    #[test]
+    fn point_labels_are_drawn_beside_their_points() {
+        let shapes = plot(&[1e-2, 1e-3, 1e-4]).shapes();
+        let n = shapes
+            .iter()
+            .filter(|s| matches!(s, Shape::Text { text, .. } if text == "samples=16"))
+            .count();
+        assert_eq!(n, 1);
+        assert!(plot(&[1e-2, 1e-3]).to_svg().contains(">samples=16</text>"));
     }
 }

@@ -184,7 +184,9 @@ pub struct Figure {
 pub struct Figures {
     /// The previews in pipeline order: the two direct-light images (shadow-mapped, ray
     /// traced; at [`Figures::direct_exposure`]), then the indirect quantities from the
-    /// truth to the method, `T, U, D, Dr, S, I` (at [`StudyMetrics::exposure`]).
+    /// truth to the method, `T, U, D, Dr, S, I` (at [`StudyMetrics::exposure`]). Each has
+    /// its caption burnt in below the image ([`legend::preview_caption`]: what it is, the
+    /// unit, the exposure and the radiance shown white).
     pub previews: Vec<Figure>,
     /// The error maps, in the order of [`StudyImages::terms`], each at its own scale:
     /// [`legend::robust_scale`] of the term's channel mean over the covered pixels.
@@ -229,7 +231,9 @@ pub fn figures(images: &StudyImages, metrics: &StudyMetrics) -> Result<Figures> 
     let mut previews = Vec::new();
     for (name, what, img, stops) in previews_list {
         let file = format!("{name}.png");
-        let png = png::encode_rgb8(Path::new(&file), w, h, &png::to_srgb8(img, stops))?;
+        let caption = legend::preview_caption(&format!("{name}: {what}"), stops);
+        let (cw, ch, rgb) = legend::with_caption(&png::to_srgb8(img, stops), w, h, &caption);
+        let png = png::encode_rgb8(Path::new(&file), cw, ch, &rgb)?;
         previews.push(Figure {
             name: name.to_string(),
             title: name.to_string(),
@@ -398,7 +402,7 @@ fn per_light_html(m: &StudyMetrics) -> String {
     let mut h = String::from(
         "<h2>Error terms per light</h2><p>Every quantity is linear in the light, so the \
          scene's terms above are the sums of these. Shares are of that light's mean(T).</p>\
-         <table><tr><th>light</th><th>kind</th><th>mean(T)</th><th>noise floor of mean(T)</th>",
+         <div class=\"scroll\"><table><tr><th>light</th><th>kind</th><th>mean(T)</th><th>noise floor of mean(T)</th>",
     );
     let names: Vec<&str> = m.terms.iter().map(|t| t.name.as_str()).collect();
     for n in &names {
@@ -433,7 +437,7 @@ fn per_light_html(m: &StudyMetrics) -> String {
         }
         h.push_str("</tr>");
     }
-    h.push_str("</table>");
+    h.push_str("</table></div>");
     h
 }
 
@@ -549,7 +553,7 @@ fn parameter_rows(path: &str, v: &serde_json::Value, rows: &mut Vec<(String, Str
 /// A parameter's value as the reports write it. A number that is an `f32` widened to
 /// `f64` (every float parameter is an `f32`) is written in the shortest form that reads
 /// back as that `f32` (`0.278`, not `0.27799999713897705`); other numbers in their
-/// shortest `f64` form; strings bare; arrays as comma-separated lists.
+/// shortest `f64` form; both in plain digits from 1e-4 to 1e9, as `1.5e-7` beyond; strings bare; arrays as comma-separated lists.
 pub fn fmt_parameter(v: &serde_json::Value) -> String {
     match v {
         serde_json::Value::Number(n) => {
@@ -560,10 +564,13 @@ pub fn fmt_parameter(v: &serde_json::Value) -> String {
             } else {
                 let x = n.as_f64().unwrap_or(f64::NAN);
                 let narrow = x as f32;
-                if f64::from(narrow) == x {
-                    narrow.to_string()
-                } else {
-                    x.to_string()
+                // Plain digits for moderate magnitudes, `1.5e-7` beyond.
+                let plain = x == 0.0 || (1e-4..1e9).contains(&x.abs());
+                match (f64::from(narrow) == x, plain) {
+                    (true, true) => narrow.to_string(),
+                    (true, false) => format!("{narrow:e}"),
+                    (false, true) => x.to_string(),
+                    (false, false) => format!("{x:e}"),
                 }
             }
         }
@@ -683,7 +690,7 @@ fn sweep_html(
     h.push_str(&noise_html(m));
     h.push_str(
         "<h2>Every point</h2><p>Relative MSE of each term, and seconds per stage \
-        (the full metrics are in <code>sweep.csv</code>).</p><table><tr><th>#</th>",
+        (the full metrics are in <code>sweep.csv</code>).</p><div class=\"scroll\"><table><tr><th>#</th>",
     );
     for v in &r.varies {
         let _ = write!(h, "<th>{}</th>", escape(v.parameter.name()));
@@ -713,7 +720,7 @@ fn sweep_html(
             s.rsm, s.s, s.i
         );
     }
-    h.push_str("</table>");
+    h.push_str("</table></div>");
     h.push_str(&parameters_html(parameters));
     h.push_str("</body></html>\n");
     h
@@ -725,4 +732,40 @@ fn b64(bytes: &[u8]) -> String {
 
 fn fmt3(v: [f64; 3]) -> String {
     format!("{:.4e}, {:.4e}, {:.4e}", v[0], v[1], v[2])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parameters_print_as_their_shortest_f32() {
+        let v = json!({
+            "camera": {"eye": [0.278f32, 0.273f32, -0.8f32], "fov": 39.3f32, "width": 640},
+            "gather": {"r_max": 0.1f32, "estimator": "unbiased", "seed": 0},
+            "exact": 0.1f64,
+            "none": null,
+        });
+        let mut rows = Vec::new();
+        parameter_rows("", &v, &mut rows);
+        let get = |k: &str| rows.iter().find(|(n, _)| n == k).map(|(_, v)| v.as_str());
+        assert_eq!(get("camera.eye"), Some("0.278, 0.273, -0.8"));
+        assert_eq!(get("camera.fov"), Some("39.3"));
+        assert_eq!(get("camera.width"), Some("640"));
+        assert_eq!(get("gather.r_max"), Some("0.1"));
+        assert_eq!(get("gather.estimator"), Some("unbiased"));
+        assert_eq!(get("exact"), Some("0.1"));
+        assert_eq!(get("none"), Some("none"));
+        // An f64 that is no f32 keeps its own shortest form.
+        assert_eq!(fmt_parameter(&json!(0.3f64)), "0.3");
+        assert_eq!(fmt_parameter(&json!(1e300)), "1e300");
+        assert_eq!(fmt_parameter(&json!(1.5e-7f32)), "1.5e-7");
+        assert_eq!(fmt_parameter(&json!(1e20f32)), "1e20");
+        let html = parameters_html(&v);
+        assert!(
+            html.contains("<td><code>gather.r_max</code></td><td>0.1</td>"),
+            "{html}"
+        );
+        assert!(!html.contains("0.27799999"), "{html}");
+    }
 }

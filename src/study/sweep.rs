@@ -1041,6 +1041,7 @@ pub fn plots(rows: &[SweepRow], varies: &[Vary]) -> Vec<NamedPlot> {
                         label,
                         points,
                         line: true,
+                        point_labels: Vec::new(),
                     }
                 })
                 .collect();
@@ -1066,14 +1067,27 @@ pub fn plots(rows: &[SweepRow], varies: &[Vary]) -> Vec<NamedPlot> {
             });
         }
     }
-    let pick = |name: &str, cost: fn(&StageSeconds) -> f64| -> Vec<(f64, f64)> {
+    // Each cost point is labelled with its row's varied values (`samples=64`).
+    let point_label = |r: &SweepRow| -> String {
+        varies
+            .iter()
+            .filter_map(|v| {
+                r.value(v.parameter)
+                    .map(|x| format!("{}={x}", v.parameter.name()))
+            })
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    let pick = |name: &str, cost: fn(&StageSeconds) -> f64| -> (Vec<(f64, f64)>, Vec<String>) {
         rows.iter()
             .filter_map(|r| {
                 r.term(name)
-                    .map(|t| (cost(&r.seconds), t.metrics.relative_mse))
+                    .map(|t| ((cost(&r.seconds), t.metrics.relative_mse), point_label(r)))
             })
-            .collect()
+            .unzip()
     };
+    let (sampled, sampled_labels) = pick("total_sampled", StageSeconds::sampled_cost);
+    let (interpolated, interpolated_labels) = pick("total", StageSeconds::interpolated_cost);
     let floor = first.term("total").map(|t| t.relative_mse_floor);
     out.push(NamedPlot {
         name: "cost".into(),
@@ -1086,13 +1100,15 @@ pub fn plots(rows: &[SweepRow], varies: &[Vary]) -> Vec<NamedPlot> {
             series: vec![
                 Series {
                     label: "S - T against RSM + S seconds".into(),
-                    points: pick("total_sampled", StageSeconds::sampled_cost),
+                    points: sampled,
                     line: false,
+                    point_labels: sampled_labels,
                 },
                 Series {
                     label: "I - T against RSM + I seconds".into(),
-                    points: pick("total", StageSeconds::interpolated_cost),
+                    points: interpolated,
                     line: false,
+                    point_labels: interpolated_labels,
                 },
             ],
             hlines: floor

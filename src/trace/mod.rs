@@ -5,7 +5,7 @@
 //! and albedos `rho(x)` as the RSM's images, so that the images differ only by what they
 //! compute. Every image is outgoing radiance [W/m^2/sr] toward the camera, for one light.
 //!
-//! | function | quantity (DESIGN.md) | how |
+//! | function | quantity (`docs/definitions.md`) | how |
 //! | --- | --- | --- |
 //! | [`true_one_bounce`] | `T` | camera-side: cosine-sampled bounce, shadow ray at `y` ([`one_bounce`]) |
 //! | [`light_side_one_bounce`] with `visibility = true` | `T`, independently | light-side samples `y`, shadow ray `x`–`y` ([`light_side`]) |
