@@ -200,6 +200,34 @@ fn the_error_map_is_red_where_too_bright_blue_where_too_dark() {
     assert_eq!(at(3, 1), &[128, 128, 128]);
 }
 
+#[test]
+fn one_extreme_pixel_does_not_wash_the_error_map_out() {
+    // Every pixel 0.01 too bright, one corner 100 too bright: the map's default scale is
+    // the 99th percentile of |a - b| (0.01), not the corner's 100, so the map is red, not
+    // white, and its legend states the scale.
+    let b = ramp(20, 10, 1.0);
+    let mut a = b.clone();
+    for p in &mut a.pixels {
+        *p += Vec3::splat(0.01);
+    }
+    a.set(19, 9, b.get(19, 9) + Vec3::splat(100.0));
+    let r = compare::compare(&a, &b, &CompareOptions::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("err.png");
+    let max = compare::write_error_map(&r, &path, None).unwrap();
+    assert!((max - 0.01).abs() < 1e-4, "{max}");
+    let (w, h, px) = png::read_srgb8(&path).unwrap();
+    assert!(h > 10);
+    let at = |i: usize, j: usize| &px[3 * (j * w as usize + i)..3 * (j * w as usize + i) + 3];
+    assert_eq!(at(0, 0), &[255, 0, 0]);
+    assert_eq!(at(19, 9), &[255, 0, 0]);
+    // With the old maximum-error scale pixel (0, 0) would be (255, 255, 255) to the byte.
+    let explicit = compare::write_error_map(&r, &path, Some(100.0)).unwrap();
+    assert_eq!(explicit, 100.0);
+    let (w, _, px) = png::read_srgb8(&path).unwrap();
+    assert_eq!(&px[0..3], &[255, 255, 255], "{w}");
+}
+
 fn rsm(args: &[&str], dir: &Path) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_rsm"))
         .args(args)
