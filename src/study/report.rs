@@ -289,6 +289,7 @@ td:first-child,th:first-child{text-align:left}.scroll{overflow-x:auto}\
 .grid{display:grid;grid-template-columns:repeat(6,minmax(0,1fr));gap:8px;align-items:start}\
 figure{margin:0}figure img{width:100%;image-rendering:pixelated;display:block}\
 figcaption{font-size:80%}.plot svg{max-width:100%;height:auto}code{background:#f4f4f4}\
+.plots{display:grid;grid-template-columns:repeat(auto-fill,minmax(560px,1fr));gap:8px}\
 h3{margin:1em 0 0.3em}";
 
 /// An `<img>` with a PNG data URI.
@@ -665,6 +666,7 @@ fn sweep_html(
         slope in log-log, -1 being Monte Carlo's rate), and against time. The dashed line is \
         the references' noise floor where the term involves T or U.</p>",
     );
+    h.push_str("<div class=\"plots\">");
     for p in plots {
         let _ = write!(
             h,
@@ -673,6 +675,7 @@ fn sweep_html(
             p.plot.to_svg()
         );
     }
+    h.push_str("</div>");
     let last: Vec<String> = r
         .last
         .values
