@@ -290,7 +290,7 @@ td:first-child,th:first-child{text-align:left}.scroll{overflow-x:auto}\
 figure{margin:0}figure img{width:100%;image-rendering:pixelated;display:block}\
 figcaption{font-size:80%}.plot svg{max-width:100%;height:auto}code{background:#f4f4f4}\
 .plots{display:grid;grid-template-columns:repeat(auto-fill,minmax(560px,1fr));gap:8px}\
-h3{margin:1em 0 0.3em}";
+h3{margin:1em 0 0.3em}.nw{white-space:nowrap}";
 
 /// An `<img>` with a PNG data URI.
 fn img_tag(alt: &str, png: &[u8]) -> String {
@@ -369,7 +369,7 @@ fn terms_table_html(m: &StudyMetrics, floors: &[(f64, f64)]) -> String {
         h,
         "<div class=\"scroll\"><table><tr><th>term</th><th>expression</th><th>mean (channel avg)</th>\
          <th>share of mean(T)</th><th>noise floor of the mean</th><th>mean abs</th><th>RMSE</th>\
-         <th>relative MSE (eps {:.0e})</th><th>relative MSE noise floor</th><th>FLIP</th></tr>",
+         <th>relative MSE <span class=\"nw\">(eps {:.0e})</span></th><th>relative MSE noise floor</th><th>FLIP</th></tr>",
         m.relative_eps
     );
     for (k, t) in m.terms.iter().enumerate() {
