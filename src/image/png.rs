@@ -13,7 +13,8 @@
 //! 3. Quantise: `round(255 * v)` ([`to_srgb8`]).
 //!
 //! Signed quantities (errors, differences) get a diverging false-colour map instead
-//! ([`false_colour`], [`write_error_map`]). All files are written atomically
+//! ([`false_colour`], [`write_error_map`]; with a legend: [`crate::image::legend`]).
+//! [`encode_rgb8`] is the crate's one PNG encoder. All files are written atomically
 //! ([`crate::image::atomic`]).
 
 use std::path::Path;
@@ -209,7 +210,9 @@ pub fn false_colour(value: f32, max: f32) -> [u8; 3] {
 
 /// Writes a signed per-pixel quantity (an error map) as an 8-bit RGB PNG through
 /// [`false_colour`]: red positive, blue negative, white zero, saturated at `±max`.
-/// `values` is row-major, row 0 at the top, `width * height` long.
+/// `values` is row-major, row 0 at the top, `width * height` long. The bare map, with no
+/// legend: the maps the program writes for people to open carry theirs
+/// ([`crate::image::legend::ErrorLegend`]).
 ///
 /// # Errors
 ///
