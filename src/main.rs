@@ -483,7 +483,7 @@ fn print_parameters(command: &str, scene: &Scene, s: &Settings, threads: usize) 
 }
 
 // ---------------------------------------------------------------------------------------
-// `rsm export` and `rsm compare` (issue 4). Self-contained: the work is in the library
+// `rsm export` and `rsm compare`. Self-contained: the work is in the library
 // (`rsm_reference::export`, `rsm_reference::compare`); these functions only parse options.
 
 /// Options of `rsm export`. Each option given overrides the scene file.
@@ -618,11 +618,12 @@ struct CompareArgs {
     #[arg(long)]
     json: Option<PathBuf>,
     /// Write a false-colour PNG of the signed error (red: candidate too bright, blue: too
-    /// dark, white: equal, black: NaN/inf, grey: masked out).
+    /// dark, white: equal, black: NaN/inf, grey: masked out), its legend (colour bar,
+    /// scale, unit) below the map.
     #[arg(long)]
     error_map: Option<PathBuf>,
-    /// The error map's saturation value, > 0, in the images' unit (default: the maximum
-    /// absolute error).
+    /// The error map's saturation value, > 0, in the images' unit (default: the 99th
+    /// percentile of the absolute error over the compared pixels).
     #[arg(long)]
     error_map_max: Option<f32>,
 }
@@ -896,7 +897,7 @@ fn run_reference(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
 }
 
 // ---------------------------------------------------------------------------------------
-// `rsm sweep` (issue 7). Self-contained: the work is in `rsm_reference::study::sweep`.
+// `rsm sweep`. Self-contained: the work is in `rsm_reference::study::sweep`.
 
 /// Options of `rsm sweep`. Each option given overrides the scene file.
 #[derive(Args, Debug, Default)]

@@ -189,13 +189,43 @@ fn the_error_map_is_red_where_too_bright_blue_where_too_dark() {
     let path = dir.path().join("err.png");
     let max = compare::write_error_map(&r, &path, None).unwrap();
     assert!((max - 0.5).abs() < 1e-6);
+    // The map keeps its pixels' places; its legend lies below and right of it.
     let (w, h, px) = png::read_srgb8(&path).unwrap();
-    assert_eq!((w, h), (4, 2));
-    assert_eq!(&px[0..3], &[255, 0, 0]);
-    assert_eq!(&px[3..6], &[0, 0, 255]);
-    assert_eq!(&px[6..9], &[0, 0, 0]);
-    assert_eq!(&px[9..12], &[255, 255, 255]);
-    assert_eq!(&px[21..24], &[128, 128, 128]);
+    assert!(w >= 4 && h > 2, "{w}x{h}");
+    let at = |i: usize, j: usize| &px[3 * (j * w as usize + i)..3 * (j * w as usize + i) + 3];
+    assert_eq!(at(0, 0), &[255, 0, 0]);
+    assert_eq!(at(1, 0), &[0, 0, 255]);
+    assert_eq!(at(2, 0), &[0, 0, 0]);
+    assert_eq!(at(3, 0), &[255, 255, 255]);
+    assert_eq!(at(3, 1), &[128, 128, 128]);
+}
+
+#[test]
+fn one_extreme_pixel_does_not_wash_the_error_map_out() {
+    // Every pixel 0.01 too bright, one corner 100 too bright: the map's default scale is
+    // the 99th percentile of |a - b| (0.01), not the corner's 100, so the map is red, not
+    // white, and its legend states the scale.
+    let b = ramp(20, 10, 1.0);
+    let mut a = b.clone();
+    for p in &mut a.pixels {
+        *p += Vec3::splat(0.01);
+    }
+    a.set(19, 9, b.get(19, 9) + Vec3::splat(100.0));
+    let r = compare::compare(&a, &b, &CompareOptions::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("err.png");
+    let max = compare::write_error_map(&r, &path, None).unwrap();
+    assert!((max - 0.01).abs() < 1e-4, "{max}");
+    let (w, h, px) = png::read_srgb8(&path).unwrap();
+    assert!(h > 10);
+    let at = |i: usize, j: usize| &px[3 * (j * w as usize + i)..3 * (j * w as usize + i) + 3];
+    assert_eq!(at(0, 0), &[255, 0, 0]);
+    assert_eq!(at(19, 9), &[255, 0, 0]);
+    // With the old maximum-error scale pixel (0, 0) would be (255, 255, 255) to the byte.
+    let explicit = compare::write_error_map(&r, &path, Some(100.0)).unwrap();
+    assert_eq!(explicit, 100.0);
+    let (w, _, px) = png::read_srgb8(&path).unwrap();
+    assert_eq!(&px[0..3], &[255, 255, 255], "{w}");
 }
 
 /// A directory with `ref.exr` (plain RGB), `same.exr`, `off.exr` (1% brighter),

@@ -2,12 +2,13 @@
 //! difference FLIP ([`flip`]) that `rsm compare` reports, and that the error study uses;
 //! the error study itself ([`decomposition`], [`report`]), the ground truth alone
 //! ([`reference`](mod@reference)), parameter sweeps of it
-//! ([`sweep`]) and their plots ([`plot`]). All but [`metrics`] and [`flip`] need the
-//! `trace` feature (default).
+//! ([`sweep`]) and their plots ([`plot`]); [`html`] escapes the reports' text. All but
+//! [`metrics`], [`flip`] and [`html`] need the `trace` feature (default).
 
 #[cfg(feature = "trace")]
 pub mod decomposition;
 pub mod flip;
+pub mod html;
 pub mod metrics;
 #[cfg(feature = "trace")]
 pub mod plot;
