@@ -8,7 +8,9 @@
 //! The same gather on a generated closed room of 1M triangles
 //! ([`rsm_reference::scene::generate::closed_room`]) shows the paper's central claim: the
 //! gather's cost does not depend on the scene's complexity. The `rsm_1m` group times pass
-//! 1 (the RSM, 1024x1024) for that room. The closed room has more pixels to gather than the
+//! 1 (the RSM, 1024x1024) for that room. The `kernel` group times the Cornell frame with
+//! every version of the sampled loop this CPU supports ([`rsm_reference::gather::kernel::Isa`]),
+//! to check on a new machine which one `Isa::detect` should pick. The closed room has more pixels to gather than the
 //! Cornell box (its camera sees no background); `scenes/large` is the Cornell box itself
 //! with three tessellated spheres, 1,005,750 triangles, same camera and light: the direct
 //! comparison of issue 3's target 3.
@@ -16,6 +18,7 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 
 use rsm_reference::gather::Gatherer;
+use rsm_reference::gather::kernel::Isa;
 use rsm_reference::progress::Progress;
 use rsm_reference::render::camera_gbuffer;
 use rsm_reference::rsm::Rsm;
@@ -78,6 +81,33 @@ fn gather(c: &mut Criterion) {
     );
 }
 
+fn kernel(c: &mut Criterion) {
+    let mut scene = file::builtin_cornell().expect("built-in scene");
+    scene.camera.width = 1280;
+    scene.camera.height = 720;
+    let gbuffer = camera_gbuffer(&scene);
+    let rsm = Rsm::render(&scene, &scene.lights[0], 512);
+    let mut settings = scene.settings.gather.clone();
+    settings.samples = 400;
+    settings.estimator = Estimator::Unbiased;
+    let evaluations = u64::from(scene.camera.width) * u64::from(scene.camera.height) * 400;
+    eprintln!("kernel: Isa::detect() = {}", Isa::detect().name());
+    let mut group = c.benchmark_group("kernel");
+    group.sample_size(10);
+    group.throughput(Throughput::Elements(evaluations));
+    for isa in Isa::ALL.into_iter().filter(|isa| isa.supported()) {
+        let gatherer = Gatherer::new(&rsm, &settings).with_isa(isa);
+        group.bench_function(format!("cornell_1280x720_{}", isa.name()), |b| {
+            b.iter(|| {
+                gatherer
+                    .radiance_image(&gbuffer, &Progress::none())
+                    .expect("gather")
+            })
+        });
+    }
+    group.finish();
+}
+
 fn rsm_1m(c: &mut Criterion) {
     let scene = generate::closed_room(1_002_000);
     let mut group = c.benchmark_group("rsm_1m");
@@ -88,5 +118,5 @@ fn rsm_1m(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, gather, rsm_1m);
+criterion_group!(benches, kernel, gather, rsm_1m);
 criterion_main!(benches);

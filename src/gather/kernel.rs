@@ -67,31 +67,86 @@ impl PackedPattern {
     }
 }
 
-/// Which compiled version of the loop runs.
+/// Which compiled version of the loop runs. All versions perform the same IEEE operations
+/// in the same order and give bit-identical results; they differ in how a block of samples
+/// reads its texels and in the vector width.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Isa {
     /// Portable Rust, whatever the compiler makes of it.
     Portable,
-    /// x86-64 AVX2 intrinsics (eight lanes, hardware gathers).
+    /// x86-64 AVX2, eight lanes, nine hardware gathers (`vgatherdps`) per eight samples
+    /// (one per float of a texel). Fast where gathers are (recent Intel cores), slow on AMD
+    /// Zen 2 and Zen 3, whose gathers are microcoded.
     #[cfg(target_arch = "x86_64")]
-    Avx2,
+    Avx2Gather,
+    /// x86-64 AVX2, eight lanes; each sample's [`PackedTexel`] line is read with three
+    /// 16-byte loads and the eight lines are transposed in registers (no gathers).
+    #[cfg(target_arch = "x86_64")]
+    Avx2Transposed,
+    /// x86-64 AVX-512F, sixteen lanes, the transposed loads of [`Isa::Avx2Transposed`] four
+    /// texels per register; the sixteen lanes' terms are added into the eight accumulators
+    /// as two halves, in sample order, so the sums are those of the eight-lane loop.
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
 }
 
 impl Isa {
-    /// The fastest version this CPU supports.
+    /// Every version, fastest-first on the machines measured (see [`Isa::detect`]).
+    #[cfg(target_arch = "x86_64")]
+    pub const ALL: [Isa; 4] = [
+        Isa::Avx512,
+        Isa::Avx2Transposed,
+        Isa::Avx2Gather,
+        Isa::Portable,
+    ];
+    /// Every version.
+    #[cfg(not(target_arch = "x86_64"))]
+    pub const ALL: [Isa; 1] = [Isa::Portable];
+
+    /// The fastest version this CPU supports, by this rule: AVX-512F present: [`Isa::Avx512`];
+    /// else AVX2: [`Isa::Avx2Transposed`] (on every CPU, Intel or AMD: it measured faster
+    /// than the hardware gathers on an Intel Ice Lake server and removes the gathers that
+    /// are slow on AMD Zen 2/3); else [`Isa::Portable`]. `cargo bench --bench gather --
+    /// kernel` times every version the CPU supports, to re-check the rule on another
+    /// machine, and [`crate::gather::Gatherer::with_isa`] forces one.
     pub fn detect() -> Isa {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                return Isa::Avx2;
+        Isa::ALL
+            .into_iter()
+            .find(|isa| isa.supported())
+            .unwrap_or(Isa::Portable)
+    }
+
+    /// Whether this CPU can run the version.
+    pub fn supported(self) -> bool {
+        match self {
+            Isa::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2Gather | Isa::Avx2Transposed => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => {
+                std::arch::is_x86_feature_detected!("avx512f")
+                    && std::arch::is_x86_feature_detected!("avx2")
             }
         }
-        Isa::Portable
+    }
+
+    /// A short name: `portable`, `avx2-gather`, `avx2-transposed`, `avx512`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Portable => "portable",
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2Gather => "avx2-gather",
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2Transposed => "avx2-transposed",
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => "avx512",
+        }
     }
 }
 
 /// `sum_k w_k Phi_k / pi * G(x, n, k)` over the pattern around `centre` (texels), with the
-/// version `isa` of the loop (all versions give bit-identical results).
+/// version `isa` of the loop (all versions give bit-identical results; a version the CPU
+/// does not support runs the portable loop).
 pub fn sampled(
     isa: Isa,
     planes: &RsmPlanes,
@@ -101,19 +156,24 @@ pub fn sampled(
     centre: Vec2,
     min_distance_sq: f32,
 ) -> Vec3 {
-    match isa {
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2 (checked just above), the only requirement
-                // of this `#[target_feature(enable = "avx2")]` function.
-                unsafe { avx2::sampled(planes, pattern, x, n, centre, min_distance_sq) }
-            } else {
-                sampled_body(planes, pattern, x, n, centre, min_distance_sq)
+    #[cfg(target_arch = "x86_64")]
+    if isa != Isa::Portable && isa.supported() {
+        // SAFETY: the CPU supports the features each function enables (checked just
+        // above by `supported`), their only requirement.
+        return unsafe {
+            match isa {
+                Isa::Avx2Gather => {
+                    avx2::sampled::<false>(planes, pattern, x, n, centre, min_distance_sq)
+                }
+                Isa::Avx2Transposed => {
+                    avx2::sampled::<true>(planes, pattern, x, n, centre, min_distance_sq)
+                }
+                _ => avx512::sampled(planes, pattern, x, n, centre, min_distance_sq),
             }
-        }
-        Isa::Portable => sampled_body(planes, pattern, x, n, centre, min_distance_sq),
+        };
     }
+    let _ = isa;
+    sampled_body(planes, pattern, x, n, centre, min_distance_sq)
 }
 
 /// The portable loop: the reference for the order of operations.
@@ -230,18 +290,13 @@ pub fn exhaustive(
     n: Vec3,
     min_distance_sq: f32,
 ) -> Vec3 {
-    match isa {
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2 (checked just above).
-                unsafe { exhaustive_avx2(texels, x, n, min_distance_sq) }
-            } else {
-                exhaustive_body(texels, x, n, min_distance_sq)
-            }
-        }
-        Isa::Portable => exhaustive_body(texels, x, n, min_distance_sq),
+    #[cfg(target_arch = "x86_64")]
+    if isa != Isa::Portable && std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { exhaustive_avx2(texels, x, n, min_distance_sq) };
     }
+    let _ = isa;
+    exhaustive_body(texels, x, n, min_distance_sq)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -302,15 +357,298 @@ mod avx2 {
 
     use glam::{Vec2, Vec3};
 
-    use super::{LANES, PackedPattern, TEXEL_FLOATS};
+    use super::{LANES, PackedPattern, PackedTexel, TEXEL_FLOATS};
     use crate::gather::RsmPlanes;
     use crate::gather::vpl::COINCIDENT_DISTANCE;
 
-    /// See [`super::sampled`].
+    /// The per-receiver constants of the loop, broadcast to eight lanes.
+    #[derive(Clone, Copy)]
+    pub(super) struct Receiver {
+        side: __m256,
+        size_i: __m256i,
+        centre: [__m256; 2],
+        x: [__m256; 3],
+        n: [__m256; 3],
+        min_d2: __m256,
+    }
+
+    impl Receiver {
+        #[target_feature(enable = "avx2")]
+        pub(super) fn new(size: u32, x: Vec3, n: Vec3, centre: Vec2, min_d2: f32) -> Receiver {
+            Receiver {
+                side: _mm256_set1_ps(size as f32),
+                size_i: _mm256_set1_epi32(size as i32),
+                centre: [_mm256_set1_ps(centre.x), _mm256_set1_ps(centre.y)],
+                x: [
+                    _mm256_set1_ps(x.x),
+                    _mm256_set1_ps(x.y),
+                    _mm256_set1_ps(x.z),
+                ],
+                n: [
+                    _mm256_set1_ps(n.x),
+                    _mm256_set1_ps(n.y),
+                    _mm256_set1_ps(n.z),
+                ],
+                min_d2: _mm256_set1_ps(min_d2),
+            }
+        }
+    }
+
+    /// The texel index of each sample (0 outside the map) and its weight (0 outside).
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub(super) fn indices(r: &Receiver, ox: __m256, oy: __m256, w: __m256) -> (__m256i, __m256) {
+        let zero = _mm256_setzero_ps();
+        let s = _mm256_add_ps(r.centre[0], ox);
+        let t = _mm256_add_ps(r.centre[1], oy);
+        let inside = _mm256_and_ps(
+            _mm256_and_ps(
+                _mm256_cmp_ps::<_CMP_GE_OQ>(s, zero),
+                _mm256_cmp_ps::<_CMP_GE_OQ>(t, zero),
+            ),
+            _mm256_and_ps(
+                _mm256_cmp_ps::<_CMP_LT_OQ>(s, r.side),
+                _mm256_cmp_ps::<_CMP_LT_OQ>(t, r.side),
+            ),
+        );
+        let k = _mm256_add_epi32(
+            _mm256_mullo_epi32(_mm256_cvttps_epi32(t), r.size_i),
+            _mm256_cvttps_epi32(s),
+        );
+        let k = _mm256_and_si256(k, _mm256_castps_si256(inside));
+        (k, _mm256_and_ps(w, inside))
+    }
+
+    /// The nine floats of the texels `k` by hardware gathers.
+    ///
+    /// # Safety
+    /// Every lane of `k` must index a texel of `packed`.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub(super) unsafe fn load_gather(packed: &[PackedTexel], k: __m256i) -> [__m256; 9] {
+        // Float offsets of the texels: k * 16 (texels <= 2^26, so no overflow).
+        let f = _mm256_slli_epi32::<4>(k);
+        let base = packed.as_ptr().cast::<f32>();
+        // SAFETY: every lane of `k` indexes a texel (the caller's contract) and every read
+        // is of float `c < 9` of that texel, inside the allocation.
+        std::array::from_fn(|c| unsafe { _mm256_i32gather_ps::<4>(base.add(c), f) })
+    }
+
+    /// Four floats from `p`, as one 128-bit register.
+    ///
+    /// # Safety
+    /// `p` must be valid for reading four floats.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn four(p: *const f32) -> __m128 {
+        // SAFETY: the caller's contract.
+        unsafe { _mm_loadu_ps(p) }
+    }
+
+    /// Columns of four 4x4 blocks held in the 128-bit halves of `r`: lane `j` of column
+    /// `c` is float `c` of row `j` (within each half).
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    fn transpose4(r: [__m256; 4]) -> [__m256; 4] {
+        let t0 = _mm256_unpacklo_ps(r[0], r[1]);
+        let t1 = _mm256_unpackhi_ps(r[0], r[1]);
+        let t2 = _mm256_unpacklo_ps(r[2], r[3]);
+        let t3 = _mm256_unpackhi_ps(r[2], r[3]);
+        [
+            _mm256_shuffle_ps::<0x44>(t0, t2),
+            _mm256_shuffle_ps::<0xEE>(t0, t2),
+            _mm256_shuffle_ps::<0x44>(t1, t3),
+            _mm256_shuffle_ps::<0xEE>(t1, t3),
+        ]
+    }
+
+    /// The nine floats of the texels `k`: each texel's line read as floats 0-3, 4-7 and
+    /// 8-11 (16-byte loads), texels `l` and `l + 4` paired in one register, transposed.
+    ///
+    /// # Safety
+    /// Every lane of `k` must index a texel of `packed`.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub(super) unsafe fn load_transposed(packed: &[PackedTexel], k: __m256i) -> [__m256; 9] {
+        let mut idx = [0i32; LANES];
+        // SAFETY: `idx` holds exactly eight i32.
+        unsafe { _mm256_storeu_si256(idx.as_mut_ptr().cast(), k) };
+        let base = packed.as_ptr().cast::<f32>();
+        // SAFETY: every index is a texel of `packed` (the caller's contract), and the reads
+        // are floats 0..12 of that texel's 16, inside the allocation.
+        let row = |l: usize, o: usize| unsafe {
+            let a = base.add(idx[l] as usize * TEXEL_FLOATS + o);
+            let b = base.add(idx[l + 4] as usize * TEXEL_FLOATS + o);
+            _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(four(a)), four(b))
+        };
+        let [px, py, pz, nx] = transpose4([row(0, 0), row(1, 0), row(2, 0), row(3, 0)]);
+        let [ny, nz, fr, fg] = transpose4([row(0, 4), row(1, 4), row(2, 4), row(3, 4)]);
+        let h = [row(0, 8), row(1, 8), row(2, 8), row(3, 8)];
+        let fb = _mm256_shuffle_ps::<0x44>(
+            _mm256_unpacklo_ps(h[0], h[1]),
+            _mm256_unpacklo_ps(h[2], h[3]),
+        );
+        [px, py, pz, nx, ny, nz, fr, fg, fb]
+    }
+
+    /// The three terms `Phi / pi * w * G` of eight samples.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub(super) fn terms(r: &Receiver, t: [__m256; 9], weight: __m256) -> [__m256; 3] {
+        let zero = _mm256_setzero_ps();
+        let sign = _mm256_set1_ps(-0.0);
+        let coincident = _mm256_set1_ps(COINCIDENT_DISTANCE * COINCIDENT_DISTANCE);
+        let [px, py, pz, nx, ny, nz, fr, fg, fb] = t;
+        let dx = _mm256_sub_ps(r.x[0], px);
+        let dy = _mm256_sub_ps(r.x[1], py);
+        let dz = _mm256_sub_ps(r.x[2], pz);
+        let d2 = _mm256_add_ps(
+            _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
+            _mm256_mul_ps(dz, dz),
+        );
+        let dot_p = _mm256_add_ps(
+            _mm256_add_ps(_mm256_mul_ps(nx, dx), _mm256_mul_ps(ny, dy)),
+            _mm256_mul_ps(nz, dz),
+        );
+        let dot_x = _mm256_add_ps(
+            _mm256_add_ps(_mm256_mul_ps(r.n[0], dx), _mm256_mul_ps(r.n[1], dy)),
+            _mm256_mul_ps(r.n[2], dz),
+        );
+        let c_p = _mm256_max_ps(dot_p, zero);
+        let c_x = _mm256_max_ps(_mm256_xor_ps(dot_x, sign), zero);
+        let den = _mm256_max_ps(d2, r.min_d2);
+        let g = _mm256_div_ps(_mm256_mul_ps(c_p, c_x), _mm256_mul_ps(den, den));
+        let g = _mm256_and_ps(g, _mm256_cmp_ps::<_CMP_GT_OQ>(d2, coincident));
+        let wg = _mm256_mul_ps(weight, g);
+        [
+            _mm256_mul_ps(fr, wg),
+            _mm256_mul_ps(fg, wg),
+            _mm256_mul_ps(fb, wg),
+        ]
+    }
+
+    /// `((l0 + l1) + (l2 + l3)) + ((l4 + l5) + (l6 + l7))`.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub(super) fn reduce(v: __m256) -> f32 {
+        let mut a = [0f32; LANES];
+        // SAFETY: `a` holds exactly eight f32.
+        unsafe { _mm256_storeu_ps(a.as_mut_ptr(), v) };
+        ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]))
+    }
+
+    /// Whether the fast loops may run on these inputs (else the portable loop does): the
+    /// texel offsets fit in i32 and the planes are consistent.
+    pub(super) fn usable(planes: &RsmPlanes, pattern: &PackedPattern) -> bool {
+        let texels = (planes.size as usize) * (planes.size as usize);
+        texels != 0
+            && texels <= (i32::MAX as usize) / TEXEL_FLOATS
+            && planes.packed.len() >= texels
+            && pattern.oy.len() == pattern.ox.len()
+            && pattern.w.len() == pattern.ox.len()
+    }
+
+    /// See [`super::sampled`]; `TRANSPOSED` picks [`load_transposed`] over
+    /// [`load_gather`].
     ///
     /// # Safety
     /// The CPU must support AVX2.
     #[target_feature(enable = "avx2")]
+    pub unsafe fn sampled<const TRANSPOSED: bool>(
+        planes: &RsmPlanes,
+        pattern: &PackedPattern,
+        x: Vec3,
+        n: Vec3,
+        centre: Vec2,
+        min_distance_sq: f32,
+    ) -> Vec3 {
+        if !usable(planes, pattern) {
+            return super::sampled_body(planes, pattern, x, n, centre, min_distance_sq);
+        }
+        let r = Receiver::new(planes.size, x, n, centre, min_distance_sq);
+        let blocks = pattern.ox.len() / LANES;
+        let mut acc = [_mm256_setzero_ps(); 3];
+        for b in 0..blocks {
+            let o = b * LANES;
+            // SAFETY: `o + LANES <= len` for the three pattern planes (checked by
+            // `usable`); unaligned loads have no alignment requirement.
+            let (ox, oy, w) = unsafe {
+                (
+                    _mm256_loadu_ps(pattern.ox.as_ptr().add(o)),
+                    _mm256_loadu_ps(pattern.oy.as_ptr().add(o)),
+                    _mm256_loadu_ps(pattern.w.as_ptr().add(o)),
+                )
+            };
+            let (k, weight) = indices(&r, ox, oy, w);
+            // SAFETY: every lane of `k` is 0 or `floor(t) * size + floor(s)` with
+            // `0 <= s, t < size`, so `0 <= k < texels <= packed.len()`.
+            let t = unsafe {
+                if TRANSPOSED {
+                    load_transposed(&planes.packed, k)
+                } else {
+                    load_gather(&planes.packed, k)
+                }
+            };
+            let terms = terms(&r, t, weight);
+            for c in 0..3 {
+                acc[c] = _mm256_add_ps(acc[c], terms[c]);
+            }
+        }
+        Vec3::new(reduce(acc[0]), reduce(acc[1]), reduce(acc[2]))
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    //! The loop with AVX-512F intrinsics, sixteen samples per step. Lane `j` of a step over
+    //! samples `16 b .. 16 b + 16` holds sample `16 b + j`; the terms of lanes 0-7 are
+    //! added into the eight accumulators first, then those of lanes 8-15, so that
+    //! accumulator `l` sums samples `l, l + 8, l + 16, ...` in that order, as in
+    //! [`super::sampled_body`]. An odd last block of eight runs the AVX2 step.
+
+    use std::arch::x86_64::*;
+
+    use glam::{Vec2, Vec3};
+
+    use super::avx2;
+    use super::{LANES, PackedPattern, TEXEL_FLOATS};
+    use crate::gather::RsmPlanes;
+    use crate::gather::vpl::COINCIDENT_DISTANCE;
+
+    /// Sixteen lanes.
+    const WIDE: usize = 16;
+
+    /// Columns of the 4x4 blocks held in the four 128-bit quarters of `r`.
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn transpose4(r: [__m512; 4]) -> [__m512; 4] {
+        let t0 = _mm512_unpacklo_ps(r[0], r[1]);
+        let t1 = _mm512_unpackhi_ps(r[0], r[1]);
+        let t2 = _mm512_unpacklo_ps(r[2], r[3]);
+        let t3 = _mm512_unpackhi_ps(r[2], r[3]);
+        [
+            _mm512_shuffle_ps::<0x44>(t0, t2),
+            _mm512_shuffle_ps::<0xEE>(t0, t2),
+            _mm512_shuffle_ps::<0x44>(t1, t3),
+            _mm512_shuffle_ps::<0xEE>(t1, t3),
+        ]
+    }
+
+    /// The lower and upper eight lanes.
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn halves(v: __m512) -> (__m256, __m256) {
+        (
+            _mm512_castps512_ps256(v),
+            _mm256_castpd_ps(_mm512_extractf64x4_pd::<1>(_mm512_castps_pd(v))),
+        )
+    }
+
+    /// See [`super::sampled`].
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512F (and so AVX2).
+    #[target_feature(enable = "avx512f")]
     pub unsafe fn sampled(
         planes: &RsmPlanes,
         pattern: &PackedPattern,
@@ -319,42 +657,107 @@ mod avx2 {
         centre: Vec2,
         min_distance_sq: f32,
     ) -> Vec3 {
+        if !avx2::usable(planes, pattern) {
+            return super::sampled_body(planes, pattern, x, n, centre, min_distance_sq);
+        }
         let size = planes.size;
-        let texels = (size as usize) * (size as usize);
-        if texels == 0 || texels > (i32::MAX as usize) / TEXEL_FLOATS {
-            return super::sampled_body(planes, pattern, x, n, centre, min_distance_sq);
-        }
-        if planes.packed.len() < texels
-            || pattern.oy.len() != pattern.ox.len()
-            || pattern.w.len() != pattern.ox.len()
-        {
-            return super::sampled_body(planes, pattern, x, n, centre, min_distance_sq);
-        }
-        let blocks = pattern.ox.len() / LANES;
-        let side = _mm256_set1_ps(size as f32);
-        let size_i = _mm256_set1_epi32(size as i32);
-        let zero = _mm256_setzero_ps();
-        let sign = _mm256_set1_ps(-0.0);
-        let coincident = _mm256_set1_ps(COINCIDENT_DISTANCE * COINCIDENT_DISTANCE);
-        let min_d2 = _mm256_set1_ps(min_distance_sq);
-        let (cx, cy) = (_mm256_set1_ps(centre.x), _mm256_set1_ps(centre.y));
+        let side = _mm512_set1_ps(size as f32);
+        let size_i = _mm512_set1_epi32(size as i32);
+        let zero = _mm512_setzero_ps();
+        let sign = _mm512_set1_ps(-0.0);
+        let coincident = _mm512_set1_ps(COINCIDENT_DISTANCE * COINCIDENT_DISTANCE);
+        let min_d2 = _mm512_set1_ps(min_distance_sq);
+        let (cx, cy) = (_mm512_set1_ps(centre.x), _mm512_set1_ps(centre.y));
         let (xx, xy, xz) = (
-            _mm256_set1_ps(x.x),
-            _mm256_set1_ps(x.y),
-            _mm256_set1_ps(x.z),
+            _mm512_set1_ps(x.x),
+            _mm512_set1_ps(x.y),
+            _mm512_set1_ps(x.z),
         );
         let (nnx, nny, nnz) = (
-            _mm256_set1_ps(n.x),
-            _mm256_set1_ps(n.y),
-            _mm256_set1_ps(n.z),
+            _mm512_set1_ps(n.x),
+            _mm512_set1_ps(n.y),
+            _mm512_set1_ps(n.z),
         );
-        let mut acc_r = zero;
-        let mut acc_g = zero;
-        let mut acc_b = zero;
-        for b in 0..blocks {
-            let o = b * LANES;
-            // SAFETY: `o + LANES <= len` for the three pattern planes (checked above);
-            // unaligned loads have no alignment requirement.
+        let base = planes.packed.as_ptr().cast::<f32>();
+        let len = pattern.ox.len();
+        let mut acc = [_mm256_setzero_ps(); 3];
+        let mut o = 0;
+        while o + WIDE <= len {
+            // SAFETY: `o + WIDE <= len` for the three pattern planes (checked by `usable`).
+            let (ox, oy, w) = unsafe {
+                (
+                    _mm512_loadu_ps(pattern.ox.as_ptr().add(o)),
+                    _mm512_loadu_ps(pattern.oy.as_ptr().add(o)),
+                    _mm512_loadu_ps(pattern.w.as_ptr().add(o)),
+                )
+            };
+            let s = _mm512_add_ps(cx, ox);
+            let t = _mm512_add_ps(cy, oy);
+            let inside = _mm512_cmp_ps_mask::<_CMP_GE_OQ>(s, zero)
+                & _mm512_cmp_ps_mask::<_CMP_GE_OQ>(t, zero)
+                & _mm512_cmp_ps_mask::<_CMP_LT_OQ>(s, side)
+                & _mm512_cmp_ps_mask::<_CMP_LT_OQ>(t, side);
+            let k = _mm512_add_epi32(
+                _mm512_mullo_epi32(_mm512_cvttps_epi32(t), size_i),
+                _mm512_cvttps_epi32(s),
+            );
+            let k = _mm512_maskz_mov_epi32(inside, k);
+            let weight = _mm512_maskz_mov_ps(inside, w);
+            let mut idx = [0i32; WIDE];
+            // SAFETY: `idx` holds exactly sixteen i32.
+            unsafe { _mm512_storeu_si512(idx.as_mut_ptr().cast(), k) };
+            // SAFETY: every lane of `k` is 0 or `floor(t) * size + floor(s)` with
+            // `0 <= s, t < size`, so it indexes a texel of `packed`; the reads are floats
+            // 0..12 of that texel's 16.
+            let row = |l: usize, f: usize| unsafe {
+                let p = |j: usize| _mm_loadu_ps(base.add(idx[j] as usize * TEXEL_FLOATS + f));
+                let v = _mm512_castps128_ps512(p(l));
+                let v = _mm512_insertf32x4::<1>(v, p(l + 4));
+                let v = _mm512_insertf32x4::<2>(v, p(l + 8));
+                _mm512_insertf32x4::<3>(v, p(l + 12))
+            };
+            let [px, py, pz, nx] = transpose4([row(0, 0), row(1, 0), row(2, 0), row(3, 0)]);
+            let [ny, nz, fr, fg] = transpose4([row(0, 4), row(1, 4), row(2, 4), row(3, 4)]);
+            let fb = _mm512_shuffle_ps::<0x44>(
+                _mm512_unpacklo_ps(row(0, 8), row(1, 8)),
+                _mm512_unpacklo_ps(row(2, 8), row(3, 8)),
+            );
+            let dx = _mm512_sub_ps(xx, px);
+            let dy = _mm512_sub_ps(xy, py);
+            let dz = _mm512_sub_ps(xz, pz);
+            let d2 = _mm512_add_ps(
+                _mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy)),
+                _mm512_mul_ps(dz, dz),
+            );
+            let dot_p = _mm512_add_ps(
+                _mm512_add_ps(_mm512_mul_ps(nx, dx), _mm512_mul_ps(ny, dy)),
+                _mm512_mul_ps(nz, dz),
+            );
+            let dot_x = _mm512_add_ps(
+                _mm512_add_ps(_mm512_mul_ps(nnx, dx), _mm512_mul_ps(nny, dy)),
+                _mm512_mul_ps(nnz, dz),
+            );
+            let c_p = _mm512_max_ps(dot_p, zero);
+            let c_x = _mm512_max_ps(
+                _mm512_castsi512_ps(_mm512_xor_si512(
+                    _mm512_castps_si512(dot_x),
+                    _mm512_castps_si512(sign),
+                )),
+                zero,
+            );
+            let den = _mm512_max_ps(d2, min_d2);
+            let g = _mm512_div_ps(_mm512_mul_ps(c_p, c_x), _mm512_mul_ps(den, den));
+            let g = _mm512_maskz_mov_ps(_mm512_cmp_ps_mask::<_CMP_GT_OQ>(d2, coincident), g);
+            let wg = _mm512_mul_ps(weight, g);
+            for (a, f) in acc.iter_mut().zip([fr, fg, fb]) {
+                let (lo, hi) = halves(_mm512_mul_ps(f, wg));
+                *a = _mm256_add_ps(_mm256_add_ps(*a, lo), hi);
+            }
+            o += WIDE;
+        }
+        if o + LANES <= len {
+            let r = avx2::Receiver::new(size, x, n, centre, min_distance_sq);
+            // SAFETY: `o + LANES <= len` for the three pattern planes.
             let (ox, oy, w) = unsafe {
                 (
                     _mm256_loadu_ps(pattern.ox.as_ptr().add(o)),
@@ -362,65 +765,19 @@ mod avx2 {
                     _mm256_loadu_ps(pattern.w.as_ptr().add(o)),
                 )
             };
-            let s = _mm256_add_ps(cx, ox);
-            let t = _mm256_add_ps(cy, oy);
-            let inside = _mm256_and_ps(
-                _mm256_and_ps(
-                    _mm256_cmp_ps::<_CMP_GE_OQ>(s, zero),
-                    _mm256_cmp_ps::<_CMP_GE_OQ>(t, zero),
-                ),
-                _mm256_and_ps(
-                    _mm256_cmp_ps::<_CMP_LT_OQ>(s, side),
-                    _mm256_cmp_ps::<_CMP_LT_OQ>(t, side),
-                ),
-            );
-            let k = _mm256_add_epi32(
-                _mm256_mullo_epi32(_mm256_cvttps_epi32(t), size_i),
-                _mm256_cvttps_epi32(s),
-            );
-            let k = _mm256_and_si256(k, _mm256_castps_si256(inside));
-            let weight = _mm256_and_ps(w, inside);
-            // Float offsets of the texels: k * 16 (texels <= 2^26, so no overflow).
-            let f = _mm256_slli_epi32::<4>(k);
-            let base = planes.packed.as_ptr().cast::<f32>();
-            // SAFETY: every lane of `k` is 0 or `floor(t) * size + floor(s)` with
-            // `0 <= s, t < size`, so `0 <= k < texels <= packed.len()`, and every read is
-            // of float `c < 9` of texel `k`, inside the allocation.
-            let [px, py, pz, nx, ny, nz, fr, fg, fb] = std::array::from_fn::<_, 9, _>(|c| unsafe {
-                _mm256_i32gather_ps::<4>(base.add(c), f)
-            });
-            let dx = _mm256_sub_ps(xx, px);
-            let dy = _mm256_sub_ps(xy, py);
-            let dz = _mm256_sub_ps(xz, pz);
-            let d2 = _mm256_add_ps(
-                _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
-                _mm256_mul_ps(dz, dz),
-            );
-            let dot_p = _mm256_add_ps(
-                _mm256_add_ps(_mm256_mul_ps(nx, dx), _mm256_mul_ps(ny, dy)),
-                _mm256_mul_ps(nz, dz),
-            );
-            let dot_x = _mm256_add_ps(
-                _mm256_add_ps(_mm256_mul_ps(nnx, dx), _mm256_mul_ps(nny, dy)),
-                _mm256_mul_ps(nnz, dz),
-            );
-            let c_p = _mm256_max_ps(dot_p, zero);
-            let c_x = _mm256_max_ps(_mm256_xor_ps(dot_x, sign), zero);
-            let den = _mm256_max_ps(d2, min_d2);
-            let g = _mm256_div_ps(_mm256_mul_ps(c_p, c_x), _mm256_mul_ps(den, den));
-            let g = _mm256_and_ps(g, _mm256_cmp_ps::<_CMP_GT_OQ>(d2, coincident));
-            let wg = _mm256_mul_ps(weight, g);
-            acc_r = _mm256_add_ps(acc_r, _mm256_mul_ps(fr, wg));
-            acc_g = _mm256_add_ps(acc_g, _mm256_mul_ps(fg, wg));
-            acc_b = _mm256_add_ps(acc_b, _mm256_mul_ps(fb, wg));
+            let (k, weight) = avx2::indices(&r, ox, oy, w);
+            // SAFETY: as above, every lane of `k` indexes a texel of `packed`.
+            let t = unsafe { avx2::load_transposed(&planes.packed, k) };
+            let terms = avx2::terms(&r, t, weight);
+            for c in 0..3 {
+                acc[c] = _mm256_add_ps(acc[c], terms[c]);
+            }
         }
-        let lanes = |v: __m256| {
-            let mut a = [0f32; LANES];
-            // SAFETY: `a` holds exactly eight f32.
-            unsafe { _mm256_storeu_ps(a.as_mut_ptr(), v) };
-            ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]))
-        };
-        Vec3::new(lanes(acc_r), lanes(acc_g), lanes(acc_b))
+        Vec3::new(
+            avx2::reduce(acc[0]),
+            avx2::reduce(acc[1]),
+            avx2::reduce(acc[2]),
+        )
     }
 }
 
@@ -518,11 +875,15 @@ mod tests {
                     }
                 }
                 let a = sampled(Isa::Portable, &planes, &packed, x, n, centre, guard);
-                let b = sampled(Isa::detect(), &planes, &packed, x, n, centre, guard);
-                assert_eq!(
-                    a.to_array().map(f32::to_bits),
-                    b.to_array().map(f32::to_bits)
-                );
+                for isa in Isa::ALL.into_iter().filter(|isa| isa.supported()) {
+                    let b = sampled(isa, &planes, &packed, x, n, centre, guard);
+                    assert_eq!(
+                        a.to_array().map(f32::to_bits),
+                        b.to_array().map(f32::to_bits),
+                        "{}",
+                        isa.name()
+                    );
+                }
                 assert!(a.is_finite());
             }
         }

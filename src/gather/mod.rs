@@ -168,6 +168,14 @@ impl<'a> Gatherer<'a> {
         }
     }
 
+    /// Forces the version of the SIMD loops (default [`kernel::Isa::detect`]); every
+    /// version gives the same bits, so this only changes the speed (benchmarks use it to
+    /// compare the versions on one machine). A version the CPU lacks runs the portable loop.
+    pub fn with_isa(mut self, isa: kernel::Isa) -> Gatherer<'a> {
+        self.isa = isa;
+        self
+    }
+
     /// The sample pattern in use.
     pub fn pattern(&self) -> &SamplePattern {
         &self.pattern
