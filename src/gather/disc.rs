@@ -54,13 +54,95 @@ pub fn disc_rectangle_overlap(cx: f64, cy: f64, r: f64, x0: f64, x1: f64, y0: f6
         if top <= bottom {
             continue;
         }
-        let int_h = big_h(q) - big_h(p);
+        // The arc's integral (two `asin`) only where an end follows the circle: a texel
+        // inside the disc needs none.
+        let int_h = || big_h(q) - big_h(p);
         let len = q - p;
-        let int_top = if upper_is_h { int_h } else { y1 * len };
-        let int_bottom = if lower_is_h { -int_h } else { y0 * len };
+        let int_top = if upper_is_h { int_h() } else { y1 * len };
+        let int_bottom = if lower_is_h { -int_h() } else { y0 * len };
         area += int_top - int_bottom;
     }
     area.max(0.0)
+}
+
+/// [`disc_rectangle_overlap`] for the rectangles of one row `[y0, y1]`, with the row's
+/// work done once: `DiscRow::new(cx, cy, r, y0, y1).overlap(x0, x1)` is bit-identical to
+/// `disc_rectangle_overlap(cx, cy, r, x0, x1, y0, y1)` for every `x0, x1`. A rectangle
+/// that lies inside the disc (no cut of its edges by the circle, neither end following
+/// it) takes a short path that performs the same operations as the general one on that
+/// case; every other rectangle runs [`disc_rectangle_overlap`].
+#[derive(Clone, Copy, Debug)]
+pub struct DiscRow {
+    cx: f64,
+    cy: f64,
+    r: f64,
+    y0: f64,
+    y1: f64,
+    /// `y0 - cy`, `y1 - cy`.
+    t0: f64,
+    t1: f64,
+    /// Where the circle crosses the lines `y = y0` and `y = y1` (translated), `+-x`; NaN
+    /// (never a cut) where it does not.
+    cuts: [f64; 4],
+    /// The whole row is empty (or the input is degenerate): every overlap is 0.
+    empty: bool,
+}
+
+impl DiscRow {
+    /// The row `[y0, y1]` against the disc of radius `r` around `(cx, cy)`.
+    pub fn new(cx: f64, cy: f64, r: f64, y0: f64, y1: f64) -> DiscRow {
+        let (t0, t1) = (y0 - cy, y1 - cy);
+        let mut cuts = [f64::NAN; 4];
+        for (k, y) in [t0, t1].into_iter().enumerate() {
+            if y.abs() < r {
+                let x = (r * r - y * y).sqrt();
+                cuts[2 * k] = -x;
+                cuts[2 * k + 1] = x;
+            }
+        }
+        DiscRow {
+            cx,
+            cy,
+            r,
+            y0,
+            y1,
+            t0,
+            t1,
+            cuts,
+            empty: r <= 0.0 || y1 <= y0 || t0 >= r || t1 <= -r,
+        }
+    }
+
+    /// The area of the disc inside `[x0, x1] x [y0, y1]`.
+    #[inline]
+    pub fn overlap(&self, x0: f64, x1: f64) -> f64 {
+        if self.empty || x1 <= x0 {
+            return 0.0;
+        }
+        let r = self.r;
+        let a = (x0 - self.cx).max(-r);
+        let b = (x1 - self.cx).min(r);
+        if a >= b {
+            return 0.0;
+        }
+        // NaN compares false: rows the circle does not cross have no cuts.
+        let cut = self.cuts.iter().any(|&c| c > a && c < b);
+        if !cut {
+            // The general path with the cuts `[a, b]`: one piece.
+            let m = 0.5 * (a + b);
+            let hm = (r * r - m * m).max(0.0).sqrt();
+            let (t0, t1) = (self.t0, self.t1);
+            if !(hm < t1) && !(-hm > t0) {
+                if t1 <= t0 {
+                    return 0.0;
+                }
+                let len = b - a;
+                let area = 0.0 + (t1 * len - t0 * len);
+                return area.max(0.0);
+            }
+        }
+        disc_rectangle_overlap(self.cx, self.cy, r, x0, x1, self.y0, self.y1)
+    }
 }
 
 /// The area of `{|p - c| <= r} n P` for a convex polygon `P` given by its vertices in
@@ -641,5 +723,46 @@ mod tests {
             assert!((got - twin).abs() < 1e-7 * twin, "{got} vs {twin}");
             assert!((got - rev).abs() < 1e-14 * got && (got - tr).abs() < 1e-13 * got);
         }
+    }
+
+    #[test]
+    fn row_overlaps_are_the_rectangle_overlaps_to_the_bit() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut inside = 0;
+        for case in 0..400 {
+            let r = match case % 4 {
+                0 => 0.3 + 3.0 * next(),
+                1 => 5.0 + 40.0 * next(),
+                2 => 0.5,
+                _ => 25.6,
+            };
+            let (cx, cy) = (64.0 * next() - 8.0, 64.0 * next() - 8.0);
+            let j0 = (cy - r).floor() as i64 - 1;
+            let i0 = (cx - r).floor() as i64 - 1;
+            let span = (2.0 * r).ceil() as i64 + 3;
+            for j in j0..j0 + span {
+                let row = DiscRow::new(cx, cy, r, j as f64, j as f64 + 1.0);
+                for i in i0..i0 + span {
+                    let (x0, x1) = (i as f64, i as f64 + 1.0);
+                    let a = disc_rectangle_overlap(cx, cy, r, x0, x1, j as f64, j as f64 + 1.0);
+                    let b = row.overlap(x0, x1);
+                    assert_eq!(a.to_bits(), b.to_bits(), "{cx} {cy} {r} {i} {j}");
+                    inside += usize::from(a == 1.0);
+                }
+            }
+        }
+        assert!(inside > 1000);
+        // Degenerate input: zero radius, empty rectangles.
+        let row = DiscRow::new(0.0, 0.0, 0.0, 0.0, 1.0);
+        assert_eq!(row.overlap(0.0, 1.0), 0.0);
+        let row = DiscRow::new(0.0, 0.0, 2.0, 0.0, 1.0);
+        assert_eq!(row.overlap(1.0, 1.0), 0.0);
+        assert_eq!(row.overlap(3.0, 4.0), 0.0);
     }
 }

@@ -280,9 +280,14 @@ impl CompactTexels {
 /// Texels summed in f32 lanes before the partial sums are added into f64.
 pub const EXHAUSTIVE_BLOCK: usize = 1024;
 
+/// Receivers summed together by [`exhaustive_many`]: each block of
+/// [`EXHAUSTIVE_BLOCK`] texels (36 KiB of planes) is read once from memory and then from
+/// L1/L2 by this many receivers.
+pub const RECEIVER_TILE: usize = 64;
+
 /// `sum_p Phi_p / pi * G(x, n, p)` over every texel of `texels`. Each lane accumulates in
 /// f32 within blocks of [`EXHAUSTIVE_BLOCK`] texels; the block sums are added in f64 in
-/// texel order.
+/// texel order. The same bits as one receiver's entry of [`exhaustive_many`].
 pub fn exhaustive(
     isa: Isa,
     texels: &CompactTexels,
@@ -290,62 +295,134 @@ pub fn exhaustive(
     n: Vec3,
     min_distance_sq: f32,
 ) -> Vec3 {
+    let mut out = [Vec3::ZERO];
+    exhaustive_many(isa, texels, &[(x, n)], min_distance_sq, &mut out);
+    out[0]
+}
+
+/// [`exhaustive`] for each receiver `(x, n)` of `receivers`, into `out` (the same length;
+/// extra entries of either are ignored). The loop is cache-blocked: receivers in tiles of
+/// [`RECEIVER_TILE`], texels in blocks of [`EXHAUSTIVE_BLOCK`]; every receiver's sum runs
+/// in the order [`exhaustive`] documents, so the results are bit-identical to one call
+/// per receiver, for every `isa`.
+pub fn exhaustive_many(
+    isa: Isa,
+    texels: &CompactTexels,
+    receivers: &[(Vec3, Vec3)],
+    min_distance_sq: f32,
+    out: &mut [Vec3],
+) {
     #[cfg(target_arch = "x86_64")]
-    if isa != Isa::Portable && std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2 (checked just above).
-        return unsafe { exhaustive_avx2(texels, x, n, min_distance_sq) };
+    if isa != Isa::Portable && isa.supported() {
+        // SAFETY: the CPU supports the features each function enables (checked just
+        // above by `supported`; AVX-512F implies AVX2).
+        unsafe {
+            if isa == Isa::Avx512 {
+                avx512::exhaustive_many(texels, receivers, min_distance_sq, out);
+            } else {
+                avx2::exhaustive_many(texels, receivers, min_distance_sq, out);
+            }
+        }
+        return;
     }
     let _ = isa;
-    exhaustive_body(texels, x, n, min_distance_sq)
+    exhaustive_tiles(texels, receivers, out, |start, end, x, n| {
+        exhaustive_block_portable(texels, start, end, x, n, min_distance_sq)
+    });
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn exhaustive_avx2(texels: &CompactTexels, x: Vec3, n: Vec3, min_distance_sq: f32) -> Vec3 {
-    exhaustive_body(texels, x, n, min_distance_sq)
-}
-
+/// The cache-blocked loop around `block(start, end, x, n)`, which returns the eight lane
+/// sums (r, g, b) of texels `start..end` for receiver `(x, n)`.
 #[inline(always)]
-fn exhaustive_body(texels: &CompactTexels, x: Vec3, n: Vec3, min_distance_sq: f32) -> Vec3 {
+fn exhaustive_tiles(
+    texels: &CompactTexels,
+    receivers: &[(Vec3, Vec3)],
+    out: &mut [Vec3],
+    mut block: impl FnMut(usize, usize, Vec3, Vec3) -> [[f32; LANES]; 3],
+) {
+    let len = texels.position[0].len();
+    for (tile, out_tile) in receivers
+        .chunks(RECEIVER_TILE)
+        .zip(out.chunks_mut(RECEIVER_TILE))
+    {
+        let mut totals = [[0f64; 3]; RECEIVER_TILE];
+        let mut start = 0;
+        while start < len {
+            let end = (start + EXHAUSTIVE_BLOCK).min(len);
+            for (&(x, n), total) in tile.iter().zip(totals.iter_mut()) {
+                let acc = block(start, end, x, n);
+                for (t, acc) in total.iter_mut().zip(acc) {
+                    for a in acc {
+                        *t += f64::from(a);
+                    }
+                }
+            }
+            start = end;
+        }
+        for (o, t) in out_tile.iter_mut().zip(&totals) {
+            *o = Vec3::new(t[0] as f32, t[1] as f32, t[2] as f32);
+        }
+    }
+}
+
+/// The lane sums of texels `start..end` (whole blocks of [`LANES`]): lane `l` adds texels
+/// `start + l, start + l + 8, ...`.
+#[inline(always)]
+fn exhaustive_block_portable(
+    texels: &CompactTexels,
+    start: usize,
+    end: usize,
+    x: Vec3,
+    n: Vec3,
+    min_distance_sq: f32,
+) -> [[f32; LANES]; 3] {
     let len = texels.position[0].len();
     let [px, py, pz] = texels.position.each_ref().map(|v| &v[..len]);
     let [nx, ny, nz] = texels.normal.each_ref().map(|v| &v[..len]);
     let [fr, fg, fb] = texels.flux_over_pi.each_ref().map(|v| &v[..len]);
     let coincident = COINCIDENT_DISTANCE * COINCIDENT_DISTANCE;
-    let mut total = [0f64; 3];
-    let mut start = 0;
-    while start < len {
-        let end = (start + EXHAUSTIVE_BLOCK).min(len);
-        let mut acc_r = [0f32; LANES];
-        let mut acc_g = [0f32; LANES];
-        let mut acc_b = [0f32; LANES];
-        let mut b = start;
-        while b + LANES <= end {
-            for l in 0..LANES {
-                let k = b + l;
-                let dx = x.x - px[k];
-                let dy = x.y - py[k];
-                let dz = x.z - pz[k];
-                let d2 = dx * dx + dy * dy + dz * dz;
-                let c_p = (nx[k] * dx + ny[k] * dy + nz[k] * dz).max(0.0);
-                let c_x = (-(n.x * dx + n.y * dy + n.z * dz)).max(0.0);
-                let den = d2.max(min_distance_sq);
-                let g = c_p * c_x / (den * den);
-                let g = if d2 > coincident { g } else { 0.0 };
-                acc_r[l] += fr[k] * g;
-                acc_g[l] += fg[k] * g;
-                acc_b[l] += fb[k] * g;
-            }
-            b += LANES;
+    let mut acc_r = [0f32; LANES];
+    let mut acc_g = [0f32; LANES];
+    let mut acc_b = [0f32; LANES];
+    let mut b = start;
+    while b + LANES <= end {
+        for l in 0..LANES {
+            let k = b + l;
+            let dx = x.x - px[k];
+            let dy = x.y - py[k];
+            let dz = x.z - pz[k];
+            let d2 = dx * dx + dy * dy + dz * dz;
+            let c_p = (nx[k] * dx + ny[k] * dy + nz[k] * dz).max(0.0);
+            let c_x = (-(n.x * dx + n.y * dy + n.z * dz)).max(0.0);
+            let den = d2.max(min_distance_sq);
+            let g = c_p * c_x / (den * den);
+            let g = if d2 > coincident { g } else { 0.0 };
+            acc_r[l] += fr[k] * g;
+            acc_g[l] += fg[k] * g;
+            acc_b[l] += fb[k] * g;
         }
-        for (t, acc) in total.iter_mut().zip([acc_r, acc_g, acc_b]) {
-            for a in acc {
-                *t += f64::from(a);
-            }
-        }
-        start = end;
+        b += LANES;
     }
-    Vec3::new(total[0] as f32, total[1] as f32, total[2] as f32)
+    [acc_r, acc_g, acc_b]
+}
+
+/// The nine planes of `texels`, checked to have one length, a multiple of [`LANES`].
+#[cfg(target_arch = "x86_64")]
+fn plane_pointers(texels: &CompactTexels) -> Option<([*const f32; 9], usize)> {
+    let len = texels.position[0].len();
+    let planes = [
+        &texels.position[0],
+        &texels.position[1],
+        &texels.position[2],
+        &texels.normal[0],
+        &texels.normal[1],
+        &texels.normal[2],
+        &texels.flux_over_pi[0],
+        &texels.flux_over_pi[1],
+        &texels.flux_over_pi[2],
+    ];
+    (len % LANES == 0 && planes.iter().all(|p| p.len() == len))
+        .then(|| (planes.map(|p| p.as_ptr()), len))
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -548,6 +625,67 @@ mod avx2 {
             && pattern.w.len() == pattern.ox.len()
     }
 
+    /// The lane sums of texels `start..end` for receiver `(x, n)`, as
+    /// [`super::exhaustive_block_portable`].
+    ///
+    /// # Safety
+    /// The CPU must support AVX2; the nine planes `p` must be valid for reading `end`
+    /// floats, `end - start` a multiple of [`LANES`].
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub(super) unsafe fn exhaustive_block(
+        p: &[*const f32; 9],
+        start: usize,
+        end: usize,
+        x: Vec3,
+        n: Vec3,
+        min_d2: f32,
+    ) -> [[f32; LANES]; 3] {
+        let r = Receiver::new(0, x, n, Vec2::ZERO, min_d2);
+        let one = _mm256_set1_ps(1.0);
+        let mut acc = [_mm256_setzero_ps(); 3];
+        let mut b = start;
+        while b + LANES <= end {
+            // SAFETY: `b + LANES <= end`, within every plane (the caller's contract).
+            let t = std::array::from_fn(|c| unsafe { _mm256_loadu_ps(p[c].add(b)) });
+            // `1 * g` is `g`: the terms are the portable loop's `Phi / pi * g`.
+            let terms = terms(&r, t, one);
+            for c in 0..3 {
+                acc[c] = _mm256_add_ps(acc[c], terms[c]);
+            }
+            b += LANES;
+        }
+        acc.map(|v| {
+            let mut a = [0f32; LANES];
+            // SAFETY: `a` holds exactly eight f32.
+            unsafe { _mm256_storeu_ps(a.as_mut_ptr(), v) };
+            a
+        })
+    }
+
+    /// See [`super::exhaustive_many`].
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[target_feature(enable = "avx2")]
+    pub unsafe fn exhaustive_many(
+        texels: &super::CompactTexels,
+        receivers: &[(Vec3, Vec3)],
+        min_d2: f32,
+        out: &mut [Vec3],
+    ) {
+        let Some((p, _)) = super::plane_pointers(texels) else {
+            return super::exhaustive_tiles(texels, receivers, out, |start, end, x, n| {
+                super::exhaustive_block_portable(texels, start, end, x, n, min_d2)
+            });
+        };
+        super::exhaustive_tiles(texels, receivers, out, |start, end, x, n| {
+            // SAFETY: the CPU supports AVX2 (the caller's contract); the planes hold
+            // `len >= end` floats and blocks are whole multiples of `LANES` (`len` is).
+            unsafe { exhaustive_block(&p, start, end, x, n, min_d2) }
+        });
+    }
+
     /// See [`super::sampled`]; `TRANSPOSED` picks [`load_transposed`] over
     /// [`load_gather`].
     ///
@@ -644,6 +782,80 @@ mod avx512 {
         )
     }
 
+    /// The per-receiver constants, broadcast to sixteen lanes.
+    struct Receiver16 {
+        x: [__m512; 3],
+        n: [__m512; 3],
+        min_d2: __m512,
+    }
+
+    impl Receiver16 {
+        #[target_feature(enable = "avx512f")]
+        fn new(x: Vec3, n: Vec3, min_d2: f32) -> Receiver16 {
+            Receiver16 {
+                x: [
+                    _mm512_set1_ps(x.x),
+                    _mm512_set1_ps(x.y),
+                    _mm512_set1_ps(x.z),
+                ],
+                n: [
+                    _mm512_set1_ps(n.x),
+                    _mm512_set1_ps(n.y),
+                    _mm512_set1_ps(n.z),
+                ],
+                min_d2: _mm512_set1_ps(min_d2),
+            }
+        }
+    }
+
+    /// The three terms `Phi / pi * w * G` of sixteen texels (the operations of
+    /// [`avx2::terms`]).
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn terms16(r: &Receiver16, t: [__m512; 9], weight: __m512) -> [__m512; 3] {
+        let zero = _mm512_setzero_ps();
+        let sign = _mm512_castps_si512(_mm512_set1_ps(-0.0));
+        let coincident = _mm512_set1_ps(COINCIDENT_DISTANCE * COINCIDENT_DISTANCE);
+        let [px, py, pz, nx, ny, nz, fr, fg, fb] = t;
+        let dx = _mm512_sub_ps(r.x[0], px);
+        let dy = _mm512_sub_ps(r.x[1], py);
+        let dz = _mm512_sub_ps(r.x[2], pz);
+        let d2 = _mm512_add_ps(
+            _mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy)),
+            _mm512_mul_ps(dz, dz),
+        );
+        let dot_p = _mm512_add_ps(
+            _mm512_add_ps(_mm512_mul_ps(nx, dx), _mm512_mul_ps(ny, dy)),
+            _mm512_mul_ps(nz, dz),
+        );
+        let dot_x = _mm512_add_ps(
+            _mm512_add_ps(_mm512_mul_ps(r.n[0], dx), _mm512_mul_ps(r.n[1], dy)),
+            _mm512_mul_ps(r.n[2], dz),
+        );
+        let c_p = _mm512_max_ps(dot_p, zero);
+        let minus_dot_x = _mm512_castsi512_ps(_mm512_xor_si512(_mm512_castps_si512(dot_x), sign));
+        let c_x = _mm512_max_ps(minus_dot_x, zero);
+        let den = _mm512_max_ps(d2, r.min_d2);
+        let g = _mm512_div_ps(_mm512_mul_ps(c_p, c_x), _mm512_mul_ps(den, den));
+        let g = _mm512_maskz_mov_ps(_mm512_cmp_ps_mask::<_CMP_GT_OQ>(d2, coincident), g);
+        let wg = _mm512_mul_ps(weight, g);
+        [
+            _mm512_mul_ps(fr, wg),
+            _mm512_mul_ps(fg, wg),
+            _mm512_mul_ps(fb, wg),
+        ]
+    }
+
+    /// Adds the sixteen lanes of `terms` into the eight of `acc`: lanes 0-7, then 8-15.
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn accumulate(acc: &mut [__m256; 3], terms: [__m512; 3]) {
+        for (a, t) in acc.iter_mut().zip(terms) {
+            let (lo, hi) = halves(t);
+            *a = _mm256_add_ps(_mm256_add_ps(*a, lo), hi);
+        }
+    }
+
     /// See [`super::sampled`].
     ///
     /// # Safety
@@ -664,20 +876,8 @@ mod avx512 {
         let side = _mm512_set1_ps(size as f32);
         let size_i = _mm512_set1_epi32(size as i32);
         let zero = _mm512_setzero_ps();
-        let sign = _mm512_set1_ps(-0.0);
-        let coincident = _mm512_set1_ps(COINCIDENT_DISTANCE * COINCIDENT_DISTANCE);
-        let min_d2 = _mm512_set1_ps(min_distance_sq);
         let (cx, cy) = (_mm512_set1_ps(centre.x), _mm512_set1_ps(centre.y));
-        let (xx, xy, xz) = (
-            _mm512_set1_ps(x.x),
-            _mm512_set1_ps(x.y),
-            _mm512_set1_ps(x.z),
-        );
-        let (nnx, nny, nnz) = (
-            _mm512_set1_ps(n.x),
-            _mm512_set1_ps(n.y),
-            _mm512_set1_ps(n.z),
-        );
+        let r = Receiver16::new(x, n, min_distance_sq);
         let base = planes.packed.as_ptr().cast::<f32>();
         let len = pattern.ox.len();
         let mut acc = [_mm256_setzero_ps(); 3];
@@ -722,37 +922,8 @@ mod avx512 {
                 _mm512_unpacklo_ps(row(0, 8), row(1, 8)),
                 _mm512_unpacklo_ps(row(2, 8), row(3, 8)),
             );
-            let dx = _mm512_sub_ps(xx, px);
-            let dy = _mm512_sub_ps(xy, py);
-            let dz = _mm512_sub_ps(xz, pz);
-            let d2 = _mm512_add_ps(
-                _mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy)),
-                _mm512_mul_ps(dz, dz),
-            );
-            let dot_p = _mm512_add_ps(
-                _mm512_add_ps(_mm512_mul_ps(nx, dx), _mm512_mul_ps(ny, dy)),
-                _mm512_mul_ps(nz, dz),
-            );
-            let dot_x = _mm512_add_ps(
-                _mm512_add_ps(_mm512_mul_ps(nnx, dx), _mm512_mul_ps(nny, dy)),
-                _mm512_mul_ps(nnz, dz),
-            );
-            let c_p = _mm512_max_ps(dot_p, zero);
-            let c_x = _mm512_max_ps(
-                _mm512_castsi512_ps(_mm512_xor_si512(
-                    _mm512_castps_si512(dot_x),
-                    _mm512_castps_si512(sign),
-                )),
-                zero,
-            );
-            let den = _mm512_max_ps(d2, min_d2);
-            let g = _mm512_div_ps(_mm512_mul_ps(c_p, c_x), _mm512_mul_ps(den, den));
-            let g = _mm512_maskz_mov_ps(_mm512_cmp_ps_mask::<_CMP_GT_OQ>(d2, coincident), g);
-            let wg = _mm512_mul_ps(weight, g);
-            for (a, f) in acc.iter_mut().zip([fr, fg, fb]) {
-                let (lo, hi) = halves(_mm512_mul_ps(f, wg));
-                *a = _mm256_add_ps(_mm256_add_ps(*a, lo), hi);
-            }
+            let t = [px, py, pz, nx, ny, nz, fr, fg, fb];
+            accumulate(&mut acc, terms16(&r, t, weight));
             o += WIDE;
         }
         if o + LANES <= len {
@@ -778,6 +949,73 @@ mod avx512 {
             avx2::reduce(acc[1]),
             avx2::reduce(acc[2]),
         )
+    }
+
+    /// The lane sums of texels `start..end` for receiver `(x, n)`, sixteen texels a step
+    /// (an odd last eight by the AVX2 step), in the order of
+    /// [`super::exhaustive_block_portable`].
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512F; the nine planes `p` must be valid for reading `end`
+    /// floats, `end - start` a multiple of [`LANES`].
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    unsafe fn exhaustive_block(
+        p: &[*const f32; 9],
+        start: usize,
+        end: usize,
+        x: Vec3,
+        n: Vec3,
+        min_d2: f32,
+    ) -> [[f32; LANES]; 3] {
+        let r = Receiver16::new(x, n, min_d2);
+        let one = _mm512_set1_ps(1.0);
+        let mut acc = [_mm256_setzero_ps(); 3];
+        let mut b = start;
+        while b + WIDE <= end {
+            // SAFETY: `b + WIDE <= end`, within every plane (the caller's contract).
+            let t = std::array::from_fn(|c| unsafe { _mm512_loadu_ps(p[c].add(b)) });
+            accumulate(&mut acc, terms16(&r, t, one));
+            b += WIDE;
+        }
+        if b + LANES <= end {
+            let r = avx2::Receiver::new(0, x, n, Vec2::ZERO, min_d2);
+            // SAFETY: `b + LANES <= end`, within every plane.
+            let t = std::array::from_fn(|c| unsafe { _mm256_loadu_ps(p[c].add(b)) });
+            let terms = avx2::terms(&r, t, _mm256_set1_ps(1.0));
+            for c in 0..3 {
+                acc[c] = _mm256_add_ps(acc[c], terms[c]);
+            }
+        }
+        acc.map(|v| {
+            let mut a = [0f32; LANES];
+            // SAFETY: `a` holds exactly eight f32.
+            unsafe { _mm256_storeu_ps(a.as_mut_ptr(), v) };
+            a
+        })
+    }
+
+    /// See [`super::exhaustive_many`].
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512F.
+    #[target_feature(enable = "avx512f")]
+    pub unsafe fn exhaustive_many(
+        texels: &super::CompactTexels,
+        receivers: &[(Vec3, Vec3)],
+        min_d2: f32,
+        out: &mut [Vec3],
+    ) {
+        let Some((p, _)) = super::plane_pointers(texels) else {
+            return super::exhaustive_tiles(texels, receivers, out, |start, end, x, n| {
+                super::exhaustive_block_portable(texels, start, end, x, n, min_d2)
+            });
+        };
+        super::exhaustive_tiles(texels, receivers, out, |start, end, x, n| {
+            // SAFETY: the CPU supports AVX-512F (the caller's contract); the planes hold
+            // `len >= end` floats and blocks are whole multiples of `LANES` (`len` is).
+            unsafe { exhaustive_block(&p, start, end, x, n, min_d2) }
+        });
     }
 }
 
@@ -842,11 +1080,15 @@ mod tests {
                 if samples == 400 {
                     let compact = CompactTexels::new(&planes);
                     let a = exhaustive(Isa::Portable, &compact, x, n, guard);
-                    let b = exhaustive(Isa::detect(), &compact, x, n, guard);
-                    assert_eq!(
-                        a.to_array().map(f32::to_bits),
-                        b.to_array().map(f32::to_bits)
-                    );
+                    for isa in Isa::ALL.into_iter().filter(|isa| isa.supported()) {
+                        let b = exhaustive(isa, &compact, x, n, guard);
+                        assert_eq!(
+                            a.to_array().map(f32::to_bits),
+                            b.to_array().map(f32::to_bits),
+                            "{}",
+                            isa.name()
+                        );
+                    }
                     // The brute-force twin: every texel in f64, in texel order.
                     let mut twin = [0f64; 3];
                     for k in 0..planes.covered.len() {
@@ -885,6 +1127,45 @@ mod tests {
                     );
                 }
                 assert!(a.is_finite());
+            }
+        }
+    }
+
+    #[test]
+    fn blocked_exhaustive_sums_are_the_one_receiver_sums() {
+        // 62^2 = 3844 texels, padded to 3848: the last block ends with an odd eight.
+        let planes = random_planes(62);
+        let compact = CompactTexels::new(&planes);
+        assert_eq!(compact.position[0].len() % 16, 8);
+        // More receivers than two tiles, the last tile partly filled.
+        let receivers: Vec<(Vec3, Vec3)> = (0..2 * RECEIVER_TILE as u64 + 13)
+            .map(|k| {
+                let x = Vec3::new(
+                    uniform_f32(2, 0, k) * 2.0 - 1.0,
+                    uniform_f32(2, 1, k) * 2.0 - 1.0,
+                    uniform_f32(2, 2, k) * 2.0 - 1.0,
+                );
+                let n = Vec3::new(uniform_f32(2, 3, k) - 0.5, 0.3, uniform_f32(2, 4, k) - 0.5)
+                    .normalize();
+                (x, n)
+            })
+            .collect();
+        for guard in [0.0, 0.01] {
+            let one: Vec<Vec3> = receivers
+                .iter()
+                .map(|&(x, n)| exhaustive(Isa::Portable, &compact, x, n, guard))
+                .collect();
+            for isa in Isa::ALL.into_iter().filter(|isa| isa.supported()) {
+                let mut many = vec![Vec3::NAN; receivers.len()];
+                exhaustive_many(isa, &compact, &receivers, guard, &mut many);
+                for (a, b) in one.iter().zip(&many) {
+                    assert_eq!(
+                        a.to_array().map(f32::to_bits),
+                        b.to_array().map(f32::to_bits),
+                        "{}",
+                        isa.name()
+                    );
+                }
             }
         }
     }

@@ -251,9 +251,11 @@ impl<'a> Gatherer<'a> {
         let j1 = ((cy + r).ceil() as i64).min(size);
         let mut sum = [0f64; 3];
         for j in j0..j1 {
+            let y0 = j as f64;
+            let row = disc::DiscRow::new(cx, cy, r, y0, y0 + 1.0);
             for i in i0..i1 {
-                let (x0, y0) = (i as f64, j as f64);
-                let a = disc::disc_rectangle_overlap(cx, cy, r, x0, x0 + 1.0, y0, y0 + 1.0);
+                let x0 = i as f64;
+                let a = row.overlap(x0, x0 + 1.0);
                 if a <= 0.0 {
                     continue;
                 }
@@ -289,6 +291,49 @@ impl<'a> Gatherer<'a> {
     pub fn radiance_image(&self, gbuffer: &SurfaceBuffer, progress: &Progress) -> Result<Image> {
         let width = gbuffer.width as usize;
         let mut pixels = vec![Vec3::ZERO; gbuffer.triangle.len()];
+        if let (Estimator::ExhaustiveMap, Some(compact)) = (self.settings.estimator, &self.compact)
+        {
+            // Cache-blocked: a row's receivers in tiles share each block of texels (the
+            // same bits as one receiver at a time).
+            pixels
+                .par_chunks_mut(width.max(1))
+                .enumerate()
+                .try_for_each(|(j, row)| {
+                    let covered: Vec<usize> = (0..row.len())
+                        .filter(|&i| gbuffer.triangle[j * width + i] != NO_TRIANGLE)
+                        .collect();
+                    for tile in covered.chunks(kernel::RECEIVER_TILE) {
+                        progress.check()?;
+                        let receivers: Vec<(Vec3, Vec3)> = tile
+                            .iter()
+                            .map(|&i| {
+                                (
+                                    gbuffer.position[j * width + i],
+                                    gbuffer.normal[j * width + i],
+                                )
+                            })
+                            .collect();
+                        let mut e = vec![Vec3::ZERO; tile.len()];
+                        kernel::exhaustive_many(
+                            self.isa,
+                            compact,
+                            &receivers,
+                            self.min_distance_sq,
+                            &mut e,
+                        );
+                        for (&i, e) in tile.iter().zip(e) {
+                            row[i] = gbuffer.albedo[j * width + i] * e * (1.0 / PI);
+                        }
+                    }
+                    progress.advance(1);
+                    Ok(())
+                })?;
+            return Ok(Image {
+                width: gbuffer.width,
+                height: gbuffer.height,
+                pixels,
+            });
+        }
         pixels
             .par_chunks_mut(width.max(1))
             .enumerate()
