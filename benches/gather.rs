@@ -10,7 +10,8 @@
 //! gather's cost does not depend on the scene's complexity. The `rsm_1m` group times pass
 //! 1 (the RSM, 1024x1024) for that room. The `kernel` group times the Cornell frame with
 //! every version of the sampled loop this CPU supports ([`rsm_reference::gather::kernel::Isa`]),
-//! to check on a new machine which one `Isa::detect` should pick. The closed room has more pixels to gather than the
+//! to check on a new machine which one `Isa::detect` should pick. The `exhaustive` group
+//! times the study's exhaustive sums `D` and `Dr`. The closed room has more pixels to gather than the
 //! Cornell box (its camera sees no background); `scenes/large` is the Cornell box itself
 //! with three tessellated spheres, 1,005,750 triangles, same camera and light: the direct
 //! comparison of issue 3's target 3.
@@ -108,6 +109,65 @@ fn kernel(c: &mut Criterion) {
     group.finish();
 }
 
+/// The exhaustive sums of the study: `D` (`exhaustive-map`) and `Dr` (`exhaustive-disc`,
+/// `r_max` 0.1 and 1), Cornell box at 320x240 with an RSM of 256^2. Throughput counts
+/// the texel evaluations performed: gathered pixels times covered texels for `D`, times
+/// the texels of the disc's bounding box for `Dr`.
+fn exhaustive(c: &mut Criterion) {
+    let mut scene = file::builtin_cornell().expect("built-in scene");
+    scene.camera.width = 320;
+    scene.camera.height = 240;
+    let gbuffer = camera_gbuffer(&scene);
+    let rsm = Rsm::render(&scene, &scene.lights[0], 256);
+    let receivers = (0..gbuffer.triangle.len())
+        .filter(|&k| gbuffer.triangle[k] != rsm_reference::raster::NO_TRIANGLE)
+        .count() as u64;
+    let covered = rsm
+        .triangle
+        .iter()
+        .filter(|&&t| t != rsm_reference::raster::NO_TRIANGLE)
+        .count() as u64;
+    let mut group = c.benchmark_group("exhaustive");
+    group.sample_size(10);
+    for (name, estimator, r_max) in [
+        ("d_cornell_320x240_rsm256", Estimator::ExhaustiveMap, 0.1),
+        (
+            "dr_cornell_320x240_rsm256_rmax0.1",
+            Estimator::ExhaustiveDisc,
+            0.1,
+        ),
+        (
+            "dr_cornell_320x240_rsm256_rmax1",
+            Estimator::ExhaustiveDisc,
+            1.0,
+        ),
+    ] {
+        let mut settings = scene.settings.gather.clone();
+        settings.estimator = estimator;
+        settings.r_max = r_max;
+        let gatherer = Gatherer::new(&rsm, &settings);
+        let per_receiver = if estimator == Estimator::ExhaustiveMap {
+            covered
+        } else {
+            let side = (2.0 * r_max * 256.0).ceil() as u64 + 1;
+            side.min(256) * side.min(256)
+        };
+        eprintln!(
+            "{name}: {receivers} receivers x {per_receiver} texels = {} evaluations",
+            receivers * per_receiver
+        );
+        group.throughput(Throughput::Elements(receivers * per_receiver));
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                gatherer
+                    .radiance_image(&gbuffer, &Progress::none())
+                    .expect("gather")
+            })
+        });
+    }
+    group.finish();
+}
+
 fn rsm_1m(c: &mut Criterion) {
     let scene = generate::closed_room(1_002_000);
     let mut group = c.benchmark_group("rsm_1m");
@@ -118,5 +178,5 @@ fn rsm_1m(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, kernel, gather, rsm_1m);
+criterion_group!(benches, kernel, exhaustive, gather, rsm_1m);
 criterion_main!(benches);

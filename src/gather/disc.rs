@@ -86,6 +86,8 @@ pub struct DiscRow {
     cuts: [f64; 4],
     /// The whole row is empty (or the input is degenerate): every overlap is 0.
     empty: bool,
+    /// `max(t1, -t0, 0)^2 (1 + 2^-40)`: `h(m)^2` above it implies `h(m) >= t1, -t0`.
+    clear: f64,
 }
 
 impl DiscRow {
@@ -110,6 +112,10 @@ impl DiscRow {
             t1,
             cuts,
             empty: r <= 0.0 || y1 <= y0 || t0 >= r || t1 <= -r,
+            clear: {
+                let e = t1.max(-t0).max(0.0);
+                e * e * (1.0 + 2f64.powi(-40))
+            },
         }
     }
 
@@ -128,11 +134,17 @@ impl DiscRow {
         // NaN compares false: rows the circle does not cross have no cuts.
         let cut = self.cuts.iter().any(|&c| c > a && c < b);
         if !cut {
-            // The general path with the cuts `[a, b]`: one piece.
+            // The general path with the cuts `[a, b]`: one piece. Its two tests need
+            // `h(m) >= t1` and `h(m) >= -t0`; where `h(m)^2` exceeds the larger square by
+            // a margin above rounding, both hold without the square root (`sqrt` is
+            // correctly rounded and monotone).
             let m = 0.5 * (a + b);
-            let hm = (r * r - m * m).max(0.0).sqrt();
+            let q = (r * r - m * m).max(0.0);
             let (t0, t1) = (self.t0, self.t1);
-            if !(hm < t1) && !(-hm > t0) {
+            if q > self.clear || {
+                let hm = q.sqrt();
+                !(hm < t1) && !(-hm > t0)
+            } {
                 if t1 <= t0 {
                     return 0.0;
                 }

@@ -406,6 +406,76 @@ fn exhaustive_block_portable(
     [acc_r, acc_g, acc_b]
 }
 
+/// The geometric factor [`crate::gather::vpl::geometry_term`] of the texels
+/// `k0 .. k0 + out.len()` of `planes` (one contiguous run, e.g. part of a map row) seen
+/// from `(x, n)`, into `out`: the same operations per texel, vectorised over the run
+/// (AVX2 where `isa` is not [`Isa::Portable`]), so bit-identical to one call per texel.
+/// Texels past the end of the planes get 0.
+pub fn geometry_run(
+    isa: Isa,
+    planes: &RsmPlanes,
+    k0: usize,
+    x: Vec3,
+    n: Vec3,
+    min_distance_sq: f32,
+    out: &mut [f32],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if isa != Isa::Portable && std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        unsafe { geometry_run_avx2(planes, k0, x, n, min_distance_sq, out) };
+        return;
+    }
+    let _ = isa;
+    geometry_run_body(planes, k0, x, n, min_distance_sq, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn geometry_run_avx2(
+    planes: &RsmPlanes,
+    k0: usize,
+    x: Vec3,
+    n: Vec3,
+    min_distance_sq: f32,
+    out: &mut [f32],
+) {
+    geometry_run_body(planes, k0, x, n, min_distance_sq, out);
+}
+
+#[inline(always)]
+fn geometry_run_body(
+    planes: &RsmPlanes,
+    k0: usize,
+    x: Vec3,
+    n: Vec3,
+    min_distance_sq: f32,
+    out: &mut [f32],
+) {
+    let len = out.len();
+    fn run(p: &[Vec<f32>; 3], k0: usize, len: usize) -> [Option<&[f32]>; 3] {
+        p.each_ref().map(|v| v.get(k0..k0 + len))
+    }
+    let ([Some(px), Some(py), Some(pz)], [Some(nx), Some(ny), Some(nz)]) =
+        (run(&planes.position, k0, len), run(&planes.normal, k0, len))
+    else {
+        out.fill(0.0);
+        return;
+    };
+    let coincident = COINCIDENT_DISTANCE * COINCIDENT_DISTANCE;
+    for (k, g) in out.iter_mut().enumerate() {
+        let dx = x.x - px[k];
+        let dy = x.y - py[k];
+        let dz = x.z - pz[k];
+        let d2 = dx * dx + dy * dy + dz * dz;
+        let c_p = (nx[k] * dx + ny[k] * dy + nz[k] * dz).max(0.0);
+        let c_x = (-(n.x * dx + n.y * dy + n.z * dz)).max(0.0);
+        let den = d2.max(min_distance_sq);
+        let v = c_p * c_x / (den * den);
+        *g = if d2 > coincident { v } else { 0.0 };
+    }
+}
+
 /// The nine planes of `texels`, checked to have one length, a multiple of [`LANES`].
 #[cfg(target_arch = "x86_64")]
 fn plane_pointers(texels: &CompactTexels) -> Option<([*const f32; 9], usize)> {
@@ -1167,6 +1237,35 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    #[test]
+    fn geometry_runs_are_the_geometry_terms() {
+        let planes = random_planes(40);
+        for k in 0..50u64 {
+            let x = Vec3::new(
+                uniform_f32(3, 0, k),
+                uniform_f32(3, 1, k),
+                uniform_f32(3, 2, k),
+            );
+            let n = Vec3::new(uniform_f32(3, 3, k) - 0.5, 0.3, -0.2).normalize();
+            let guard = if k % 2 == 0 { 0.0 } else { 0.01 };
+            let k0 = (k as usize * 31) % 1500;
+            let len = 1 + (k as usize * 7) % 70;
+            for isa in Isa::ALL.into_iter().filter(|isa| isa.supported()) {
+                let mut g = vec![f32::NAN; len];
+                geometry_run(isa, &planes, k0, x, n, guard, &mut g);
+                for (i, g) in g.iter().enumerate() {
+                    let t = planes.texel(k0 + i);
+                    let want = crate::gather::vpl::geometry_term(x, n, t.0, t.1, guard);
+                    assert_eq!(g.to_bits(), want.to_bits(), "{}", isa.name());
+                }
+            }
+            // Past the end of the planes: zeros, no panic.
+            let mut g = vec![f32::NAN; 8];
+            geometry_run(Isa::detect(), &planes, 1600 - 4, x, n, guard, &mut g);
+            assert!(g.iter().all(|&g| g == 0.0));
         }
     }
 }

@@ -250,19 +250,35 @@ impl<'a> Gatherer<'a> {
         let j0 = ((cy - r).floor() as i64).max(0);
         let j1 = ((cy + r).ceil() as i64).min(size);
         let mut sum = [0f64; 3];
+        // The geometric factors of a row's texels, vectorised (the same bits as
+        // `vpl::geometry_term` per texel).
+        let mut g_row = vec![0f32; (i1 - i0).max(0) as usize];
         for j in j0..j1 {
             let y0 = j as f64;
             let row = disc::DiscRow::new(cx, cy, r, y0, y0 + 1.0);
-            for i in i0..i1 {
+            let k0 = (j * size + i0) as usize;
+            kernel::geometry_run(
+                self.isa,
+                &self.planes,
+                k0,
+                x,
+                n,
+                self.min_distance_sq,
+                &mut g_row,
+            );
+            for (i, &g) in (i0..i1).zip(&g_row) {
                 let x0 = i as f64;
                 let a = row.overlap(x0, x0 + 1.0);
                 if a <= 0.0 {
                     continue;
                 }
                 let k = (j * size + i) as usize;
-                let (x_p, n_p, f) = self.planes.texel(k);
-                let g = f64::from(vpl::geometry_term(x, n, x_p, n_p, self.min_distance_sq));
-                let wg = a * g;
+                let f = Vec3::new(
+                    self.planes.flux_over_pi[0][k],
+                    self.planes.flux_over_pi[1][k],
+                    self.planes.flux_over_pi[2][k],
+                );
+                let wg = a * f64::from(g);
                 sum[0] += wg * f64::from(f.x);
                 sum[1] += wg * f64::from(f.y);
                 sum[2] += wg * f64::from(f.z);
