@@ -1,0 +1,224 @@
+#!/usr/bin/env python3
+"""Ground-truth speed: `rsm reference` against Mitsuba 3 on the same scene and machine.
+
+Renders one scene (default: the shipped Cornell box, scenes/cornell/scene.toml) with
+Mitsuba 3's `path` integrator at `max_depth` 3 (direct light plus one bounce, no Russian
+roulette before depth 5) and with `rsm reference` (which computes more: `T`, the true
+one-bounce indirect light, `U`, the unoccluded one, and the ray-traced direct light), at
+the same image size and samples per pixel, and prints both wall times and their ratio.
+
+Noise: `rsm reference` writes each quantity's per-pixel standard error (`T_se`); for
+Mitsuba the script renders a second, independent image (another seed) and estimates the
+per-pixel standard error of one image as `|A - B| / sqrt(2)`. Both are printed relative to
+the image's mean, over the pixels where `T > 0`. Mitsuba's image includes the direct light
+(estimated with next-event estimation, so less noisy per unit of radiance than `T`);
+equal samples per pixel is the comparison the speed issue asked for, where the per-sample
+noise of `T` was checked to equal Mitsuba's one-bounce term.
+
+Needs: `pip install mitsuba numpy` (Mitsuba 3.x; the variant `llvm_ad_rgb` if LLVM is
+found, else `scalar_rgb`: the script says which it used; Dr.Jit needs a recent LLVM, e.g.
+Debian's `libllvm19` with `DRJIT_LIBLLVM_PATH=/usr/lib/x86_64-linux-gnu/libLLVM-19.so`:
+LLVM 14 and 15 fail with "Cannot select: fminimum") and a release build of `rsm`
+(`cargo build --release`). Run from the repository root:
+
+    python3 benches/mitsuba_vs_rsm.py [--spp 1024] [--size 256] [--threads N]
+
+Scope: scenes made of OBJ meshes with Lambertian `Kd` materials (no textures) and one
+spot light; the Mitsuba scene is built from the same files.
+"""
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import tomllib
+from pathlib import Path
+
+
+def split_obj_by_material(obj_path: Path, out_dir: Path):
+    """Writes one OBJ per `usemtl` group; returns [(path, Kd)]."""
+    kd = {}
+    lines = obj_path.read_text().splitlines()
+    mtl_name = None
+    for line in lines:
+        if line.startswith("mtllib"):
+            mtl_name = line.split(maxsplit=1)[1].strip()
+    if mtl_name:
+        current = None
+        for line in (obj_path.parent / mtl_name).read_text().splitlines():
+            parts = line.split()
+            if not parts:
+                continue
+            if parts[0] == "newmtl":
+                current = parts[1]
+            elif parts[0] == "Kd" and current is not None:
+                kd[current] = [float(v) for v in parts[1:4]]
+    vertices = [line for line in lines if line.startswith("v ")]
+    groups = {}
+    current = None
+    seen = 0  # vertices defined so far (negative indices are relative to it)
+    for line in lines:
+        if line.startswith("v "):
+            seen += 1
+        elif line.startswith("usemtl"):
+            current = line.split(maxsplit=1)[1].strip()
+        elif line.startswith("f "):
+            # Faces keep only their position indices, made absolute (all vertices are
+            # written to every part).
+            idx = [int(v.split("/")[0]) for v in line.split()[1:]]
+            idx = [i if i > 0 else seen + 1 + i for i in idx]
+            groups.setdefault(current, []).append("f " + " ".join(map(str, idx)))
+    shapes = []
+    for k, (name, faces) in enumerate(groups.items()):
+        path = out_dir / f"part{k}.obj"
+        path.write_text("\n".join(vertices + faces) + "\n")
+        shapes.append((path, kd.get(name, [0.5, 0.5, 0.5])))
+    return shapes
+
+
+def mitsuba_scene(mi, scene_file: Path, size: int, spp: int, work: Path, seed: int):
+    scene = tomllib.loads(scene_file.read_text())
+    cam = scene["camera"]
+    desc = {
+        "type": "scene",
+        "integrator": {"type": "path", "max_depth": 3, "rr_depth": 5},
+        "sensor": {
+            "type": "perspective",
+            "fov": cam["fov"],
+            "fov_axis": "y",
+            "to_world": mi.ScalarTransform4f().look_at(
+                origin=cam["eye"], target=cam["target"], up=cam["up"]
+            ),
+            "sampler": {"type": "independent", "sample_count": spp, "seed": seed},
+            "film": {
+                "type": "hdrfilm",
+                "width": size,
+                "height": size,
+                "rfilter": {"type": "box"},
+                "pixel_format": "rgb",
+            },
+        },
+    }
+    for m, mesh in enumerate(scene.get("mesh", [])):
+        for k, (path, kd) in enumerate(
+            split_obj_by_material(scene_file.parent / mesh["file"], work)
+        ):
+            desc[f"mesh{m}_{k}"] = {
+                "type": "obj",
+                "filename": str(path),
+                "face_normals": True,
+                "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": kd}},
+            }
+    lights = scene.get("light", [])
+    if len(lights) != 1 or lights[0].get("type") != "spot":
+        sys.exit("mitsuba_vs_rsm.py: the scene needs exactly one spot light")
+    light = lights[0]
+    p, d = light["position"], light["direction"]
+    up = [0.0, 0.0, 1.0] if abs(d[1]) > 0.9 else [0.0, 1.0, 0.0]
+    desc["light"] = {
+        "type": "spot",
+        "to_world": mi.ScalarTransform4f().look_at(
+            origin=p, target=[p[i] + d[i] for i in range(3)], up=up
+        ),
+        "intensity": {"type": "rgb", "value": light["intensity"]},
+        "cutoff_angle": light["cutoff_angle"],
+        "beam_width": light["beam_angle"],
+    }
+    return mi.load_dict(desc)
+
+
+def render_mitsuba(mi, dr, scene):
+    start = time.perf_counter()
+    image = mi.render(scene)
+    dr.eval(image)
+    dr.sync_thread()
+    return time.perf_counter() - start, image
+
+
+def relative_noise(se, mean_image, mask):
+    """Mean per-pixel standard error over the mean of the image, on `mask`."""
+    return float(se[mask].mean() / mean_image[mask].mean())
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--scene", default="scenes/cornell/scene.toml")
+    ap.add_argument("--spp", type=int, default=1024, help="samples per pixel (both renderers)")
+    ap.add_argument("--size", type=int, default=256, help="image width and height, pixels")
+    ap.add_argument("--threads", type=int, default=os.cpu_count(), help="threads (both)")
+    ap.add_argument("--rsm", default="target/release/rsm", help="the rsm binary")
+    args = ap.parse_args()
+
+    import drjit as dr
+    import mitsuba as mi
+    import numpy as np
+
+    variant = "llvm_ad_rgb"
+    try:
+        mi.set_variant(variant)
+    except Exception:  # no LLVM found: the CPU fallback
+        variant = "scalar_rgb"
+        mi.set_variant(variant)
+    dr.set_thread_count(args.threads)
+
+    scene_file = Path(args.scene)
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        # Warm-up (the LLVM variant compiles its kernels on the first render).
+        warm = mitsuba_scene(mi, scene_file, args.size, 4, work, 7)
+        compile_s, _ = render_mitsuba(mi, dr, warm)
+        a = mitsuba_scene(mi, scene_file, args.size, args.spp, work, 0)
+        mitsuba_s, image_a = render_mitsuba(mi, dr, a)
+        b = mitsuba_scene(mi, scene_file, args.size, args.spp, work, 1)
+        _, image_b = render_mitsuba(mi, dr, b)
+
+        out = work / "rsm"
+        cmd = [
+            args.rsm, "reference", str(scene_file), "--spp", str(args.spp),
+            "--width", str(args.size), "--height", str(args.size),
+            "--threads", str(args.threads), "--out", str(out), "--json",
+        ]
+        start = time.perf_counter()
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+        rsm_s = time.perf_counter() - start
+
+        exr = mi.Bitmap(str(out / "reference.exr"))
+        layers = dict(exr.split())
+        names = sorted(layers)
+        t_name = next(k for k in names if k == "T" or k.startswith("T."))
+        se_name = next(k for k in names if k.startswith("T_se"))
+        t = np.array(layers[t_name]).reshape(-1, 3).mean(axis=1)
+        t_se = np.array(layers[se_name]).reshape(-1, 3).mean(axis=1)
+        mask = t > 0.0
+        ma = np.array(image_a).reshape(-1, 3).mean(axis=1)
+        mb = np.array(image_b).reshape(-1, 3).mean(axis=1)
+        m_se = np.abs(ma - mb) / math.sqrt(2.0)
+        direct = np.array(layers["direct_traced"]).reshape(-1, 3).mean(axis=1)
+
+    report = {
+        "scene": str(scene_file),
+        "size": args.size,
+        "spp": args.spp,
+        "threads": args.threads,
+        "mitsuba_variant": variant,
+        "mitsuba_version": mi.__version__,
+        "mitsuba_seconds": round(mitsuba_s, 3),
+        "mitsuba_first_render_seconds_4spp": round(compile_s, 3),
+        "rsm_reference_seconds": round(rsm_s, 3),
+        "ratio_mitsuba_over_rsm": round(mitsuba_s / rsm_s, 3),
+        "rsm_T_relative_noise": relative_noise(t_se, t, mask),
+        "mitsuba_relative_noise": relative_noise(m_se, ma, mask),
+        # The same scene in both: Mitsuba's mean radiance against rsm's traced direct light
+        # plus T (they should agree to within the noise and the film's pixel filter).
+        "mitsuba_mean_radiance": float(((ma + mb) / 2.0).mean()),
+        "rsm_direct_traced_plus_T_mean_radiance": float((direct + t).mean()),
+    }
+    print(json.dumps(report, indent=2))
+
+
+if __name__ == "__main__":
+    main()
