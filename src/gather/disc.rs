@@ -143,7 +143,10 @@ impl DiscRow {
             let (t0, t1) = (self.t0, self.t1);
             if q > self.clear || {
                 let hm = q.sqrt();
-                !(hm < t1) && !(-hm > t0)
+                // As in the general path (NaN compares false there too).
+                let upper_is_h = hm < t1;
+                let lower_is_h = -hm > t0;
+                !upper_is_h && !lower_is_h
             } {
                 if t1 <= t0 {
                     return 0.0;

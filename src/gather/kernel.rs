@@ -491,7 +491,7 @@ fn plane_pointers(texels: &CompactTexels) -> Option<([*const f32; 9], usize)> {
         &texels.flux_over_pi[1],
         &texels.flux_over_pi[2],
     ];
-    (len % LANES == 0 && planes.iter().all(|p| p.len() == len))
+    (len.is_multiple_of(LANES) && planes.iter().all(|p| p.len() == len))
         .then(|| (planes.map(|p| p.as_ptr()), len))
 }
 
