@@ -168,6 +168,14 @@ impl<'a> Gatherer<'a> {
         }
     }
 
+    /// Forces the version of the SIMD loops (default [`kernel::Isa::detect`]); every
+    /// version gives the same bits, so this only changes the speed (benchmarks use it to
+    /// compare the versions on one machine). A version the CPU lacks runs the portable loop.
+    pub fn with_isa(mut self, isa: kernel::Isa) -> Gatherer<'a> {
+        self.isa = isa;
+        self
+    }
+
     /// The sample pattern in use.
     pub fn pattern(&self) -> &SamplePattern {
         &self.pattern
@@ -242,17 +250,35 @@ impl<'a> Gatherer<'a> {
         let j0 = ((cy - r).floor() as i64).max(0);
         let j1 = ((cy + r).ceil() as i64).min(size);
         let mut sum = [0f64; 3];
+        // The geometric factors of a row's texels, vectorised (the same bits as
+        // `vpl::geometry_term` per texel).
+        let mut g_row = vec![0f32; (i1 - i0).max(0) as usize];
         for j in j0..j1 {
-            for i in i0..i1 {
-                let (x0, y0) = (i as f64, j as f64);
-                let a = disc::disc_rectangle_overlap(cx, cy, r, x0, x0 + 1.0, y0, y0 + 1.0);
+            let y0 = j as f64;
+            let row = disc::DiscRow::new(cx, cy, r, y0, y0 + 1.0);
+            let k0 = (j * size + i0) as usize;
+            kernel::geometry_run(
+                self.isa,
+                &self.planes,
+                k0,
+                x,
+                n,
+                self.min_distance_sq,
+                &mut g_row,
+            );
+            for (i, &g) in (i0..i1).zip(&g_row) {
+                let x0 = i as f64;
+                let a = row.overlap(x0, x0 + 1.0);
                 if a <= 0.0 {
                     continue;
                 }
                 let k = (j * size + i) as usize;
-                let (x_p, n_p, f) = self.planes.texel(k);
-                let g = f64::from(vpl::geometry_term(x, n, x_p, n_p, self.min_distance_sq));
-                let wg = a * g;
+                let f = Vec3::new(
+                    self.planes.flux_over_pi[0][k],
+                    self.planes.flux_over_pi[1][k],
+                    self.planes.flux_over_pi[2][k],
+                );
+                let wg = a * f64::from(g);
                 sum[0] += wg * f64::from(f.x);
                 sum[1] += wg * f64::from(f.y);
                 sum[2] += wg * f64::from(f.z);
@@ -281,6 +307,49 @@ impl<'a> Gatherer<'a> {
     pub fn radiance_image(&self, gbuffer: &SurfaceBuffer, progress: &Progress) -> Result<Image> {
         let width = gbuffer.width as usize;
         let mut pixels = vec![Vec3::ZERO; gbuffer.triangle.len()];
+        if let (Estimator::ExhaustiveMap, Some(compact)) = (self.settings.estimator, &self.compact)
+        {
+            // Cache-blocked: a row's receivers in tiles share each block of texels (the
+            // same bits as one receiver at a time).
+            pixels
+                .par_chunks_mut(width.max(1))
+                .enumerate()
+                .try_for_each(|(j, row)| {
+                    let covered: Vec<usize> = (0..row.len())
+                        .filter(|&i| gbuffer.triangle[j * width + i] != NO_TRIANGLE)
+                        .collect();
+                    for tile in covered.chunks(kernel::RECEIVER_TILE) {
+                        progress.check()?;
+                        let receivers: Vec<(Vec3, Vec3)> = tile
+                            .iter()
+                            .map(|&i| {
+                                (
+                                    gbuffer.position[j * width + i],
+                                    gbuffer.normal[j * width + i],
+                                )
+                            })
+                            .collect();
+                        let mut e = vec![Vec3::ZERO; tile.len()];
+                        kernel::exhaustive_many(
+                            self.isa,
+                            compact,
+                            &receivers,
+                            self.min_distance_sq,
+                            &mut e,
+                        );
+                        for (&i, e) in tile.iter().zip(e) {
+                            row[i] = gbuffer.albedo[j * width + i] * e * (1.0 / PI);
+                        }
+                    }
+                    progress.advance(1);
+                    Ok(())
+                })?;
+            return Ok(Image {
+                width: gbuffer.width,
+                height: gbuffer.height,
+                pixels,
+            });
+        }
         pixels
             .par_chunks_mut(width.max(1))
             .enumerate()
