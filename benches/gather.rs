@@ -83,12 +83,12 @@ fn gather(c: &mut Criterion) {
 }
 
 fn kernel(c: &mut Criterion) {
-    let mut scene = file::builtin_cornell().expect("built-in scene");
+    let (mut scene, scene_settings) = file::builtin_cornell().expect("built-in scene");
     scene.camera.width = 1280;
     scene.camera.height = 720;
     let gbuffer = camera_gbuffer(&scene);
     let rsm = Rsm::render(&scene, &scene.lights[0], 512);
-    let mut settings = scene.settings.gather.clone();
+    let mut settings = scene_settings.gather.clone();
     settings.samples = 400;
     settings.estimator = Estimator::Unbiased;
     let evaluations = u64::from(scene.camera.width) * u64::from(scene.camera.height) * 400;
@@ -114,7 +114,7 @@ fn kernel(c: &mut Criterion) {
 /// the texel evaluations performed: gathered pixels times covered texels for `D`, times
 /// the texels of the disc's bounding box for `Dr`.
 fn exhaustive(c: &mut Criterion) {
-    let mut scene = file::builtin_cornell().expect("built-in scene");
+    let (mut scene, scene_settings) = file::builtin_cornell().expect("built-in scene");
     scene.camera.width = 320;
     scene.camera.height = 240;
     let gbuffer = camera_gbuffer(&scene);
@@ -137,7 +137,7 @@ fn exhaustive(c: &mut Criterion) {
             0.1,
         ),
     ] {
-        let mut settings = scene.settings.gather.clone();
+        let mut settings = scene_settings.gather.clone();
         settings.estimator = estimator;
         settings.r_max = r_max;
         let gatherer = Gatherer::new(&rsm, &settings);

@@ -749,7 +749,7 @@ mod tests {
         let d = to_display(&inf, 0.0, Transfer::Srgb);
         assert!(d.pixels[0].x.is_nan() && d.pixels[0].y.is_nan() && d.pixels[0].z == 1.0);
         let s = to_display(&img, -1.0, Transfer::Srgb);
-        let bytes = png::to_srgb8(&img, -1.0);
+        let bytes = crate::image::png::to_srgb8(&img, -1.0);
         assert_eq!(s.pixels[0].x, f32::from(bytes[0]) / 255.0);
         assert_eq!(s.pixels[1].x, f32::from(bytes[3]) / 255.0);
     }
