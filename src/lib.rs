@@ -24,6 +24,7 @@
 //! number of threads. Errors ([`Error`]) name the file, line or field at fault.
 
 pub mod compare;
+pub mod conform;
 pub mod error;
 pub mod export;
 pub mod gather;
