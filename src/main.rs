@@ -58,6 +58,10 @@ enum Command {
     /// the fraction of pixels over a per-pixel tolerance, FLIP, and NaN/inf pixels of the
     /// candidate (always a failure). The limits (--tolerance, --max-*) decide pass or fail.
     Compare(Box<CompareArgs>),
+    /// Test candidate frames of a sampled gather with its own pattern against the exact
+    /// per-pixel expectation and variance computed from an export; exit 0 pass, 1 fail,
+    /// 2 unusable input, 3 when an output cannot be written (docs/conformance.md).
+    Conform(Box<ConformArgs>),
     /// Render the path-traced ground truth: T (true one-bounce), U (unoccluded one-bounce)
     /// and the ray-traced direct light, each with its noise.
     ///
@@ -182,6 +186,7 @@ fn main() -> ExitCode {
             }
             Err(e) => Err(e),
         },
+        Some(Command::Conform(args)) => return run_conform(&args),
         Some(Command::Reference(args)) => run_reference(&args, &progress),
         Some(Command::Study(args)) => run_study(&args, &progress),
         Some(Command::Sweep(args)) => run_sweep(&args, &progress),
@@ -217,7 +222,7 @@ fn output_dir(cli: &Cli) -> Option<PathBuf> {
         Some(Command::Export(a)) => Some(a.out.clone()),
         Some(Command::Reference(a)) | Some(Command::Study(a)) => Some(a.render.out.clone()),
         Some(Command::Sweep(a)) => Some(a.out.clone()),
-        Some(Command::Compare(_)) => None,
+        Some(Command::Compare(_)) | Some(Command::Conform(_)) => None,
         None => Some(PathBuf::from("out")),
     }
 }
@@ -1187,4 +1192,107 @@ fn run_sweep(args: &SweepArgs, progress: &Progress) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// `rsm conform`'s arguments (docs/conformance.md).
+#[derive(Args, Debug)]
+struct ConformArgs {
+    /// The export directory written by `rsm export` (its G-buffer, RSMs and params.json).
+    export: PathBuf,
+    /// One or more candidate frames (EXR, linear radiance, plain R, G, B), each made with an
+    /// independent pattern; their mean is tested.
+    #[arg(required = true)]
+    candidates: Vec<PathBuf>,
+    /// Samples per pixel in each frame, K.
+    #[arg(long)]
+    samples: u32,
+    /// The candidate's weights: unbiased (inverse density) or paper (xi1^2).
+    #[arg(long, default_value = "unbiased", value_parser = ["unbiased", "paper"])]
+    estimator: String,
+    /// The density of the candidate's sample points over the disc: uniform-disc or polar
+    /// (r = R xi1, theta = 2 pi xi2).
+    #[arg(long, value_parser = ["uniform-disc", "polar"])]
+    density: String,
+    /// How the pattern is shared: per-pixel (own rotation per pixel) or shared (one
+    /// pattern for all pixels; the global test then needs two or more frames).
+    #[arg(long, default_value = "per-pixel", value_parser = ["per-pixel", "shared"])]
+    pattern: String,
+    /// The false-alarm rate of the verdict, in (0, 1).
+    #[arg(long, default_value_t = 0.01)]
+    alpha: f64,
+    /// The correction over pixels: bh (Benjamini-Hochberg) or holm-sidak.
+    #[arg(long, default_value = "bh", value_parser = ["bh", "holm-sidak"])]
+    correction: String,
+    /// Print the figures without a verdict (exit 0): for denoised or filtered images.
+    #[arg(long)]
+    report_only: bool,
+    /// Write the report as JSON to this file; "-" prints only the JSON on stdout.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Write report.json and the z and p-value maps (EXR and PNG) into this directory.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+/// Runs `rsm conform` and returns its exit status.
+fn run_conform(args: &ConformArgs) -> ExitCode {
+    use rsm_reference::conform::{self, Correction, Density, PatternSharing, SampledEstimator};
+    let options = conform::ConformOptions {
+        export: args.export.clone(),
+        candidates: args.candidates.clone(),
+        estimator: if args.estimator == "paper" {
+            SampledEstimator::Paper
+        } else {
+            SampledEstimator::Unbiased
+        },
+        density: if args.density == "polar" {
+            Density::Polar
+        } else {
+            Density::UniformDisc
+        },
+        tests: conform::TestOptions {
+            samples: args.samples,
+            alpha: args.alpha,
+            correction: if args.correction == "holm-sidak" {
+                Correction::HolmSidak
+            } else {
+                Correction::BenjaminiHochberg
+            },
+            pattern: if args.pattern == "shared" {
+                PatternSharing::Shared
+            } else {
+                PatternSharing::PerPixel
+            },
+        },
+        report_only: args.report_only,
+        out: args.out.clone(),
+    };
+    let result = conform::run(&options).and_then(|run| {
+        let json_stdout = args.json.as_deref() == Some(Path::new("-"));
+        match &args.json {
+            Some(_) if json_stdout => say!(
+                "{}",
+                serde_json::to_string_pretty(&run.json).unwrap_or_default()
+            ),
+            Some(path) => conform::report::write_json(path, &run.json)?,
+            None => {}
+        }
+        if !json_stdout {
+            say!("rsm conform: {}", args.export.display());
+            print!("{}", run.summary);
+        }
+        Ok(run.verdict)
+    });
+    match result {
+        Ok(conform::Verdict::Fail) => ExitCode::from(1),
+        Ok(_) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            let code = match e {
+                Error::Write { .. } => 3,
+                e => e.exit_code().clamp(1, 255) as u8,
+            };
+            ExitCode::from(code)
+        }
+    }
 }

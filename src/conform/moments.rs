@@ -21,12 +21,14 @@
 //! | --- | --- | --- | --- | --- |
 //! | `unbiased` | `uniform-disc`: `1 / (pi R^2)` | `pi R^2` | 1 | `pi R^2` |
 //! | `unbiased` | `polar`: `1 / (2 pi R r)` | `2 pi R r` | 1 | `2 pi R r` |
-//! | `paper` | `uniform-disc` | `3 pi r^2` | `3 r^2 / R^2` | `9 pi r^4 / R^2` |
+//! | `paper` | `uniform-disc` | `2 pi r^2` | `2 r^2 / R^2` | `4 pi r^4 / R^2` |
 //! | `paper` | `polar` | `3 pi r^2` | `3 r / (2 R)` | `9 pi r^3 / (2 R)` |
 //!
-//! `paper`'s weight `pi R^2 xi1^2 / sum_j xi1_j^2` is taken at its large-`K` limit
-//! `3 pi R^2 xi1^2 / K` (`E[xi1^2] = 1/3` for `xi1 = r / R` uniform); the ratio adds a bias
-//! of order `1 / K` (docs/conformance.md). For `unbiased` the expectation is `Dr`, computed
+//! `paper`'s weight `pi R^2 xi1^2 / sum_j xi1_j^2` (`xi1 = r / R`) is taken at its
+//! large-`K` limit `pi R^2 xi1^2 / (K E[xi1^2])`, `E[xi1^2] = 1/3` under the polar density
+//! and `1/2` under the uniform one, so that a constant field is reproduced; normalising by
+//! the pattern's own sum makes a ratio estimator, whose bias is of order `1 / K`
+//! (docs/conformance.md). For `unbiased` the expectation is `Dr`, computed
 //! with the same overlap weights and in the same order as the `exhaustive-disc` gather, so
 //! that it is `Dr` to the bit ([`PixelMoments::expected`]).
 //!
@@ -96,7 +98,7 @@ fn profiles(estimator: SampledEstimator, density: Density, r: f64) -> [(usize, f
         (SampledEstimator::Unbiased, Density::UniformDisc) => [(0, 1.0), (0, PI * r * r)],
         (SampledEstimator::Unbiased, Density::Polar) => [(0, 1.0), (1, 2.0 * PI * r)],
         (SampledEstimator::Paper, Density::UniformDisc) => {
-            [(2, 3.0 / (r * r)), (4, 9.0 * PI / (r * r))]
+            [(2, 2.0 / (r * r)), (4, 4.0 * PI / (r * r))]
         }
         (SampledEstimator::Paper, Density::Polar) => [(1, 1.5 / r), (3, 4.5 * PI / r)],
     }
@@ -117,6 +119,21 @@ pub struct PixelMoments {
     pub variance: Vec<[f64; 3]>,
     /// The expectation in the gather's own f32 arithmetic: for `unbiased`, `Dr` to the bit.
     pub expected: Vec<Vec3>,
+    /// The largest value one sample can take, per channel: `W_max max_p L_p` (`c <= 1`),
+    /// summed over the lights; a sample lies in `[0, bound]`.
+    pub bound: Vec<[f64; 3]>,
+}
+
+/// The largest weight `W` of a sample (at `r = R`): `pi R^2`, `2 pi R^2`, `2 pi R^2`
+/// (`paper`, uniform) or `3 pi R^2` (`paper`, polar).
+pub fn max_weight(estimator: SampledEstimator, density: Density, r: f64) -> f64 {
+    let area = PI * r * r;
+    match (estimator, density) {
+        (SampledEstimator::Unbiased, Density::UniformDisc) => area,
+        (SampledEstimator::Unbiased, Density::Polar) => 2.0 * area,
+        (SampledEstimator::Paper, Density::UniformDisc) => 2.0 * area,
+        (SampledEstimator::Paper, Density::Polar) => 3.0 * area,
+    }
 }
 
 /// One light's contribution to one pixel.
@@ -128,6 +145,8 @@ struct Sums {
     first: [f64; 3],
     /// `sum L^2 int W^2 p c^2` (radiance squared).
     second: [f64; 3],
+    /// `max_p L_p` (radiance per unit area).
+    max: [f64; 3],
 }
 
 /// Computes the [`PixelMoments`] of `input` for `estimator` under `density`.
@@ -147,12 +166,14 @@ pub fn pixel_moments(
         .collect();
     let prof = profiles(estimator, density, r);
     let n = rec.position.len();
-    let results: Vec<([f64; 3], [f64; 3], Vec3)> = (0..n)
+    let w_max = max_weight(estimator, density, r);
+    let results: Vec<([f64; 3], [f64; 3], Vec3, [f64; 3])> = (0..n)
         .into_par_iter()
         .map(|k| {
             if !rec.covered[k] {
-                return ([0.0; 3], [0.0; 3], Vec3::ZERO);
+                return ([0.0; 3], [0.0; 3], Vec3::ZERO, [0.0; 3]);
             }
+            let mut bound = [0.0; 3];
             let (x, nrm, albedo) = (rec.position[k], rec.normal[k], rec.albedo[k]);
             let mut mean = [0.0; 3];
             let mut sd = [0.0; 3];
@@ -173,6 +194,7 @@ pub fn pixel_moments(
                 for c in 0..3 {
                     mean[c] += s.first[c];
                     sd[c] += (s.second[c] - s.first[c] * s.first[c]).max(0.0).sqrt();
+                    bound[c] += w_max * s.max[c];
                 }
                 expected += match estimator {
                     SampledEstimator::Unbiased => radiance,
@@ -181,7 +203,7 @@ pub fn pixel_moments(
                     }
                 };
             }
-            (mean, sd.map(|s| s * s), expected)
+            (mean, sd.map(|s| s * s), expected, bound)
         })
         .collect();
     PixelMoments {
@@ -191,6 +213,7 @@ pub fn pixel_moments(
         mean: results.iter().map(|r| r.0).collect(),
         variance: results.iter().map(|r| r.1).collect(),
         expected: results.iter().map(|r| r.2).collect(),
+        bound: results.iter().map(|r| r.3).collect(),
     }
 }
 
@@ -231,6 +254,7 @@ fn light_sums(
             (first, c2 * m[j2][n2])
         };
         for (c, lc) in l.to_array().into_iter().enumerate() {
+            s.max[c] = s.max[c].max(lc.abs());
             s.first[c] += w1 * lc;
             s.second[c] += w2 * lc * lc;
         }
