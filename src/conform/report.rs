@@ -90,9 +90,10 @@ pub fn summary(info: &RunInfo, outcome: &Outcome, verdict: Verdict) -> String {
         outcome.means.1.z
     );
     s += &format!(
-        "  global ratio     {:.6}: your image is {}\n",
+        "  global ratio     {:.6}: your image is {}\n  plain sum ratio  {:.6}\n",
         g.ratio,
-        ratio_words(g.ratio, g.standard_error)
+        ratio_words(g.ratio, g.standard_error),
+        outcome.plain_ratio
     );
     if g.judged {
         s += &format!(
@@ -161,6 +162,7 @@ pub fn to_json(info: &RunInfo, outcome: &Outcome, verdict: Verdict, maps: &[Path
         "pixels_tested": outcome.pixels_tested,
         "mean_candidate": outcome.means.0.to_array(),
         "mean_expectation": outcome.means.1.to_array(),
+        "plain_sum_ratio": finite_or_null(outcome.plain_ratio),
         "global": {
             "ratio": finite_or_null(g.ratio),
             "standard_error": finite_or_null(g.standard_error),

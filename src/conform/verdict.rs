@@ -16,11 +16,12 @@
 //!    channels); the pixels' p-values go through Benjamini–Hochberg (default) or
 //!    Holm–Šidák, or Holm for a pattern shared by all pixels (valid under any dependence).
 //!    A deviation within the f32 summation's error bound `(K + 4) 2^-24 |E|` is not counted.
-//! 2. **Global** (`alpha / 2`): the image's sum over pixels and channels against its
-//!    expectation. With a per-pixel pattern the pixels' errors are independent and the sum's
-//!    variance is the sum of theirs (`(sum_c sigma_c)^2` per pixel: the channels of one
-//!    sample are bounded as perfectly correlated); it catches a 1% scale error that no
-//!    pixel shows. With one pattern shared by all pixels the pixels' errors move together,
+//! 2. **Global** (`alpha / 2`): the candidate's scale against the expectation, estimated
+//!    with inverse-variance weights ([`GlobalTest::ratio`]; a plain image sum would be
+//!    dominated by the noisiest pixels). With a per-pixel pattern the pixels' errors are
+//!    independent and the estimate's variance is bounded by `sum_pixels (sum_c E_c / s_c)^2
+//!    / A^2` (the channels of one sample bounded as perfectly correlated); it catches a 1%
+//!    scale error that no pixel shows. With one pattern shared by all pixels the pixels' errors move together,
 //!    so the variance comes from the frames (Student's `t` with `F - 1` degrees of freedom
 //!    on the frames' ratios), and with one frame the global test cannot judge (it says so
 //!    and does not count).
@@ -100,7 +101,10 @@ impl Default for TestOptions {
 /// The global test's result.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GlobalTest {
-    /// The candidate's image sum over its expectation.
+    /// The candidate's scale relative to the expectation, `1 + B / A` with
+    /// `A = sum E^2 / s^2`, `B = sum E (m - E) / s^2` over pixels and channels (`s^2` the
+    /// frame mean's variance): the inverse-variance weighted (minimum-variance linear)
+    /// estimate of a uniform scale error.
     pub ratio: f64,
     /// The standard error of `ratio` (NaN where it cannot be estimated).
     pub standard_error: f64,
@@ -157,6 +161,9 @@ pub struct Outcome {
     pub failing: Vec<bool>,
     /// The mean candidate and the mean expectation over tested pixels.
     pub means: (Vec3, Vec3),
+    /// The plain ratio of the candidate's image sum to the expectation's (informative;
+    /// the global test uses the weighted [`GlobalTest::ratio`]).
+    pub plain_ratio: f64,
 }
 
 impl Outcome {
@@ -182,9 +189,12 @@ pub fn evaluate(moments: &PixelMoments, frames: &[Image], options: &TestOptions)
     let mut p_tested = Vec::new();
     let mut tested_index = Vec::new();
     let mut non_finite = 0;
-    let (mut sum_m, mut sum_e, mut var_sum) = (0.0f64, 0.0f64, 0.0f64);
+    let (mut sum_m, mut sum_e) = (0.0f64, 0.0f64);
+    // The inverse-variance weighted scale: A = sum E^2 / s^2, B = sum E (m - E) / s^2,
+    // V = sum_pixels (sum_c E_c / s_c)^2 >= Var[B] (channels bounded as fully correlated).
+    let (mut a_sum, mut b_sum, mut v_sum) = (0.0f64, 0.0f64, 0.0f64);
+    let mut frame_b = vec![0.0f64; nf];
     let (mut mean_c, mut mean_e) = ([0.0f64; 3], [0.0f64; 3]);
-    let mut frame_sums = vec![0.0f64; nf];
     let mut ratios = Vec::new();
     for i in 0..npix {
         if !moments.covered[i] {
@@ -204,19 +214,26 @@ pub fn evaluate(moments: &PixelMoments, frames: &[Image], options: &TestOptions)
         }
         let mut best_p = 1.0f64;
         let mut best_z = 0.0f64;
-        let mut sd_sum = 0.0;
+        let mut snr_sum = 0.0;
         for c in 0..3 {
             let m = vals.iter().map(|v| f64::from(v[c])).sum::<f64>() / nf as f64;
             sum_m += m;
             sum_e += e[c];
             mean_c[c] += m;
             mean_e[c] += e[c];
-            for (f, v) in vals.iter().enumerate() {
-                frame_sums[f] += f64::from(v[c]);
-            }
-            sd_sum += var[c].sqrt();
             let dev = m - e[c];
             let slack = rounding * e[c].abs();
+            // The frame mean's variance, with the f32 arithmetic's error as a floor.
+            let s2 = var[c] / n_total + slack * slack;
+            if s2 > 0.0 && e[c] != 0.0 {
+                a_sum += e[c] * e[c] / s2;
+                b_sum += e[c] * dev / s2;
+                snr_sum += e[c].abs() / s2.sqrt();
+                let s2_frame = var[c] / k + slack * slack;
+                for (f, v) in vals.iter().enumerate() {
+                    frame_b[f] += e[c] * (f64::from(v[c]) - e[c]) / s2_frame;
+                }
+            }
             let dev_eff = (dev.abs() - slack).max(0.0);
             let sd = (var[c] / n_total).sqrt();
             let zc = if dev_eff == 0.0 {
@@ -243,7 +260,7 @@ pub fn evaluate(moments: &PixelMoments, frames: &[Image], options: &TestOptions)
                 ratios.push(s2 / (var[c] / k));
             }
         }
-        var_sum += sd_sum * sd_sum / n_total;
+        v_sum += snr_sum * snr_sum;
         let pp = (3.0 * best_p).min(1.0);
         p[i] = pp as f32;
         z[i] = best_z as f32;
@@ -263,8 +280,13 @@ pub fn evaluate(moments: &PixelMoments, frames: &[Image], options: &TestOptions)
     let failing_pixels = reject.iter().filter(|&&r| r).count();
     let min_p = p_tested.iter().copied().fold(1.0, f64::min);
 
-    let ratio = if sum_e > 0.0 { sum_m / sum_e } else { f64::NAN };
-    let global = if non_finite > 0 || sum_e <= 0.0 {
+    let plain_ratio = if sum_e > 0.0 { sum_m / sum_e } else { f64::NAN };
+    let ratio = if a_sum > 0.0 {
+        1.0 + b_sum / a_sum
+    } else {
+        f64::NAN
+    };
+    let global = if non_finite > 0 || a_sum <= 0.0 {
         GlobalTest {
             ratio,
             standard_error: f64::NAN,
@@ -275,7 +297,7 @@ pub fn evaluate(moments: &PixelMoments, frames: &[Image], options: &TestOptions)
             rejects: false,
         }
     } else if options.pattern == PatternSharing::PerPixel {
-        let se = var_sum.sqrt() / sum_e;
+        let se = v_sum.sqrt() / a_sum;
         let zg = (ratio - 1.0) / se;
         let pg = stats::normal_two_sided(zg);
         GlobalTest {
@@ -288,7 +310,10 @@ pub fn evaluate(moments: &PixelMoments, frames: &[Image], options: &TestOptions)
             rejects: pg <= global_alpha,
         }
     } else if nf >= 2 {
-        let r: Vec<f64> = frame_sums.iter().map(|s| s / sum_e).collect();
+        // Each frame's weighted scale (its own weights use one frame's variance, which
+        // scales every weight alike and leaves the estimate unchanged).
+        let a_frame = a_sum * n_total / k;
+        let r: Vec<f64> = frame_b.iter().map(|b| 1.0 + b / a_frame).collect();
         let mean = r.iter().sum::<f64>() / nf as f64;
         let s2 = r.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (nf - 1) as f64;
         let se = (s2 / nf as f64).sqrt();
@@ -327,6 +352,7 @@ pub fn evaluate(moments: &PixelMoments, frames: &[Image], options: &TestOptions)
     });
     let tested = tested_index.len().max(1) as f64;
     Outcome {
+        plain_ratio,
         frames: nf,
         pixels_tested: tested_index.len(),
         non_finite_pixels: non_finite,

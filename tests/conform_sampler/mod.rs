@@ -11,7 +11,7 @@ use std::f32::consts::PI;
 use glam::Vec3;
 use rsm_reference::conform::ConformInput;
 use rsm_reference::image::Image;
-use rsm_reference::random::uniform_f64;
+use rsm_reference::random::{hash3, uniform_f64};
 use rsm_reference::rsm::MapKind;
 use rsm_reference::rsm::cube;
 
@@ -114,10 +114,15 @@ pub fn frame(
                 let mut sum = Vec3::ZERO;
                 for j in 0..k {
                     let (xi1, xi2) = match pattern {
-                        Pattern::Iid => (
-                            uniform_f64(seed, stream, 2 * j as u64) as f32,
-                            uniform_f64(seed, stream, 2 * j as u64 + 1) as f32,
-                        ),
+                        Pattern::Iid => {
+                            // Two 24-bit uniforms from one 64-bit hash.
+                            let h = hash3(seed, stream, j as u64);
+                            let scale = 1.0 / (1u32 << 24) as f32;
+                            (
+                                ((h >> 40) as f32) * scale,
+                                (((h >> 8) & 0xFF_FFFF) as f32) * scale,
+                            )
+                        }
                         Pattern::HammersleyRotated => {
                             let a = (j as f32 + 0.5) / k as f32;
                             let b = (j as u32).reverse_bits() as f32 * (1.0 / 4_294_967_296.0);
