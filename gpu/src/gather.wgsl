@@ -24,11 +24,13 @@ struct Params {
     min_distance_sq: f32,
     // coincident_distance^2 (m^2).
     coincident_sq: f32,
-    _padding: u32,
+    // The disc's radius R in texels (used by the own-pattern mode).
+    radius_texels: f32,
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
-// Per sample (o.x, o.y, w, 0): offset from (s N, t N) and weight, in texels (pattern.bin).
+// Per sample (o.x, o.y, w, xi1): offset from (s N, t N) and weight, in texels (pattern.bin),
+// and the sample's xi1 (pattern.json; read only in the own-pattern mode).
 @group(0) @binding(1) var<storage, read> pattern: array<vec4<f32>>;
 // Per light, `view_projection` (column-major, as params.json writes it).
 @group(0) @binding(2) var<storage, read> light_matrices: array<mat4x4<f32>>;
@@ -53,6 +55,28 @@ override LANES: u32 = 1u;
 override BUG_HALF_TEXEL: bool = false;
 // Planted bug: the texel's Lambertian 1/pi left out (the paper's printed formula).
 override BUG_NO_INV_PI: bool = false;
+// The own-pattern mode, as engines do it: every pixel gets its own Cranley-Patterson
+// rotation of the exported pattern from a hash of (pixel, PATTERN_SEED): theta' = theta +
+// 2 pi h2 and xi1' = fract(xi1 + h1) for even k, fract(xi1 - h1) for odd k, which keeps the
+// pattern's antithetic pairs (xi1, 1 - xi1) antithetic. Every sample is again
+// polar-distributed (r = R xi1', p = 1 / (2 pi R r)), independent between pixels, with
+// the unbiased weight 2 pi R^2 xi1' / K. (Shifting every xi1 by +h1 breaks the pairs: their
+// sum then follows h1, and the frames' variance measured 14% above the i.i.d. model.)
+// The result is no longer S: `rsm conform --density polar` judges it.
+override OWN_PATTERN: bool = false;
+override PATTERN_SEED: u32 = 0u;
+
+// A 32-bit hash (PCG's output permutation of one LCG step).
+fn pcg(v: u32) -> u32 {
+    let state = v * 747796405u + 2891336453u;
+    let word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
+    return (word >> 22u) ^ word;
+}
+
+// A uniform number in [0, 1) from the 24 high bits of a hash.
+fn unit(h: u32) -> f32 {
+    return f32(h >> 8u) * (1.0 / 16777216.0);
+}
 
 // Whether `v` is neither infinite nor NaN (WGSL has no isinf/isnan; the exponent bits
 // decide, whatever the compiler assumes about NaN).
@@ -62,7 +86,7 @@ fn finite(v: f32) -> bool {
 
 // sum_k f_p * (w_k * G) over the pattern around the receiver's projection into light
 // `light`'s map: the irradiance E (W/m^2) at x with normal n.
-fn irradiance(light: u32, x: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
+fn irradiance(light: u32, x: vec3<f32>, n: vec3<f32>, rotation: vec2<f32>) -> vec3<f32> {
     let m = light_matrices[light];
     // clip = M (x, 1), summed column by column.
     let clip = m[0] * x.x + m[1] * x.y + m[2] * x.z + m[3];
@@ -79,7 +103,14 @@ fn irradiance(light: u32, x: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
 
     var acc: array<vec3<f32>, 8>;
     for (var k = 0u; k < params.sample_count; k += 1u) {
-        let o = pattern[k];
+        var o = pattern[k];
+        if OWN_PATTERN {
+            let xi1 = fract(o.w + select(rotation.x, -rotation.x, (k & 1u) == 1u));
+            let theta = atan2(o.x, o.y) + 6.2831855 * rotation.y;
+            let r = params.radius_texels * xi1;
+            let area = 3.1415927 * params.radius_texels * params.radius_texels;
+            o = vec4<f32>(r * sin(theta), r * cos(theta), 2.0 * area * xi1 / f32(params.sample_count), xi1);
+        }
         // Nearest texel, no filtering; outside the map the sample gives nothing.
         let fi = floor(centre.x + o.x + shift);
         let fj = floor(centre.y + o.y + shift);
@@ -118,8 +149,10 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>) {
     if x.w != 0.0 {
         let n = textureLoad(g_normal, pixel, 0).xyz;
         let rho = textureLoad(g_albedo, pixel, 0).xyz;
+        let h1 = pcg((id.y * params.width + id.x) ^ pcg(PATTERN_SEED));
+        let rotation = vec2<f32>(unit(h1), unit(pcg(h1 ^ 0x9e3779b9u)));
         for (var light = 0u; light < params.light_count; light += 1u) {
-            let e = irradiance(light, x.xyz, n);
+            let e = irradiance(light, x.xyz, n, rotation);
             l = l + (rho * e) * INV_PI;
         }
     }

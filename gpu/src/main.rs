@@ -3,6 +3,7 @@
 //! ```text
 //! rsm-gpu gather EXPORT_DIR --out gpu.exr [--estimator unbiased|paper]
 //!     [--bug half-texel|no-inv-pi] [--order sequential|lanes8] [--repeat N] [--json]
+//!     [--own-pattern SEED]
 //! rsm-gpu adapter
 //! ```
 //!
@@ -64,6 +65,11 @@ struct GatherArgs {
     /// Print the timings as one JSON object on stdout.
     #[arg(long)]
     json: bool,
+    /// Own-pattern mode: rotate the pattern per pixel from a hash of the pixel and this
+    /// seed (unbiased weights, polar density), as engines do; judge the result with
+    /// `rsm conform EXPORT OUT --samples K --density polar`.
+    #[arg(long)]
+    own_pattern: Option<u32>,
 }
 
 fn parse<T>(
@@ -110,6 +116,7 @@ fn run_gather(args: &GatherArgs) -> Result<()> {
         )?
         .unwrap_or_default(),
         repeat: args.repeat.max(1),
+        own_pattern: args.own_pattern,
     };
     // The input first: a bad export is reported whether or not there is a GPU.
     let start = Instant::now();

@@ -84,6 +84,11 @@ pub struct GatherOptions {
     /// How many times to dispatch (at least 1, default 1 when 0 is given); the reported
     /// gather time is the minimum, the image the last one's (all are identical).
     pub repeat: u32,
+    /// `Some(seed)`: the own-pattern mode (a per-pixel Cranley–Patterson rotation of the
+    /// pattern from a hash of the pixel and `seed`, unbiased weights for the polar
+    /// density; see `gather.wgsl`), judged by `rsm conform --density polar`; `None`
+    /// (default): the exported pattern, shared by all pixels.
+    pub own_pattern: Option<u32>,
 }
 
 /// Wall-clock times of the stages of [`gather`].
@@ -115,7 +120,7 @@ fn params_bytes(frame: &ExportedFrame) -> Vec<u8> {
         light_count,
         d2.to_bits(),
         c2.to_bits(),
-        0,
+        (frame.radius_texels as f32).to_bits(),
     ];
     words.iter().flat_map(|w| w.to_ne_bytes()).collect()
 }
@@ -287,10 +292,14 @@ pub fn gather(
     let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
 
     let start = Instant::now();
-    let pattern = match options.estimator {
+    let mut pattern = match options.estimator {
         Some(e) => frame.pattern_with_weights(e),
         None => frame.pattern.clone(),
     };
+    // The own-pattern mode reads each sample's xi1 from the fourth component.
+    for (p, &xi1) in pattern.iter_mut().zip(&frame.xi1) {
+        p[3] = xi1;
+    }
     let (w, h, n) = (frame.width, frame.height, frame.map_size);
     let side = n.max(1);
     // A frame without lights still binds a (zero) one-layer array.
@@ -396,6 +405,8 @@ pub fn gather(
         ("LANES", lanes),
         ("BUG_HALF_TEXEL", flag(options.bug == Some(Bug::HalfTexel))),
         ("BUG_NO_INV_PI", flag(options.bug == Some(Bug::NoInvPi))),
+        ("OWN_PATTERN", flag(options.own_pattern.is_some())),
+        ("PATTERN_SEED", f64::from(options.own_pattern.unwrap_or(0))),
     ];
     let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
         label: Some("gather"),

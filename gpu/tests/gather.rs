@@ -272,3 +272,54 @@ fn the_gpu_result_is_deterministic() {
         }
     }
 }
+
+#[test]
+fn the_own_pattern_mode_passes_rsm_conform_and_its_planted_bugs_fail() {
+    use rsm_reference::conform::{self, Density, SampledEstimator, TestOptions};
+    let Some(gpu) = gpu() else { return };
+    let dir = exported(&cornell(settings::Estimator::Unbiased, 400));
+    let frame = ExportedFrame::read(dir.path()).expect("the export reads");
+    let input = conform::read_export(dir.path()).expect("the export reads");
+    let moments = conform::pixel_moments(&input, SampledEstimator::Unbiased, Density::Polar);
+    let tests = TestOptions {
+        samples: 400,
+        ..TestOptions::default()
+    };
+    let gather = |seed: u32, bug: Option<Bug>| {
+        let options = GatherOptions {
+            own_pattern: Some(seed),
+            bug,
+            ..GatherOptions::default()
+        };
+        pass::gather(&gpu, &frame, &options)
+            .expect("the gather runs")
+            .0
+    };
+    // Its own pattern: no longer S, but distributed as the expectation says.
+    let one = gather(1, None);
+    let s = export::read_expected(dir.path()).expect("S reads");
+    assert_ne!(one.pixels, s.pixels);
+    let o = conform::evaluate(&moments, std::slice::from_ref(&one), &tests);
+    eprintln!(
+        "own pattern, seed 1: ratio {:.5} +- {:.5}",
+        o.global.ratio, o.global.standard_error
+    );
+    assert!(o.passed(), "{o:?}");
+    // Four frames with independent rotations, accumulated.
+    let frames: Vec<Image> = (2..6).map(|seed| gather(seed, None)).collect();
+    let o = conform::evaluate(&moments, &frames, &tests);
+    assert!(o.passed(), "{o:?}");
+    let v = o.frame_variance.expect("four frames estimate the variance");
+    eprintln!(
+        "four frames: frame variance {:.3} +- {:.3} of the i.i.d. model",
+        v.ratio, v.standard_error
+    );
+    for bug in [Bug::NoInvPi, Bug::HalfTexel] {
+        let o = conform::evaluate(&moments, &[gather(1, Some(bug))], &tests);
+        eprintln!(
+            "{bug:?}: ratio {:.5}, failing pixels {}",
+            o.global.ratio, o.failing_pixels
+        );
+        assert!(!o.passed(), "{bug:?}");
+    }
+}
