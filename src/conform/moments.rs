@@ -167,7 +167,9 @@ pub fn pixel_moments(
     let prof = profiles(estimator, density, r);
     let n = rec.position.len();
     let w_max = max_weight(estimator, density, r);
-    let results: Vec<([f64; 3], [f64; 3], Vec3, [f64; 3])> = (0..n)
+    // Per pixel: (mean, variance, expected, bound).
+    type Pixel = ([f64; 3], [f64; 3], Vec3, [f64; 3]);
+    let results: Vec<Pixel> = (0..n)
         .into_par_iter()
         .map(|k| {
             if !rec.covered[k] {

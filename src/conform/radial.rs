@@ -190,12 +190,12 @@ pub fn radial_moments_with_density(
             for t in [mid - half * x, mid + half * x] {
                 let w = g * half;
                 let c = rho(t * cos, t * sin);
-                let mut tn = t;
-                for n in 0..MOMENTS {
-                    acc[0][n] += w * tn;
-                    acc[1][n] += w * tn * c;
-                    acc[2][n] += w * tn * c * c;
-                    tn *= t;
+                for (row, cj) in acc.iter_mut().zip([1.0, c, c * c]) {
+                    let mut tn = t;
+                    for v in row.iter_mut() {
+                        *v += w * tn * cj;
+                        tn *= t;
+                    }
                 }
             }
         }

@@ -128,7 +128,7 @@ pub fn frame(
                             let b = (j as u32).reverse_bits() as f32 * (1.0 / 4_294_967_296.0);
                             ((a + rot.0).fract(), (b + rot.1).fract())
                         }
-                        Pattern::Shared => shared[j],
+                        Pattern::Shared => shared.get(j).copied().unwrap_or_default(),
                     };
                     let (radius, mut w) = match warp {
                         Warp::UniformDisc => {
