@@ -2,7 +2,7 @@
 //!
 //! * [`normal_upper_tail`]: `Q(z) = P(Z > z)` for a standard normal `Z`, from a Chebyshev
 //!   fit of `erfc` whose relative error is below `1.2e-7` everywhere (tests check it
-//!   against tabulated values and a quadrature twin); [`normal_quantile`] inverts it.
+//!   against tabulated values and a quadrature twin); [`normal_quantile_upper`] inverts it.
 //! * [`student_t_two_sided`]: the two-sided p-value of Student's `t` with `nu` degrees of
 //!   freedom, through the regularised incomplete beta function (continued fraction).
 //! * [`bernstein_p`]: Bernstein's inequality as a p-value for a mean of `n` i.i.d.
