@@ -182,18 +182,23 @@ fn a_field_of_identical_texels_has_the_closed_form_moments() {
 /// The mean and the variance of `frames` independently seeded frames of the sampler
 /// against the moments: the standardised deviations of the per-pixel means must have mean
 /// 0 and mean square 1, and the frames' per-pixel variance over `Var / K` mean 1, each
-/// within four of its standard errors (measured from the pixels' spread).
+/// within four of its standard errors (measured from the spread over pixels of each
+/// pixel's channel average).
 fn monte_carlo_twin(input: &ConformInput, warp: Warp, density: Density, k: u32, frames: u64) {
     let m = conform::pixel_moments(input, SampledEstimator::Unbiased, density);
     let images: Vec<Image> = (0..frames)
         .map(|f| sampler::frame(input, Pattern::Iid, warp, k, 1000 + f, Bug::None))
         .collect();
     let nf = frames as f64;
-    let (mut zs, mut ratios) = (Vec::new(), Vec::new());
+    // Per pixel, the average over its channels (which share the samples, so they are not
+    // independent of each other); pixels are independent, so the spread of these averages
+    // gives the standard errors.
+    let (mut zs, mut z2s, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
     for p in 0..m.mean.len() {
         if !m.covered[p] {
             continue;
         }
+        let (mut z, mut z2, mut ratio, mut count) = (0.0, 0.0, 0.0, 0.0);
         for c in 0..3 {
             let var = m.variance[p][c];
             if var <= 0.0 {
@@ -201,9 +206,17 @@ fn monte_carlo_twin(input: &ConformInput, warp: Warp, density: Density, k: u32, 
             }
             let vals: Vec<f64> = images.iter().map(|i| f64::from(i.pixels[p][c])).collect();
             let mean = vals.iter().sum::<f64>() / nf;
-            zs.push((mean - m.mean[p][c]) / (var / (f64::from(k) * nf)).sqrt());
+            let zc = (mean - m.mean[p][c]) / (var / (f64::from(k) * nf)).sqrt();
             let s2 = vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (nf - 1.0);
-            ratios.push(s2 / (var / f64::from(k)));
+            z += zc;
+            z2 += zc * zc;
+            ratio += s2 / (var / f64::from(k));
+            count += 1.0;
+        }
+        if count > 0.0 {
+            zs.push(z / count);
+            z2s.push(z2 / count);
+            ratios.push(ratio / count);
         }
     }
     let stats = |v: &[f64]| {
@@ -213,15 +226,14 @@ fn monte_carlo_twin(input: &ConformInput, warp: Warp, density: Density, k: u32, 
         (mean, sd / n.sqrt())
     };
     let (zm, zse) = stats(&zs);
-    let z2: Vec<f64> = zs.iter().map(|z| z * z).collect();
-    let (z2m, z2se) = stats(&z2);
+    let (z2m, z2se) = stats(&z2s);
     let (rm, rse) = stats(&ratios);
     println!(
-        "{warp:?}: {} values, mean z {zm:.4} +- {zse:.4}, mean z^2 {z2m:.4} +- {z2se:.4}, \
+        "{warp:?}: {} pixels, mean z {zm:.4} +- {zse:.4}, mean z^2 {z2m:.4} +- {z2se:.4}, \
          variance ratio {rm:.4} +- {rse:.4}",
         zs.len()
     );
-    assert!(zs.len() > 500);
+    assert!(zs.len() > 300);
     assert!(zm.abs() < 4.0 * zse, "mean z {zm} (se {zse})");
     assert!((z2m - 1.0).abs() < 4.0 * z2se, "mean z^2 {z2m} (se {z2se})");
     assert!(
