@@ -585,7 +585,16 @@ mod tests {
             .iter()
             .filter_map(|(_, o)| o.name.as_deref())
             .collect();
-        assert_eq!(overrides, ["LANES", "BUG_HALF_TEXEL", "BUG_NO_INV_PI"]);
+        assert_eq!(
+            overrides,
+            [
+                "LANES",
+                "BUG_HALF_TEXEL",
+                "BUG_NO_INV_PI",
+                "OWN_PATTERN",
+                "PATTERN_SEED"
+            ]
+        );
         // The uniform block is the eight 4-byte words `params_bytes` writes.
         let params = module
             .types
