@@ -185,9 +185,31 @@ fn a_field_of_identical_texels_has_the_closed_form_moments() {
 /// within four of its standard errors (measured from the spread over pixels of each
 /// pixel's channel average).
 fn monte_carlo_twin(input: &ConformInput, warp: Warp, density: Density, k: u32, frames: u64) {
-    let m = conform::pixel_moments(input, SampledEstimator::Unbiased, density);
+    twin_of(
+        input,
+        SampledEstimator::Unbiased,
+        Bug::None,
+        warp,
+        density,
+        k,
+        frames,
+    );
+}
+
+/// [`monte_carlo_twin`] for `estimator`, the sampler's weights changed by `bug` (the
+/// `paper` weights are the sampler's `Bug::PaperWeights`).
+fn twin_of(
+    input: &ConformInput,
+    estimator: SampledEstimator,
+    bug: Bug,
+    warp: Warp,
+    density: Density,
+    k: u32,
+    frames: u64,
+) {
+    let m = conform::pixel_moments(input, estimator, density);
     let images: Vec<Image> = (0..frames)
-        .map(|f| sampler::frame(input, Pattern::Iid, warp, k, 1000 + f, Bug::None))
+        .map(|f| sampler::frame(input, Pattern::Iid, warp, k, 1000 + f, bug))
         .collect();
     let nf = frames as f64;
     // Per pixel, the average over its channels (which share the samples, so they are not
@@ -247,6 +269,17 @@ fn frames_of_an_independent_sampler_have_the_computed_mean_and_variance() {
     let (input, _) = input_and_dr(&small_cornell());
     monte_carlo_twin(&input, Warp::UniformDisc, Density::UniformDisc, 16, 200);
     monte_carlo_twin(&input, Warp::Polar, Density::Polar, 16, 200);
+}
+
+#[test]
+fn paper_weights_frames_have_the_computed_mean_and_variance() {
+    // The paper's weight at its large-K limit, 3 pi r^2 per sample under the polar density
+    // (the sampler's `PaperWeights`), planar and cube maps.
+    for scene in [small_cornell(), point_box()] {
+        let (input, _) = input_and_dr(&scene);
+        let (p, b) = (SampledEstimator::Paper, Bug::PaperWeights);
+        twin_of(&input, p, b, Warp::Polar, Density::Polar, 16, 200);
+    }
 }
 
 #[test]
