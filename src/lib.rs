@@ -62,6 +62,7 @@
 #![warn(missing_docs)]
 
 pub mod compare;
+pub mod conform;
 pub mod error;
 pub mod export;
 pub mod gather;
