@@ -16,9 +16,12 @@
 //!   [`MORTON_PADDING`] times its diagonal on every side, so no centroid reaches `1.0`; the
 //!   leaves' boxes are the triangles' own, unchanged. [`BuildOptions::pad_morton_box`] turns
 //!   the padding off, only to measure the defect.
-//! * **Barycentrics.** `obvhs::triangle::Triangle::compute_barycentric` is scaled by the
-//!   triangle's doubled area; the intersection here is this module's own Möller–Trumbore
-//!   test, which returns the barycentric coordinates with the distance.
+//! * **Barycentrics and watertightness.** `obvhs::triangle::Triangle::compute_barycentric`
+//!   is scaled by the triangle's doubled area, and a Möller–Trumbore test lets rays slip
+//!   through the edges between triangles; the intersection here is this module's own
+//!   watertight test (Woop, Benthin and Wald, JCGT 2013, with the edge functions in `f64`
+//!   so that their signs are exact), which returns the barycentric coordinates with the
+//!   distance.
 //!
 //! obvhs numbers primitives by their slot in the BVH's primitive order; the triangles are
 //! stored in that order (for memory locality), each with its *original* index into
@@ -39,7 +42,8 @@
 //! [`MIN_HIT_DISTANCE`] are never reported: obvhs's CWBVH node test clamps the ray's
 //! start to `1e-4` (in the direction's units), so a nearer hit could be lost in some nodes
 //! and found in others; every query clamps `t_min` to it so that the result does not
-//! depend on the tree. Rays leaving a surface should also start slightly above it:
+//! depend on the tree. The queries trace a direction shortened by an exact power of two, so
+//! that this clamp is about `1.5e-9` direction lengths, far below any ray offset. Rays leaving a surface should also start slightly above it:
 //! [`SceneBvh::epsilon`] is the offset along the geometric normal the integrators use.
 //! Both sides of every triangle are hit (two-sided surfaces).
 //!
@@ -60,12 +64,30 @@ use obvhs::ray::Ray;
 use crate::scene::Triangle;
 
 /// Hits nearer than this distance along a ray (in units of the ray direction's length) are
-/// not reported; see the module documentation.
-pub const MIN_HIT_DISTANCE: f32 = 1e-4;
+/// not reported; see the module documentation. `1e-4 / 65536`, about `1.5e-9`.
+pub const MIN_HIT_DISTANCE: f32 = 1e-4 * DIRECTION_SCALE;
+
+/// The queries trace `direction * DIRECTION_SCALE` (a power of two, so that every distance
+/// scales exactly and the hits are the same), so that obvhs's node test's clamp of the
+/// entry distance to `1e-4` direction lengths becomes [`MIN_HIT_DISTANCE`]. Unscaled, a
+/// shadow ray from a point within 0.1 mm of a wall (a hit in the corner where the wall meets
+/// another surface) skipped the wall and let light through it. Directions with components
+/// below about `1e-33` lose precision in the scaling.
+const DIRECTION_SCALE: f32 = 1.0 / 65536.0;
 
 /// The Morton box is padded on every side by this fraction of its diagonal (and by at
 /// least eight f32 steps of its largest coordinate).
 pub const MORTON_PADDING: f32 = 1e-4;
+
+/// Every triangle's box is padded on every side by this fraction of the sum of the
+/// triangle's largest absolute coordinate and the scene box's diagonal (a few `f32` steps
+/// of the coordinates and of the distances a ray travels in the scene). The node test
+/// rounds: a box that is flat (a triangle in an axis-aligned plane), or whose edge or
+/// corner a ray meets exactly, could be missed by a ray that hits its triangle exactly at
+/// an edge or a vertex, and the watertight triangle test would then never see it. With the
+/// padding a ray from inside the scene's box (or near it) enters such a box by more than
+/// the node test's rounding.
+pub const LEAF_BOX_PADDING: f32 = 4.0 * f32::EPSILON;
 
 /// The most triangles a CWBVH leaf holds.
 pub const MAX_PRIMS_PER_LEAF: u32 = 3;
@@ -148,15 +170,81 @@ pub struct TraversalStats {
     pub triangles: u32,
 }
 
-/// A triangle laid out for the intersection test: `p = v0 + b1 e1 + b2 e2` (the `xyz` of
-/// the three vectors), with the index of the scene triangle it came from in the spare
-/// fourth lane of `v0` (as bits), so that the hit's index is read from the cache line the
-/// test has just loaded.
+/// A triangle laid out for the intersection test: its three vertices (the `xyz`), with the
+/// index of the scene triangle it came from in the spare fourth lane of `v0` (as bits), so
+/// that the hit's index is read from the cache line the test has just loaded. The vertices
+/// are stored as given (not as edge vectors), so that a vertex shared by several triangles
+/// is the same three numbers in each: what the watertight test needs.
 #[derive(Clone, Copy, Debug)]
 struct RtTri {
     v0: Vec4,
-    e1: Vec3A,
-    e2: Vec3A,
+    v1: Vec3A,
+    v2: Vec3A,
+}
+
+/// A ray prepared for the watertight test of Woop, Benthin and Wald ("Watertight
+/// ray/triangle intersection", JCGT 2(1), 2013): the axes permuted so that the direction's
+/// largest component is `z` (`kx, ky, kz`), and the shear `(sx, sy, sz)` that maps the
+/// direction to `(0, 0, 1)`. Built once per query.
+#[derive(Clone, Copy, Debug)]
+struct WatertightRay {
+    /// Origin, permuted to `(kx, ky, kz)`.
+    origin: [f32; 3],
+    kx: usize,
+    ky: usize,
+    kz: usize,
+    /// `-d[kx] / d[kz]`, `-d[ky] / d[kz]`, `1 / d[kz]`.
+    sx: f32,
+    sy: f32,
+    sz: f32,
+}
+
+impl WatertightRay {
+    /// `direction` must be finite and non-zero (as [`make_ray`] ensures).
+    #[inline(always)]
+    fn new(origin: Vec3A, direction: Vec3A) -> WatertightRay {
+        let a = direction.abs();
+        // The largest component; on ties the first (deterministic).
+        let kz = if a.x >= a.y && a.x >= a.z {
+            0
+        } else if a.y >= a.z {
+            1
+        } else {
+            2
+        };
+        let kx = (kz + 1) % 3;
+        let ky = (kx + 1) % 3;
+        let (o, d) = (origin.to_array(), direction.to_array());
+        WatertightRay {
+            origin: [o[kx], o[ky], o[kz]],
+            kx,
+            ky,
+            kz,
+            sx: -d[kx] / d[kz],
+            sy: -d[ky] / d[kz],
+            sz: 1.0 / d[kz],
+        }
+    }
+
+    /// A vertex in the ray's frame: translated to the origin, permuted and sheared, with
+    /// `z` not yet scaled by `sz`. The same vertex gives the same three numbers in every
+    /// triangle that shares it.
+    #[inline(always)]
+    fn transform(&self, p: [f32; 3]) -> (f32, f32, f32) {
+        let z = p[self.kz] - self.origin[2];
+        let x = (p[self.kx] - self.origin[0]) + self.sx * z;
+        let y = (p[self.ky] - self.origin[1]) + self.sy * z;
+        (x, y, z)
+    }
+}
+
+/// The 2D edge function `a.x b.y - a.y b.x` of two transformed vertices, in `f64`: the
+/// products of two `f32` are exact there and the difference is rounded once, so its sign is
+/// the exact sign (and swapping `a` and `b` negates it exactly). The two triangles beside an
+/// edge therefore agree on which side of it a ray passes.
+#[inline(always)]
+fn edge_function(ax: f32, ay: f32, bx: f32, by: f32) -> f64 {
+    f64::from(ax) * f64::from(by) - f64::from(ay) * f64::from(bx)
 }
 
 impl RtTri {
@@ -164,8 +252,8 @@ impl RtTri {
         let [p0, p1, p2] = t.positions.map(Vec3A::from);
         RtTri {
             v0: p0.extend(f32::from_bits(original)),
-            e1: p1 - p0,
-            e2: p2 - p0,
+            v1: p1,
+            v2: p2,
         }
     }
 
@@ -175,25 +263,35 @@ impl RtTri {
         self.v0.w.to_bits()
     }
 
-    /// Möller–Trumbore: the distance `t` in `[t_min, t_max]` and the barycentrics `(b1, b2)`
-    /// of the intersection, or `t = INFINITY`. Both sides count; a ray in the triangle's
-    /// plane misses.
+    /// The watertight test (Woop, Benthin and Wald 2013; see [`WatertightRay`]): the
+    /// distance `t` in `[t_min, t_max]` and the barycentrics `(b1, b2)` of the
+    /// intersection, or `t = INFINITY`. A ray through an edge or a vertex hits every
+    /// triangle that shares it (the edge functions there are exactly zero), so no ray slips
+    /// between the triangles of a closed mesh. Both sides count; a ray in the triangle's
+    /// plane, or a degenerate triangle, misses.
     #[inline(always)]
-    fn intersect(&self, o: Vec3A, d: Vec3A, t_min: f32, t_max: f32) -> (f32, f32, f32) {
-        let (v0, e1, e2) = (Vec3A::from_vec4(self.v0), self.e1, self.e2);
-        let p = d.cross(e2);
-        let det = e1.dot(p);
+    fn intersect(&self, ray: &WatertightRay, t_min: f32, t_max: f32) -> (f32, f32, f32) {
+        let v0 = Vec3A::from_vec4(self.v0);
+        let (ax, ay, az) = ray.transform(v0.to_array());
+        let (bx, by, bz) = ray.transform(self.v1.to_array());
+        let (cx, cy, cz) = ray.transform(self.v2.to_array());
+        // e0 is the weight of v0 (the edge v1-v2), e1 of v1, e2 of v2.
+        let e0 = edge_function(bx, by, cx, cy);
+        let e1 = edge_function(cx, cy, ax, ay);
+        let e2 = edge_function(ax, ay, bx, by);
+        if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
+            return (f32::INFINITY, 0.0, 0.0);
+        }
+        let det = e0 + e1 + e2;
         if det == 0.0 || !det.is_finite() {
             return (f32::INFINITY, 0.0, 0.0);
         }
+        let sz = f64::from(ray.sz);
+        let t_scaled = (e0 * f64::from(az) + e1 * f64::from(bz) + e2 * f64::from(cz)) * sz;
         let inv = 1.0 / det;
-        let s = o - v0;
-        let b1 = s.dot(p) * inv;
-        let q = s.cross(e1);
-        let b2 = d.dot(q) * inv;
-        let t = e2.dot(q) * inv;
-        if b1 >= 0.0 && b2 >= 0.0 && b1 + b2 <= 1.0 && t >= t_min && t <= t_max {
-            (t, b1, b2)
+        let t = (t_scaled * inv) as f32;
+        if t >= t_min && t <= t_max {
+            (t, (e1 * inv) as f32, (e2 * inv) as f32)
         } else {
             (f32::INFINITY, 0.0, 0.0)
         }
@@ -235,9 +333,13 @@ impl SceneBvh {
         let mut bvh2 = Bvh2::zeroed(n);
         bvh2.reset_for_reuse(n, Some((0..n as u32).collect()));
         builder.current_nodes.clear();
+        let diagonal = scene_bounds(triangles).map_or(0.0, |(lo, hi)| (hi - lo).length());
         let mut total = Aabb::empty();
         for (k, t) in triangles.iter().enumerate() {
             let aabb = Aabb::from_points(&t.positions.map(Vec3A::from));
+            let far = aabb.min.abs().max(aabb.max.abs()).max_element();
+            let pad = Vec3A::splat(LEAF_BOX_PADDING * (far + diagonal));
+            let aabb = Aabb::new(aabb.min - pad, aabb.max + pad);
             total = total.union(&aabb);
             builder.current_nodes.push(Bvh2Node::new(aabb, 1, k as u32));
         }
@@ -335,10 +437,14 @@ impl SceneBvh {
         let Some(mut ray) = make_ray(origin, direction, t_min, t_max) else {
             return false;
         };
-        let (o, d, t0, t1) = (ray.origin, ray.direction, ray.tmin, ray.tmax);
+        let (w, t0, t1) = (
+            WatertightRay::new(ray.origin, ray.direction),
+            ray.tmin,
+            ray.tmax,
+        );
         let mut hit = false;
         self.run::<false>(&mut ray, &mut TraversalStats::default(), |_, tri| {
-            hit = tri.intersect(o, d, t0, t1).0 < f32::INFINITY;
+            hit = tri.intersect(&w, t0, t1).0 < f32::INFINITY;
             hit
         });
         hit
@@ -357,13 +463,17 @@ impl SceneBvh {
         let Some(mut ray) = make_ray(origin, direction, t_min, t_max) else {
             return;
         };
-        let (o, d, t0, t1) = (ray.origin, ray.direction, ray.tmin, ray.tmax);
+        let (w, t0, t1) = (
+            WatertightRay::new(ray.origin, ray.direction),
+            ray.tmin,
+            ray.tmax,
+        );
         self.run::<false>(&mut ray, &mut TraversalStats::default(), |_, tri| {
-            let (t, b1, b2) = tri.intersect(o, d, t0, t1);
+            let (t, b1, b2) = tri.intersect(&w, t0, t1);
             if t < f32::INFINITY {
                 f(Hit {
                     triangle: tri.original(),
-                    t,
+                    t: t * DIRECTION_SCALE,
                     barycentric: Vec2::new(b1, b2),
                 });
             }
@@ -382,11 +492,11 @@ impl SceneBvh {
         let Some(mut ray) = make_ray(origin, direction, t_min, t_max) else {
             return (None, stats);
         };
-        let (o, d, t0) = (ray.origin, ray.direction, ray.tmin);
+        let (w, t0) = (WatertightRay::new(ray.origin, ray.direction), ray.tmin);
         let mut best = (f32::INFINITY, 0.0, 0.0);
         let mut best_triangle = u32::MAX;
         self.run::<STATS>(&mut ray, &mut stats, |ray, tri| {
-            let h = tri.intersect(o, d, t0, ray.tmax);
+            let h = tri.intersect(&w, t0, ray.tmax);
             if h.0 < best.0 {
                 best = h;
                 best_triangle = tri.original();
@@ -399,7 +509,7 @@ impl SceneBvh {
         }
         let hit = Hit {
             triangle: best_triangle,
-            t: best.0,
+            t: best.0 * DIRECTION_SCALE,
             barycentric: Vec2::new(best.1, best.2),
         };
         (Some(hit), stats)
@@ -527,21 +637,25 @@ impl SceneBvh {
         t_max: f32,
     ) -> Option<Hit> {
         let ray = make_ray(origin, direction, t_min, t_max)?;
+        let w = WatertightRay::new(ray.origin, ray.direction);
         let mut best: Option<Hit> = None;
         for tri in &self.triangles {
-            let (t, b1, b2) = tri.intersect(ray.origin, ray.direction, ray.tmin, ray.tmax);
+            let (t, b1, b2) = tri.intersect(&w, ray.tmin, ray.tmax);
             if t == f32::INFINITY {
                 continue;
             }
             let index = tri.original();
             let better = match &best {
                 None => true,
-                Some(b) => t < b.t || (t == b.t && index < b.triangle),
+                Some(b) => {
+                    let t = t * DIRECTION_SCALE;
+                    t < b.t || (t == b.t && index < b.triangle)
+                }
             };
             if better {
                 best = Some(Hit {
                     triangle: index,
-                    t,
+                    t: t * DIRECTION_SCALE,
                     barycentric: Vec2::new(b1, b2),
                 });
             }
@@ -560,11 +674,10 @@ impl SceneBvh {
         let Some(ray) = make_ray(origin, direction, t_min, t_max) else {
             return false;
         };
-        self.triangles.iter().any(|tri| {
-            tri.intersect(ray.origin, ray.direction, ray.tmin, ray.tmax)
-                .0
-                < f32::INFINITY
-        })
+        let w = WatertightRay::new(ray.origin, ray.direction);
+        self.triangles
+            .iter()
+            .any(|tri| tri.intersect(&w, ray.tmin, ray.tmax).0 < f32::INFINITY)
     }
 }
 
@@ -667,10 +780,12 @@ fn octant_inv4(dir: Vec3A) -> u32 {
 }
 
 /// The obvhs ray, or `None` when it cannot hit anything (non-finite or zero direction,
-/// empty range).
+/// empty range). Its direction and range are scaled by [`DIRECTION_SCALE`]: distances `t`
+/// found along it are multiplied by [`DIRECTION_SCALE`] (exactly) for the caller.
 #[inline(always)]
 fn make_ray(origin: Vec3, direction: Vec3, t_min: f32, t_max: f32) -> Option<Ray> {
-    let t_min = t_min.max(MIN_HIT_DISTANCE);
+    let t_min = t_min.max(MIN_HIT_DISTANCE) / DIRECTION_SCALE;
+    let t_max = t_max / DIRECTION_SCALE;
     if !(origin.is_finite() && direction.is_finite())
         || direction == Vec3::ZERO
         || t_min.is_nan()
@@ -683,7 +798,15 @@ fn make_ray(origin: Vec3, direction: Vec3, t_min: f32, t_max: f32) -> Option<Ray
     // direction's sign bits and its reciprocal's infinities, and misses every node along an
     // axis-aligned ray whose zero components are negative (say `-Vec3::NEG_Y`).
     let direction = direction + Vec3::ZERO;
-    Some(Ray::new(origin.into(), direction.into(), t_min, t_max))
+    // obvhs's inverse direction clamps components below `f32::EPSILON` in magnitude; that of
+    // the unscaled direction, scaled (exactly), keeps the node test's distances those of the
+    // unscaled ray times `1 / DIRECTION_SCALE`, whatever the clamp does.
+    let unscaled = Ray::new(origin.into(), direction.into(), t_min, t_max);
+    Some(Ray {
+        direction: unscaled.direction * DIRECTION_SCALE,
+        inv_direction: unscaled.inv_direction / DIRECTION_SCALE,
+        ..unscaled
+    })
 }
 
 /// Whether this CPU supports AVX2 (always false off x86-64).
@@ -700,6 +823,15 @@ fn detect_avx2() -> bool {
 
 /// See [`SceneBvh::epsilon`].
 fn scene_epsilon(triangles: &[Triangle]) -> f32 {
+    let Some((lo, hi)) = scene_bounds(triangles) else {
+        return EPSILON_SCALE;
+    };
+    let size = (hi - lo).length() + lo.abs().max(hi.abs()).max_element();
+    EPSILON_SCALE * size.max(1e-3)
+}
+
+/// The scene's box (m), `None` without triangles.
+fn scene_bounds(triangles: &[Triangle]) -> Option<(Vec3, Vec3)> {
     let mut lo = Vec3::splat(f32::INFINITY);
     let mut hi = Vec3::splat(f32::NEG_INFINITY);
     for t in triangles {
@@ -708,11 +840,7 @@ fn scene_epsilon(triangles: &[Triangle]) -> f32 {
             hi = hi.max(p);
         }
     }
-    if lo.x > hi.x {
-        return EPSILON_SCALE;
-    }
-    let size = (hi - lo).length() + lo.abs().max(hi.abs()).max_element();
-    EPSILON_SCALE * size.max(1e-3)
+    (lo.x <= hi.x).then_some((lo, hi))
 }
 
 #[cfg(test)]
@@ -801,9 +929,9 @@ mod tests {
                     .triangles
                     .iter()
                     .filter(|t| {
-                        t.intersect(o.into(), d.into(), MIN_HIT_DISTANCE, f32::INFINITY)
-                            .0
-                            < f32::INFINITY
+                        let ray = make_ray(o, d, 0.0, f32::INFINITY).expect("finite ray");
+                        let w = WatertightRay::new(ray.origin, ray.direction);
+                        t.intersect(&w, ray.tmin, ray.tmax).0 < f32::INFINITY
                     })
                     .count();
                 assert_eq!(n, brute, "ray {k}");
