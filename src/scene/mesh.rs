@@ -46,8 +46,10 @@
 //!   when some face uses it.
 //! * Shading normals are the OBJ's vertex normals, normalised and turned to the side of
 //!   the geometric normal (counter-clockwise winding) where they point away from it; a zero
-//!   or non-finite vertex normal is replaced by the geometric normal. Without vertex normals
-//!   all three normals are the geometric normal.
+//!   or non-finite vertex normal is replaced by the geometric normal. A face without vertex
+//!   normals has the geometric normal at all three vertices, whatever the other faces of
+//!   its group have (the text given to tobj refers such faces to a zero normal, so that a
+//!   group mixing faces with and without normals keeps the others' normals).
 //! * Degenerate triangles (a non-finite vertex, or `|cross| <= 1e-12 * l^2` with `l` the
 //!   longest edge) are skipped and counted in [`LoadedMesh::skipped`].
 //! * When some material has a texture, every triangle gets its three texture coordinates
@@ -437,8 +439,13 @@ pub fn face_normal(positions: [Vec3; 3]) -> Option<Vec3> {
 
 // ---------------------------------------------------------------------------------------
 // Line validators. They check every statement this module reads and produce a canonical
-// ("sanitised") text, one output line per input line, holding only the statements tobj
-// needs, so that tobj never sees input it mishandles.
+// ("sanitised") text, one output line per input line after a first line `vn 0 0 0` (the
+// zero normal, index 1, which faces without normals refer to), holding only the statements
+// tobj needs, so that tobj never sees input it mishandles.
+
+/// The sanitised OBJ text's first line: the zero normal (index 1), which every face
+/// written without normals refers to; [`convert`] gives it the geometric normal.
+const ZERO_NORMAL_LINE: &str = "vn 0 0 0\n";
 
 /// The result of checking an OBJ text.
 #[derive(Debug, Default)]
@@ -549,7 +556,10 @@ fn plural(what: &str) -> String {
 
 /// Checks an OBJ text line by line (see the module docs).
 fn check_obj(file: &str, text: &str) -> Result<ObjCheck> {
-    let mut out = ObjCheck::default();
+    let mut out = ObjCheck {
+        sanitised: ZERO_NORMAL_LINE.to_owned(),
+        ..ObjCheck::default()
+    };
     let (mut nv, mut nvt, mut nvn) = (0usize, 0usize, 0usize);
     for (index, line) in text.lines().enumerate() {
         let number = index + 1;
@@ -640,9 +650,10 @@ fn check_obj(file: &str, text: &str) -> Result<ObjCheck> {
                         }
                         let n = resolve_index(n, nvn, "normal").map_err(fail)?;
                         with_normal += 1;
-                        reference = format!("{reference}/{texcoord}/{}", n + 1);
-                    } else if !texcoord.is_empty() {
-                        reference = format!("{reference}/{texcoord}");
+                        // +2: one-based, after the zero normal.
+                        reference = format!("{reference}/{texcoord}/{}", n + 2);
+                    } else {
+                        reference = format!("{reference}/{texcoord}/1");
                     }
                     refs.push(reference);
                 }
@@ -932,7 +943,8 @@ mod tests {
         };
         assert_eq!(ok.mtllib, vec![(6, "a b.mtl".to_owned())]);
         assert_eq!(ok.usemtl, vec![(8, "red".to_owned())]);
-        assert_eq!(ok.sanitised.lines().count(), 8);
+        // The zero normal, then one line per input line.
+        assert_eq!(ok.sanitised.lines().count(), 9);
         assert_eq!(line_of(&obj_error("mtllib\n")), Some(1));
         assert_eq!(line_of(&obj_error("\nusemtl  \n")), Some(2));
         assert_eq!(line_of(&obj_error("v 1 2 \\\n3\n")), Some(1));
@@ -972,6 +984,35 @@ mod tests {
             assert_eq!(line_of(&e), Some(2), "{bad}: {e}");
         }
         assert_eq!(line_of(&mtl_error("Kd 0.5 0.5 0.5\n")), Some(1));
+    }
+
+    #[test]
+    fn a_face_without_normals_keeps_the_normals_of_its_group() {
+        // Two faces of one group with a tilted vertex normal, one between them without:
+        // the first two keep it, the third has the geometric normal.
+        let obj = "g one\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvn 0.6 0 0.8\n\
+                   f 1//1 2//1 3//1\nf 1 3 4\nf 1//1 3//1 4//1\n";
+        let mesh = match load_obj_text("g.obj", obj, &no_mtl) {
+            Ok(m) => m,
+            Err(e) => panic!("{e}"),
+        };
+        assert_eq!(mesh.triangles.len(), 3);
+        let tilted = Vec3::new(0.6, 0.0, 0.8).normalize();
+        assert_eq!(mesh.triangles[0].normals, [tilted; 3]);
+        assert_eq!(mesh.triangles[1].normals, [Vec3::Z; 3]);
+        assert_eq!(mesh.triangles[2].normals, [tilted; 3]);
+        // Texture coordinates with and without normals in one group, negative indices.
+        let obj = "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nvn 0 0.6 0.8\n\
+                   f 1/1 2/1 3/1\nf -3/-1/-1 -2/-1/-1 -1/-1/-1\n";
+        let mesh = match load_obj_text("t.obj", obj, &no_mtl) {
+            Ok(m) => m,
+            Err(e) => panic!("{e}"),
+        };
+        assert_eq!(mesh.triangles[0].normals, [Vec3::Z; 3]);
+        assert_eq!(
+            mesh.triangles[1].normals,
+            [Vec3::new(0.0, 0.6, 0.8).normalize(); 3]
+        );
     }
 
     #[test]
