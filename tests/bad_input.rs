@@ -148,6 +148,19 @@ fn zero_width_png() -> Vec<u8> {
     out
 }
 
+/// An 8-bit palette PNG, one row of the given indices, with `entries` palette entries.
+fn palette_png_bytes(indices: &[u8], entries: usize) -> Vec<u8> {
+    let mut out = Vec::new();
+    let mut encoder = ::png::Encoder::new(&mut out, indices.len() as u32, 1);
+    encoder.set_color(::png::ColorType::Indexed);
+    encoder.set_depth(::png::BitDepth::Eight);
+    encoder.set_palette(vec![128u8; entries * 3]);
+    let mut writer = encoder.write_header().expect("header");
+    writer.write_image_data(indices).expect("data");
+    writer.finish().expect("finish");
+    out
+}
+
 fn png_bytes(w: u32, h: u32) -> Vec<u8> {
     let dir = tempfile::tempdir().expect("tempdir");
     let p = dir.path().join("a.png");
@@ -359,6 +372,20 @@ fn cases() -> Vec<Case> {
             "field of view of 180 degrees",
             with(s, "fov = 45.0", "fov = 180.0"),
             &["scene.toml", "camera.fov"],
+        ),
+        scene_case(
+            "field of view of 1e-45 degrees (renders black)",
+            with(s, "fov = 45.0", "fov = 1e-45"),
+            &["scene.toml", "camera.fov", "degrees per pixel"],
+        ),
+        scene_case(
+            "field of view too small for the image height",
+            with(s, "fov = 45.0", "fov = 1e-4"),
+            &[
+                "camera.fov",
+                "12 rows",
+                "smallest field of view for this height is 1.2e-4",
+            ],
         ),
         scene_case(
             "spot cutoff of 90 degrees",
@@ -586,6 +613,26 @@ fn cases() -> Vec<Case> {
             args: render_args(&[]),
             code: 2,
             expect: vec!["box.mtl:2", "`white`", "notes.png", "not a PNG or JPEG"],
+        },
+        Case {
+            name: "texture is a palette PNG with an index beyond its palette",
+            entries: vec![
+                file("box.mtl", "newmtl white\nmap_Kd pal.png\n"),
+                file("pal.png", palette_png_bytes(&[0, 1, 7, 2], 4)),
+            ],
+            args: render_args(&[]),
+            code: 2,
+            expect: vec!["box.mtl:2", "pal.png", "column 2", "index 7", "4 entries"],
+        },
+        Case {
+            name: "texture is a palette PNG using index 255 of a 255-entry palette",
+            entries: vec![
+                file("box.mtl", "newmtl white\nmap_Kd pal.png\n"),
+                file("pal.png", palette_png_bytes(&[255, 0], 255)),
+            ],
+            args: render_args(&[]),
+            code: 2,
+            expect: vec!["pal.png", "index 255", "255 entries"],
         },
         Case {
             name: "texture is an empty (zero-byte) file",

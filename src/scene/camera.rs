@@ -43,6 +43,13 @@ impl Camera {
     pub const DEFAULT_UP: Vec3 = Vec3::Y;
     /// Default of [`Camera::fov_y_degrees`] (scene-file key `camera.fov`), degrees.
     pub const DEFAULT_FOV_Y_DEGREES: f32 = 45.0;
+    /// The smallest vertical field of view per pixel row, degrees (`1e-5`, about
+    /// `1.7e-7` rad): [`Camera::fov_y_degrees`] must be at least this times
+    /// [`Camera::height`] (0.0048 degrees at 480 rows). Below it neighbouring pixels see
+    /// points closer than `f32` positions resolve (measured on the Cornell box at 64 x 48:
+    /// 1e-4 degrees gives every pixel its own point, 1e-5 only 77 distinct points, and under
+    /// about 1e-38 the image is black).
+    pub const MIN_FOV_PER_ROW_DEGREES: f32 = 1e-5;
     /// Default of [`Camera::width`] (scene-file key `camera.width`), pixels.
     pub const DEFAULT_WIDTH: u32 = 640;
     /// Default of [`Camera::height`] (scene-file key `camera.height`), pixels.
@@ -89,6 +96,21 @@ impl Camera {
                     format!("{v} is out of range 1..={MAX_IMAGE_SIDE} pixels"),
                 ));
             }
+        }
+        let per_row = self.fov_y_degrees / self.height as f32;
+        if per_row < Self::MIN_FOV_PER_ROW_DEGREES {
+            return Err(Error::parameter(
+                "camera.fov",
+                format!(
+                    "{} degrees over {} rows is {per_row:e} degrees per pixel, below the \
+                     {:e} at which neighbouring pixels still see different points (f32 \
+                     positions); the smallest field of view for this height is {:e} degrees",
+                    self.fov_y_degrees,
+                    self.height,
+                    Self::MIN_FOV_PER_ROW_DEGREES,
+                    Self::MIN_FOV_PER_ROW_DEGREES * self.height as f32
+                ),
+            ));
         }
         let pixels = u64::from(self.width) * u64::from(self.height);
         if pixels > MAX_IMAGE_PIXELS {

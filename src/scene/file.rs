@@ -18,7 +18,7 @@
 //! target = [0.278, 0.273, 0.0] # a point looked at, metres; required, not at `eye`
 //! up = [0, 1, 0]           # the world direction that appears up; default [0, 1, 0];
 //!                          # not parallel to the view direction
-//! fov = 39.3               # vertical field of view, degrees, in (0, 180); default 45
+//! fov = 39.3               # vertical field of view, degrees, in (0, 180), at least 1e-5 per pixel row; default 45
 //! width = 640              # image width, pixels, 1..=16384; default 640
 //! height = 480             # image height, pixels, 1..=16384; default 480
 //!                          # (width x height at most 8192 x 8192 pixels)

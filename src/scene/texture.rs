@@ -139,7 +139,9 @@ impl Texture {
 
     /// Loads a PNG or JPEG file (the format is taken from the content, not the name).
     /// Errors (a message naming the problem, for the caller to put beside the file's name):
-    /// the file cannot be read, is not a PNG or JPEG image, is corrupt, empty or too large.
+    /// the file cannot be read, is not a PNG or JPEG image, is corrupt, empty or too large,
+    /// or is a palette PNG with a pixel whose index lies beyond its palette (decoders make
+    /// such pixels black; the albedo would be silently wrong).
     pub fn load(path: &Path) -> Result<Texture, String> {
         if path.is_dir() {
             return Err("is a directory, not an image file".to_owned());
@@ -160,7 +162,11 @@ impl Texture {
         limits.max_image_width = Some(MAX_TEXTURE_SIDE);
         limits.max_image_height = Some(MAX_TEXTURE_SIDE);
         reader.limits(limits);
+        let is_png = reader.format() == Some(image::ImageFormat::Png);
         let image = reader.decode().map_err(|e| e.to_string())?;
+        if is_png {
+            check_palette_indices(path)?;
+        }
         Texture::from_image(&image)
     }
 
@@ -214,6 +220,49 @@ impl Texture {
         let n = self.texels.len() as f64;
         Vec3::new((s[0] / n) as f32, (s[1] / n) as f32, (s[2] / n) as f32)
     }
+}
+
+/// For a palette (indexed) PNG, an error naming the first pixel whose index lies beyond
+/// the palette (`PLTE`'s entries); `Ok` for any other PNG. The file is read again, rows
+/// decoded without expansion.
+fn check_palette_indices(path: &Path) -> Result<(), String> {
+    let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
+    let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
+    decoder.set_transformations(png::Transformations::IDENTITY);
+    let mut reader = decoder.read_info().map_err(|e| e.to_string())?;
+    let info = reader.info();
+    if info.color_type != png::ColorType::Indexed {
+        return Ok(());
+    }
+    let entries = info.palette.as_ref().map_or(0, |p| p.len() / 3);
+    let bits = match info.bit_depth {
+        png::BitDepth::One => 1,
+        png::BitDepth::Two => 2,
+        png::BitDepth::Four => 4,
+        _ => 8,
+    };
+    let width = info.width;
+    let (Some(size), Some(line)) = (reader.output_buffer_size(), reader.output_line_size(width))
+    else {
+        return Err("the image is too large to decode".to_owned());
+    };
+    let mut buffer = vec![0u8; size];
+    reader.next_frame(&mut buffer).map_err(|e| e.to_string())?;
+    let per_byte = 8 / bits;
+    let mask = ((1u16 << bits) - 1) as u8;
+    for (y, row) in buffer.chunks_exact(line.max(1)).enumerate() {
+        for x in 0..width as usize {
+            let shift = 8 - bits * (x % per_byte + 1);
+            let index = usize::from((row[x / per_byte] >> shift) & mask);
+            if index >= entries {
+                return Err(format!(
+                    "the pixel at column {x}, row {y} has palette index {index}, beyond the \
+                     palette's {entries} entries"
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -294,5 +343,43 @@ mod tests {
         assert!(Texture::new(2, 1, vec![Vec3::ZERO]).is_none());
         assert!(Texture::from_srgb8(1, 1, &[1, 2]).is_none());
         assert!(Texture::new(MAX_TEXTURE_SIDE + 1, 1, vec![Vec3::ZERO; 16385]).is_none());
+    }
+
+    /// A palette PNG of `width x 1` pixels with the given indices and palette entries.
+    fn palette_png(path: &Path, bits: png::BitDepth, indices: &[u8], entries: usize) {
+        let file = std::fs::File::create(path).expect("create");
+        let width = indices.len() as u32;
+        let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), width, 1);
+        encoder.set_color(png::ColorType::Indexed);
+        encoder.set_depth(bits);
+        encoder.set_palette((0..entries * 3).map(|k| (k * 7) as u8).collect::<Vec<u8>>());
+        let per_byte = 8 / bits as usize;
+        let mut packed = vec![0u8; indices.len().div_ceil(per_byte)];
+        for (x, &v) in indices.iter().enumerate() {
+            packed[x / per_byte] |= v << (8 - bits as usize * (x % per_byte + 1));
+        }
+        let mut writer = encoder.write_header().expect("header");
+        writer.write_image_data(&packed).expect("data");
+    }
+
+    #[test]
+    fn palette_indices_beyond_the_palette_are_refused() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let path = dir.path().join("p.png");
+        // In range: loads, with the palette's colours.
+        palette_png(&path, png::BitDepth::Two, &[0, 1, 2, 1, 0], 3);
+        let t = Texture::load(&path).expect("a valid palette PNG");
+        assert_eq!(t.width(), 5);
+        // Index 3 of a 3-entry palette (2 bits), index 200 of 16 (8 bits), index 1 of a
+        // one-entry palette (1 bit).
+        for (bits, indices, entries, bad) in [
+            (png::BitDepth::Two, vec![0u8, 1, 3, 2], 3usize, "column 2"),
+            (png::BitDepth::Eight, vec![5, 200], 16, "index 200"),
+            (png::BitDepth::One, vec![0, 0, 0, 1], 1, "column 3"),
+        ] {
+            palette_png(&path, bits, &indices, entries);
+            let e = Texture::load(&path).expect_err("an index beyond the palette");
+            assert!(e.contains("beyond the palette") && e.contains(bad), "{e}");
+        }
     }
 }
