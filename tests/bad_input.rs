@@ -280,6 +280,16 @@ fn cases() -> Vec<Case> {
         // ---- scene files ----
         scene_case("empty scene file", "", &["scene.toml", "camera"]),
         scene_case("binary garbage scene file", garbage(), &["scene.toml"]),
+        cli_case(
+            "scene file is /dev/zero (an endless stream of NUL bytes)",
+            &["render", "/dev/zero", "--out", "o"],
+            &["/dev/zero", "NUL byte at offset 0"],
+        ),
+        scene_case(
+            "mesh file is /dev/zero",
+            with(s, "file = \"box.obj\"", "file = \"/dev/zero\""),
+            &["/dev/zero", "NUL byte"],
+        ),
         scene_case(
             "truncated scene file",
             &s[..s.find("target").unwrap() + 12],
@@ -578,6 +588,16 @@ fn cases() -> Vec<Case> {
             &["box.obj:2", "white"],
         ),
         mtl_case("binary garbage MTL", garbage(), &["box.mtl"]),
+        obj_case(
+            "material library is /dev/zero",
+            OBJ.replace("mtllib box.mtl", "mtllib /dev/zero"),
+            &["/dev/zero", "NUL byte"],
+        ),
+        mtl_case(
+            "texture is /dev/zero (not an empty file)",
+            "newmtl white\nmap_Kd /dev/zero\n",
+            &["box.mtl:2", "/dev/zero", "not a regular file"],
+        ),
         mtl_case(
             "Kd above one",
             "newmtl white\nKd 1.5 0.7 0.7\n",

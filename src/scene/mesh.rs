@@ -128,9 +128,27 @@ impl LoadedMesh {
     }
 }
 
-/// Reads a text file; a missing file, a directory or non-UTF-8 content is an
-/// [`Error::Read`] naming the path.
+/// The most bytes [`read_text`] reads from one file (scene, OBJ or MTL): 1 GiB. An OBJ of
+/// a million triangles is about 60 MB.
+pub const MAX_TEXT_FILE_BYTES: u64 = 1 << 30;
+
+/// Reads a text file of at most [`MAX_TEXT_FILE_BYTES`]; a missing file, a directory, a
+/// larger file (or an endless stream such as a pipe that never ends), a NUL byte (binary
+/// data, `/dev/zero`) or non-UTF-8 content is an [`Error::Read`] naming the path. The file
+/// is read in pieces, so an endless stream stops at the limit.
 pub fn read_text(path: &Path) -> Result<String> {
+    read_text_with_limit(path, MAX_TEXT_FILE_BYTES)
+}
+
+/// [`read_text`] with another limit, in bytes.
+pub fn read_text_with_limit(path: &Path, limit: u64) -> Result<String> {
+    use std::io::Read;
+    let invalid = |message: String| {
+        Error::read(
+            path,
+            std::io::Error::new(std::io::ErrorKind::InvalidData, message),
+        )
+    };
     if path.is_dir() {
         return Err(Error::read(
             path,
@@ -140,7 +158,38 @@ pub fn read_text(path: &Path) -> Result<String> {
             ),
         ));
     }
-    std::fs::read_to_string(path).map_err(|e| Error::read(path, e))
+    let file = std::fs::File::open(path).map_err(|e| Error::read(path, e))?;
+    let mut reader = file.take(limit.saturating_add(1));
+    let mut bytes = Vec::new();
+    let mut chunk = vec![0u8; 1 << 20];
+    loop {
+        let n = match reader.read(&mut chunk) {
+            Ok(0) => break,
+            Ok(n) => n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(Error::read(path, e)),
+        };
+        if let Some(k) = chunk[..n].iter().position(|&b| b == 0) {
+            return Err(invalid(format!(
+                "holds a NUL byte at offset {}: binary data, not a text file",
+                bytes.len() + k
+            )));
+        }
+        bytes.extend_from_slice(&chunk[..n]);
+        if bytes.len() as u64 > limit {
+            return Err(invalid(format!(
+                "is larger than the {limit} bytes ({:.1} MiB) accepted for a text file (or \
+                 an endless stream)",
+                limit as f64 / (1u64 << 20) as f64
+            )));
+        }
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        invalid(format!(
+            "is not UTF-8 text (invalid byte at offset {})",
+            e.utf8_error().valid_up_to()
+        ))
+    })
 }
 
 /// Reads a texture: given the `mtllib` file name and the `map_Kd` file name as written,
@@ -984,6 +1033,60 @@ mod tests {
             assert_eq!(line_of(&e), Some(2), "{bad}: {e}");
         }
         assert_eq!(line_of(&mtl_error("Kd 0.5 0.5 0.5\n")), Some(1));
+    }
+
+    #[test]
+    fn text_reads_stop_at_the_limit_and_at_binary_data() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let path = dir.path().join("a.obj");
+        std::fs::write(&path, "v 0 0 0\n".repeat(1000)).expect("write");
+        assert!(read_text_with_limit(&path, 8000).is_ok());
+        let e = read_text_with_limit(&path, 7999).expect_err("over the limit");
+        assert!(e.to_string().contains("larger than the 7999 bytes"), "{e}");
+        std::fs::write(&path, b"v 0 0 0\n\0v 1 0 0\n").expect("write");
+        let e = read_text(&path).expect_err("a NUL byte");
+        assert!(e.to_string().contains("NUL byte at offset 8"), "{e}");
+        std::fs::write(&path, b"v 0 0 0\n\xff\n").expect("write");
+        let e = read_text(&path).expect_err("not UTF-8");
+        assert!(
+            e.to_string()
+                .contains("not UTF-8 text (invalid byte at offset 8)"),
+            "{e}"
+        );
+        #[cfg(unix)]
+        {
+            let e = read_text(Path::new("/dev/zero")).expect_err("/dev/zero");
+            assert!(e.to_string().contains("NUL byte at offset 0"), "{e}");
+        }
+    }
+
+    /// An endless stream of text (a FIFO fed forever) stops at the limit.
+    #[cfg(unix)]
+    #[test]
+    fn an_endless_stream_stops_at_the_limit() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let fifo = dir.path().join("endless.obj");
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        if !made.is_ok_and(|s| s.success()) {
+            return; // no mkfifo here
+        }
+        let writer_path = fifo.clone();
+        let writer = std::thread::spawn(move || {
+            use std::io::Write;
+            let Ok(mut f) = std::fs::OpenOptions::new().write(true).open(&writer_path) else {
+                return;
+            };
+            let line = "v 0 0 0\n".repeat(1024);
+            // Until the reader closes its end (a broken pipe).
+            while f.write_all(line.as_bytes()).is_ok() {}
+        });
+        let e = read_text_with_limit(&fifo, 1 << 20).expect_err("endless");
+        assert!(
+            e.to_string().contains("larger than the 1048576 bytes"),
+            "{e}"
+        );
+        drop(e);
+        writer.join().expect("writer");
     }
 
     #[test]

@@ -139,7 +139,8 @@ impl Texture {
 
     /// Loads a PNG or JPEG file (the format is taken from the content, not the name).
     /// Errors (a message naming the problem, for the caller to put beside the file's name):
-    /// the file cannot be read, is not a PNG or JPEG image, is corrupt, empty or too large,
+    /// the file cannot be read, is not a regular file (`/dev/zero`, a pipe), is not a PNG or
+    /// JPEG image, is corrupt, empty or too large,
     /// or is a palette PNG with a pixel whose index lies beyond its palette (decoders make
     /// such pixels black; the albedo would be silently wrong).
     pub fn load(path: &Path) -> Result<Texture, String> {
@@ -147,7 +148,13 @@ impl Texture {
             return Err("is a directory, not an image file".to_owned());
         }
         let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
-        if file.metadata().is_ok_and(|m| m.len() == 0) {
+        let metadata = file.metadata().map_err(|e| e.to_string())?;
+        if !metadata.is_file() {
+            return Err(
+                "is not a regular file (a device, pipe or socket), not an image file".to_owned(),
+            );
+        }
+        if metadata.len() == 0 {
             return Err("the file is empty (0 bytes)".to_owned());
         }
         // No format from the file name: only the content decides.
