@@ -622,6 +622,15 @@ fn run_compare(args: &CompareArgs) -> Result<bool> {
             format!("{m} must be positive and finite"),
         ));
     }
+    // No output replaces an input or a special file (FIFO, device): checked before the work.
+    let guard = rsm_reference::image::atomic::OutputGuard::new([&args.candidate, &args.reference]);
+    for path in [args.json.as_deref(), args.error_map.as_deref()]
+        .into_iter()
+        .flatten()
+        .filter(|p| *p != Path::new("-"))
+    {
+        guard.check(path)?;
+    }
     let c_layer = args.candidate_layer.as_deref().or(args.layer.as_deref());
     let r_layer = args.reference_layer.as_deref().or(args.layer.as_deref());
     let cand = compare::load_image(&args.candidate, c_layer)?;

@@ -1009,6 +1009,72 @@ fn cases() -> Vec<Case> {
             &["a.png", "b.exr"],
             &["4x4", "16x12"],
         ),
+        Case {
+            name: "compare: --json names the candidate",
+            entries: vec![
+                file("c.exr", cornell_exr.clone()),
+                file("r.exr", cornell_exr.clone()),
+            ],
+            args: ["compare", "c.exr", "r.exr", "--json", "c.exr"]
+                .map(String::from)
+                .to_vec(),
+            code: 3,
+            expect: vec!["c.exr", "an input of this run"],
+        },
+        Case {
+            name: "compare: --error-map names the reference by another path",
+            entries: vec![
+                file("c.exr", cornell_exr.clone()),
+                file("r.exr", cornell_exr.clone()),
+                Entry::Dir("sub"),
+            ],
+            args: [
+                "compare",
+                "c.exr",
+                "r.exr",
+                "--no-flip",
+                "--error-map",
+                "sub/../r.exr",
+            ]
+            .map(String::from)
+            .to_vec(),
+            code: 3,
+            expect: vec!["r.exr", "an input of this run"],
+        },
+        Case {
+            name: "compare: --json aimed at a device node (/dev/null)",
+            entries: vec![
+                file("c.exr", cornell_exr.clone()),
+                file("r.exr", cornell_exr.clone()),
+            ],
+            args: ["compare", "c.exr", "r.exr", "--json", "/dev/null"]
+                .map(String::from)
+                .to_vec(),
+            code: 3,
+            expect: vec!["/dev/null", "a device node"],
+        },
+        Case {
+            name: "compare: --error-map aimed at a directory",
+            entries: vec![
+                file("c.exr", cornell_exr.clone()),
+                file("r.exr", cornell_exr.clone()),
+                Entry::Dir("maps"),
+            ],
+            args: ["compare", "c.exr", "r.exr", "--error-map", "maps"]
+                .map(String::from)
+                .to_vec(),
+            code: 3,
+            expect: vec!["maps", "a directory"],
+        },
+        Case {
+            name: "render --out under /proc (cannot take files) fails before the work",
+            entries: vec![],
+            args: ["render", "--out", "/proc/rsm-out"]
+                .map(String::from)
+                .to_vec(),
+            code: 1,
+            expect: vec!["/proc/rsm-out", "cannot create a file in /proc"],
+        },
         compare_case(
             "missing reference",
             vec![file("a.exr", cornell_exr.clone())],
