@@ -26,6 +26,15 @@ macro_rules! say {
     }};
 }
 
+/// `eprintln!` that ignores write errors: a full or closed stderr must not turn an error's
+/// exit status into a panic's 101.
+macro_rules! complain {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($t)*);
+    }};
+}
+
 /// Reflective Shadow Maps (Dachsbacher and Stamminger 2005), a CPU reference.
 ///
 /// With no subcommand, runs the error study on the built-in Cornell box into `out/`.
@@ -177,7 +186,7 @@ fn main() -> ExitCode {
             Ok(false) => return ExitCode::from(1),
             // Exit 1 means "differs" for CI: a report that cannot be written is not that.
             Err(e @ Error::Write { .. }) => {
-                eprintln!("error: {e}");
+                complain!("error: {e}");
                 return ExitCode::from(3);
             }
             Err(e) => Err(e),
@@ -200,7 +209,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            complain!("error: {e}");
             ExitCode::from(e.exit_code().clamp(1, 255) as u8)
         }
     }
@@ -239,7 +248,7 @@ fn spawn_watchdog(cancel: Arc<AtomicBool>, out: Option<PathBuf>) {
             if let Some(dir) = &out {
                 rsm_reference::image::atomic::remove_own_temp_files(dir);
             }
-            eprintln!("error: {}", Error::Interrupted);
+            complain!("error: {}", Error::Interrupted);
             std::process::exit(130);
         });
 }
@@ -622,6 +631,9 @@ fn run_compare(args: &CompareArgs) -> Result<bool> {
             format!("{m} must be positive and finite"),
         ));
     }
+    if !args.no_flip {
+        rsm_reference::study::flip::check_pixels_per_degree(args.pixels_per_degree)?;
+    }
     // No output replaces an input or a special file (FIFO, device): checked before the work.
     let guard = rsm_reference::image::atomic::OutputGuard::new([&args.candidate, &args.reference]);
     for path in [args.json.as_deref(), args.error_map.as_deref()]
@@ -736,7 +748,10 @@ fn run_compare(args: &CompareArgs) -> Result<bool> {
             args.candidate.display(),
             args.reference.display()
         );
-        print!("{}", report.summary());
+        {
+            use std::io::Write as _;
+            let _ = write!(std::io::stdout(), "{}", report.summary());
+        }
     }
     Ok(report.passed())
 }

@@ -1097,6 +1097,24 @@ fn cases() -> Vec<Case> {
             &["--transfer", "gamma"],
         ),
         compare_case(
+            "FLIP at 1e9 pixels per degree (memory without bound)",
+            vec![
+                file("a.exr", cornell_exr.clone()),
+                file("b.exr", cornell_exr.clone()),
+            ],
+            &["a.exr", "b.exr", "--pixels-per-degree", "1e9"],
+            &["--pixels-per-degree", "1000000000", "(0, 1000]"],
+        ),
+        compare_case(
+            "FLIP at NaN pixels per degree",
+            vec![
+                file("a.exr", cornell_exr.clone()),
+                file("b.exr", cornell_exr.clone()),
+            ],
+            &["a.exr", "b.exr", "--pixels-per-degree", "NaN"],
+            &["--pixels-per-degree", "out of range"],
+        ),
+        compare_case(
             "infinite exposure",
             vec![
                 file("a.exr", cornell_exr.clone()),
@@ -1216,4 +1234,48 @@ fn degenerate_triangles_are_skipped_and_counted() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     assert_eq!(v["skipped_triangles"], 3);
     assert_eq!(v["parameters"]["triangles"], 4);
+}
+
+/// A full stderr keeps an error's exit status (it was 101, a panic), and a full stdout
+/// never panics a command that succeeds (compare's summary was a plain `print!`).
+#[cfg(target_os = "linux")]
+#[test]
+fn full_stdout_and_stderr_keep_the_exit_status() {
+    use std::process::Stdio;
+    let full = || std::fs::OpenOptions::new().write(true).open("/dev/full");
+    if full().is_err() {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let root = dir.path();
+    let a = root.join("a.exr");
+    std::fs::write(&a, exr_bytes(16, 12)).expect("write");
+    let run = |args: &[&str], to_stdout: bool| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_rsm"));
+        c.args(args).current_dir(root).stdin(Stdio::null());
+        let f = full().expect("/dev/full");
+        if to_stdout {
+            c.stdout(f).stderr(Stdio::piped());
+        } else {
+            c.stderr(f).stdout(Stdio::piped());
+        }
+        c.output().expect("run rsm").status.code()
+    };
+    // Errors with a full stderr: a missing scene (2), an unknown flag (clap, 2), a compare
+    // of a missing file (2), an output that cannot be written (1).
+    assert_eq!(run(&["render", "missing.toml"], false), Some(2));
+    assert_eq!(run(&["render", "--no-such-flag"], false), Some(2));
+    assert_eq!(run(&["compare", "a.exr", "missing.exr"], false), Some(2));
+    assert_eq!(run(&["render", "--out", "/proc/rsm-out"], false), Some(1));
+    // Successes with a full stdout.
+    assert_eq!(
+        run(&["compare", "a.exr", "a.exr", "--no-flip"], true),
+        Some(0)
+    );
+    assert_eq!(run(&["compare", "a.exr", "a.exr"], true), Some(0));
+    assert_eq!(
+        run(&["compare", "a.exr", "a.exr", "--json", "-"], true),
+        Some(0)
+    );
+    assert_eq!(run(&["--help"], true), Some(0));
 }

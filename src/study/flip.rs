@@ -21,6 +21,12 @@ use crate::image::{Image, png};
 /// FLIP's default viewing condition, pixels per degree of visual angle.
 pub const DEFAULT_PIXELS_PER_DEGREE: f32 = nv_flip::DEFAULT_PIXELS_PER_DEGREE;
 
+/// The largest viewing condition accepted, pixels per degree (1000: a print seen from
+/// several metres; the default monitor is 67). FLIP's filters are about `0.3` times this
+/// many pixels wide, so their memory and time grow with its square: at `1e9` a tiny image
+/// took gigabytes and crashed when allocation failed.
+pub const MAX_PIXELS_PER_DEGREE: f32 = 1000.0;
+
 /// The luminance the reference's mean is mapped to by [`auto_exposure`].
 pub const MIDDLE_GREY: f64 = 0.18;
 
@@ -31,7 +37,7 @@ pub const MIDDLE_GREY: f64 = 0.18;
 /// # Errors
 ///
 /// [`Error::Parameter`] when either buffer does not hold `3 * width * height` bytes, the
-/// image is empty, or `pixels_per_degree` is not positive and finite.
+/// image is empty, or `pixels_per_degree` is out of range ([`check_pixels_per_degree`]).
 pub fn flip_srgb8(
     test: &[u8],
     reference: &[u8],
@@ -56,15 +62,31 @@ pub fn flip_srgb8(
             ),
         ));
     }
-    if !(pixels_per_degree.is_finite() && pixels_per_degree > 0.0) {
-        return Err(Error::parameter(
-            "pixels per degree",
-            format!("{pixels_per_degree} must be positive and finite"),
-        ));
-    }
+    check_pixels_per_degree(pixels_per_degree)?;
     let r = nv_flip::FlipImageRgb8::with_data(width, height, reference);
     let t = nv_flip::FlipImageRgb8::with_data(width, height, test);
     Ok(nv_flip::flip(r, t, pixels_per_degree).to_vec())
+}
+
+/// Checks a viewing condition: positive, finite and at most [`MAX_PIXELS_PER_DEGREE`].
+///
+/// # Errors
+///
+/// [`Error::Parameter`] naming `--pixels-per-degree` otherwise.
+pub fn check_pixels_per_degree(pixels_per_degree: f32) -> Result<()> {
+    if !(pixels_per_degree.is_finite()
+        && pixels_per_degree > 0.0
+        && pixels_per_degree <= MAX_PIXELS_PER_DEGREE)
+    {
+        return Err(Error::parameter(
+            "--pixels-per-degree",
+            format!(
+                "{pixels_per_degree} is out of range (0, {MAX_PIXELS_PER_DEGREE}] pixels per \
+                 degree (FLIP's filters grow with its square)"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// The FLIP error map of linear-radiance `test` against `reference`, both tone mapped at
@@ -180,5 +202,14 @@ mod tests {
         assert!(flip_srgb8(&[0; 3], &[0; 6], 1, 1, 67.0).is_err());
         assert!(flip_srgb8(&[], &[], 0, 0, 67.0).is_err());
         assert!(flip_srgb8(&[0; 3], &[0; 3], 1, 1, 0.0).is_err());
+        for ppd in [1e9, f32::INFINITY, f32::NAN, -1.0, 1000.001] {
+            let e = flip_srgb8(&[0; 3], &[0; 3], 1, 1, ppd).expect_err("out of range");
+            assert!(e.to_string().contains("--pixels-per-degree"), "{e}");
+        }
+        // The largest accepted viewing condition runs on a small image.
+        let (w, h) = (8u32, 6u32);
+        let a: Vec<u8> = (0..3 * w * h).map(|k| (k * 5) as u8).collect();
+        let map = flip_srgb8(&a, &a, w, h, MAX_PIXELS_PER_DEGREE).expect("in range");
+        assert!(map.iter().all(|&v| v == 0.0));
     }
 }
