@@ -131,7 +131,7 @@ struct SceneArgs {
     /// gather.estimator; default unbiased).
     #[arg(long)]
     estimator: Option<String>,
-    /// Seed of the sample pattern (overrides gather.seed; default 0).
+    /// Seed of the sample pattern, 0..=2^63-1 (overrides gather.seed; default 0).
     #[arg(long)]
     seed: Option<u64>,
     /// Singularity guard: minimum distance in metres between receiver and texel
@@ -289,6 +289,13 @@ fn load(args: &SceneArgs, out: &Path) -> Result<Scene> {
         })?;
     }
     if let Some(seed) = args.seed {
+        // The scene file's `gather.seed` range (a TOML integer): the same for the flag.
+        if i64::try_from(seed).is_err() {
+            return Err(Error::parameter(
+                "--seed",
+                format!("{seed} is out of range 0..=2^63-1 ({})", i64::MAX),
+            ));
+        }
         s.gather.seed = seed;
     }
     if let Some(d) = args.min_distance {

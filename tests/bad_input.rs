@@ -369,6 +369,30 @@ fn cases() -> Vec<Case> {
             &["scene.toml", "area"],
         ),
         scene_case(
+            "camera 1e20 m away (not blamed on camera.up)",
+            with(s, "eye = [0.5, 0.5, -1.5]", "eye = [0.5, 0.5, -1e20]"),
+            &["scene.toml", "camera.eye", "too far apart"],
+        ),
+        scene_case(
+            "camera 1e20 m away sideways",
+            with(s, "eye = [0.5, 0.5, -1.5]", "eye = [-3e19, 0.5, -3e19]"),
+            &["camera.eye", "too far apart"],
+        ),
+        Case {
+            name: "--seed 2^64-1, beyond the documented 2^63-1",
+            entries: vec![],
+            args: render_args(&["--seed", "18446744073709551615"]),
+            code: 2,
+            expect: vec!["--seed", "18446744073709551615", "0..=2^63-1"],
+        },
+        Case {
+            name: "--seed 2^63, one beyond the range",
+            entries: vec![],
+            args: render_args(&["--seed", "9223372036854775808"]),
+            code: 2,
+            expect: vec!["--seed", "out of range"],
+        },
+        scene_case(
             "camera up parallel to the view",
             with(s, "fov = 45.0", "fov = 45.0\nup = [0.0, 0.0, 2.0]"),
             &["scene.toml", "camera.up", "parallel"],

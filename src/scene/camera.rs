@@ -66,6 +66,20 @@ impl Camera {
             }
         }
         let forward = self.target - self.eye;
+        // A view direction whose length overflows f32 (eye or target beyond about 1e19 m)
+        // cannot be normalised: say so, rather than blame `up`.
+        if !forward.is_finite() || !forward.length_squared().is_finite() {
+            return Err(Error::parameter(
+                "camera.eye",
+                format!(
+                    "the eye {} and target {} are too far apart ({:e} m) for f32 \
+                     arithmetic; keep the camera within about 1e18 m of its target",
+                    self.eye,
+                    self.target,
+                    self.target.as_dvec3().distance(self.eye.as_dvec3())
+                ),
+            ));
+        }
         if forward.length_squared() < 1e-12 {
             return Err(Error::parameter(
                 "camera.target",
