@@ -26,6 +26,15 @@ macro_rules! say {
     }};
 }
 
+/// `eprintln!` that ignores write errors: a full or closed stderr must not turn an error's
+/// exit status into a panic's 101.
+macro_rules! complain {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($t)*);
+    }};
+}
+
 /// Reflective Shadow Maps (Dachsbacher and Stamminger 2005), a CPU reference.
 ///
 /// With no subcommand, runs the error study on the built-in Cornell box into `out/`.
@@ -179,7 +188,7 @@ fn main() -> ExitCode {
             Ok(false) => return ExitCode::from(1),
             // Exit 1 means "differs" for CI: a report that cannot be written is not that.
             Err(e @ Error::Write { .. }) => {
-                eprintln!("error: {e}");
+                complain!("error: {e}");
                 return ExitCode::from(3);
             }
             Err(e) => Err(e),
@@ -203,7 +212,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            complain!("error: {e}");
             ExitCode::from(e.exit_code().clamp(1, 255) as u8)
         }
     }
@@ -242,7 +251,7 @@ fn spawn_watchdog(cancel: Arc<AtomicBool>, out: Option<PathBuf>) {
             if let Some(dir) = &out {
                 rsm_reference::image::atomic::remove_own_temp_files(dir);
             }
-            eprintln!("error: {}", Error::Interrupted);
+            complain!("error: {}", Error::Interrupted);
             std::process::exit(130);
         });
 }
@@ -283,6 +292,13 @@ fn load(args: &SceneArgs, out: &Path) -> Result<(Scene, Settings)> {
         })?;
     }
     if let Some(seed) = args.seed {
+        // The scene file's `gather.seed` range (a TOML integer): the same for the flag.
+        if i64::try_from(seed).is_err() {
+            return Err(Error::parameter(
+                "--seed",
+                format!("{seed} is out of range 0..=2^63-1 ({})", i64::MAX),
+            ));
+        }
         s.gather.seed = seed;
     }
     if let Some(d) = args.min_distance {
@@ -658,6 +674,18 @@ fn run_compare(args: &CompareArgs) -> Result<bool> {
             format!("{m} must be positive and finite"),
         ));
     }
+    if !args.no_flip {
+        rsm_reference::study::flip::check_pixels_per_degree(args.pixels_per_degree)?;
+    }
+    // No output replaces an input or a special file (FIFO, device): checked before the work.
+    let guard = rsm_reference::image::atomic::OutputGuard::new([&args.candidate, &args.reference]);
+    for path in [args.json.as_deref(), args.error_map.as_deref()]
+        .into_iter()
+        .flatten()
+        .filter(|p| *p != Path::new("-"))
+    {
+        guard.check(path)?;
+    }
     let c_layer = args.candidate_layer.as_deref().or(args.layer.as_deref());
     let r_layer = args.reference_layer.as_deref().or(args.layer.as_deref());
     let (candidate, reference, domain) = compare::load_pair(
@@ -737,7 +765,10 @@ fn run_compare(args: &CompareArgs) -> Result<bool> {
             args.candidate.display(),
             args.reference.display()
         );
-        print!("{}", report.summary());
+        {
+            use std::io::Write as _;
+            let _ = write!(std::io::stdout(), "{}", report.summary());
+        }
     }
     Ok(report.passed())
 }

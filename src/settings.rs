@@ -75,7 +75,7 @@ pub const PARAMETERS: [Parameter; 14] = [
         flag: Some("seed"),
         unit: "1",
         default: "0",
-        range: "0..=2^64-1",
+        range: "0..=2^63-1",
         doc: "seed of the sample pattern",
     },
     Parameter {

@@ -148,6 +148,19 @@ fn zero_width_png() -> Vec<u8> {
     out
 }
 
+/// An 8-bit palette PNG, one row of the given indices, with `entries` palette entries.
+fn palette_png_bytes(indices: &[u8], entries: usize) -> Vec<u8> {
+    let mut out = Vec::new();
+    let mut encoder = ::png::Encoder::new(&mut out, indices.len() as u32, 1);
+    encoder.set_color(::png::ColorType::Indexed);
+    encoder.set_depth(::png::BitDepth::Eight);
+    encoder.set_palette(vec![128u8; entries * 3]);
+    let mut writer = encoder.write_header().expect("header");
+    writer.write_image_data(indices).expect("data");
+    writer.finish().expect("finish");
+    out
+}
+
 fn png_bytes(w: u32, h: u32) -> Vec<u8> {
     let dir = tempfile::tempdir().expect("tempdir");
     let p = dir.path().join("a.png");
@@ -267,6 +280,16 @@ fn cases() -> Vec<Case> {
         // ---- scene files ----
         scene_case("empty scene file", "", &["scene.toml", "camera"]),
         scene_case("binary garbage scene file", garbage(), &["scene.toml"]),
+        cli_case(
+            "scene file is /dev/zero (an endless stream of NUL bytes)",
+            &["render", "/dev/zero", "--out", "o"],
+            &["/dev/zero", "NUL byte at offset 0"],
+        ),
+        scene_case(
+            "mesh file is /dev/zero",
+            with(s, "file = \"box.obj\"", "file = \"/dev/zero\""),
+            &["/dev/zero", "NUL byte"],
+        ),
         scene_case(
             "truncated scene file",
             &s[..s.find("target").unwrap() + 12],
@@ -346,6 +369,30 @@ fn cases() -> Vec<Case> {
             &["scene.toml", "area"],
         ),
         scene_case(
+            "camera 1e20 m away (not blamed on camera.up)",
+            with(s, "eye = [0.5, 0.5, -1.5]", "eye = [0.5, 0.5, -1e20]"),
+            &["scene.toml", "camera.eye", "too far apart"],
+        ),
+        scene_case(
+            "camera 1e20 m away sideways",
+            with(s, "eye = [0.5, 0.5, -1.5]", "eye = [-3e19, 0.5, -3e19]"),
+            &["camera.eye", "too far apart"],
+        ),
+        Case {
+            name: "--seed 2^64-1, beyond the documented 2^63-1",
+            entries: vec![],
+            args: render_args(&["--seed", "18446744073709551615"]),
+            code: 2,
+            expect: vec!["--seed", "18446744073709551615", "0..=2^63-1"],
+        },
+        Case {
+            name: "--seed 2^63, one beyond the range",
+            entries: vec![],
+            args: render_args(&["--seed", "9223372036854775808"]),
+            code: 2,
+            expect: vec!["--seed", "out of range"],
+        },
+        scene_case(
             "camera up parallel to the view",
             with(s, "fov = 45.0", "fov = 45.0\nup = [0.0, 0.0, 2.0]"),
             &["scene.toml", "camera.up", "parallel"],
@@ -359,6 +406,20 @@ fn cases() -> Vec<Case> {
             "field of view of 180 degrees",
             with(s, "fov = 45.0", "fov = 180.0"),
             &["scene.toml", "camera.fov"],
+        ),
+        scene_case(
+            "field of view of 1e-45 degrees (renders black)",
+            with(s, "fov = 45.0", "fov = 1e-45"),
+            &["scene.toml", "camera.fov", "degrees per pixel"],
+        ),
+        scene_case(
+            "field of view too small for the image height",
+            with(s, "fov = 45.0", "fov = 1e-4"),
+            &[
+                "camera.fov",
+                "12 rows",
+                "smallest field of view for this height is 1.2e-4",
+            ],
         ),
         scene_case(
             "spot cutoff of 90 degrees",
@@ -551,6 +612,16 @@ fn cases() -> Vec<Case> {
             &["box.obj:2", "white"],
         ),
         mtl_case("binary garbage MTL", garbage(), &["box.mtl"]),
+        obj_case(
+            "material library is /dev/zero",
+            OBJ.replace("mtllib box.mtl", "mtllib /dev/zero"),
+            &["/dev/zero", "NUL byte"],
+        ),
+        mtl_case(
+            "texture is /dev/zero (not an empty file)",
+            "newmtl white\nmap_Kd /dev/zero\n",
+            &["box.mtl:2", "/dev/zero", "not a regular file"],
+        ),
         mtl_case(
             "Kd above one",
             "newmtl white\nKd 1.5 0.7 0.7\n",
@@ -586,6 +657,26 @@ fn cases() -> Vec<Case> {
             args: render_args(&[]),
             code: 2,
             expect: vec!["box.mtl:2", "`white`", "notes.png", "not a PNG or JPEG"],
+        },
+        Case {
+            name: "texture is a palette PNG with an index beyond its palette",
+            entries: vec![
+                file("box.mtl", "newmtl white\nmap_Kd pal.png\n"),
+                file("pal.png", palette_png_bytes(&[0, 1, 7, 2], 4)),
+            ],
+            args: render_args(&[]),
+            code: 2,
+            expect: vec!["box.mtl:2", "pal.png", "column 2", "index 7", "4 entries"],
+        },
+        Case {
+            name: "texture is a palette PNG using index 255 of a 255-entry palette",
+            entries: vec![
+                file("box.mtl", "newmtl white\nmap_Kd pal.png\n"),
+                file("pal.png", palette_png_bytes(&[255, 0], 255)),
+            ],
+            args: render_args(&[]),
+            code: 2,
+            expect: vec!["pal.png", "index 255", "255 entries"],
         },
         Case {
             name: "texture is an empty (zero-byte) file",
@@ -942,6 +1033,72 @@ fn cases() -> Vec<Case> {
             &["a.png", "b.exr"],
             &["4x4", "16x12"],
         ),
+        Case {
+            name: "compare: --json names the candidate",
+            entries: vec![
+                file("c.exr", cornell_exr.clone()),
+                file("r.exr", cornell_exr.clone()),
+            ],
+            args: ["compare", "c.exr", "r.exr", "--json", "c.exr"]
+                .map(String::from)
+                .to_vec(),
+            code: 3,
+            expect: vec!["c.exr", "an input of this run"],
+        },
+        Case {
+            name: "compare: --error-map names the reference by another path",
+            entries: vec![
+                file("c.exr", cornell_exr.clone()),
+                file("r.exr", cornell_exr.clone()),
+                Entry::Dir("sub"),
+            ],
+            args: [
+                "compare",
+                "c.exr",
+                "r.exr",
+                "--no-flip",
+                "--error-map",
+                "sub/../r.exr",
+            ]
+            .map(String::from)
+            .to_vec(),
+            code: 3,
+            expect: vec!["r.exr", "an input of this run"],
+        },
+        Case {
+            name: "compare: --json aimed at a device node (/dev/null)",
+            entries: vec![
+                file("c.exr", cornell_exr.clone()),
+                file("r.exr", cornell_exr.clone()),
+            ],
+            args: ["compare", "c.exr", "r.exr", "--json", "/dev/null"]
+                .map(String::from)
+                .to_vec(),
+            code: 3,
+            expect: vec!["/dev/null", "a device node"],
+        },
+        Case {
+            name: "compare: --error-map aimed at a directory",
+            entries: vec![
+                file("c.exr", cornell_exr.clone()),
+                file("r.exr", cornell_exr.clone()),
+                Entry::Dir("maps"),
+            ],
+            args: ["compare", "c.exr", "r.exr", "--error-map", "maps"]
+                .map(String::from)
+                .to_vec(),
+            code: 3,
+            expect: vec!["maps", "a directory"],
+        },
+        Case {
+            name: "render --out under /proc (cannot take files) fails before the work",
+            entries: vec![],
+            args: ["render", "--out", "/proc/rsm-out"]
+                .map(String::from)
+                .to_vec(),
+            code: 1,
+            expect: vec!["/proc/rsm-out", "cannot create a file in /proc"],
+        },
         compare_case(
             "missing reference",
             vec![file("a.exr", cornell_exr.clone())],
@@ -962,6 +1119,24 @@ fn cases() -> Vec<Case> {
             ],
             &["a.png", "b.png", "--transfer", "gamma"],
             &["--transfer", "gamma"],
+        ),
+        compare_case(
+            "FLIP at 1e9 pixels per degree (memory without bound)",
+            vec![
+                file("a.exr", cornell_exr.clone()),
+                file("b.exr", cornell_exr.clone()),
+            ],
+            &["a.exr", "b.exr", "--pixels-per-degree", "1e9"],
+            &["--pixels-per-degree", "1000000000", "(0, 1000]"],
+        ),
+        compare_case(
+            "FLIP at NaN pixels per degree",
+            vec![
+                file("a.exr", cornell_exr.clone()),
+                file("b.exr", cornell_exr.clone()),
+            ],
+            &["a.exr", "b.exr", "--pixels-per-degree", "NaN"],
+            &["--pixels-per-degree", "out of range"],
         ),
         compare_case(
             "infinite exposure",
@@ -1083,4 +1258,48 @@ fn degenerate_triangles_are_skipped_and_counted() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     assert_eq!(v["skipped_triangles"], 3);
     assert_eq!(v["parameters"]["triangles"], 4);
+}
+
+/// A full stderr keeps an error's exit status (it was 101, a panic), and a full stdout
+/// never panics a command that succeeds (compare's summary was a plain `print!`).
+#[cfg(target_os = "linux")]
+#[test]
+fn full_stdout_and_stderr_keep_the_exit_status() {
+    use std::process::Stdio;
+    let full = || std::fs::OpenOptions::new().write(true).open("/dev/full");
+    if full().is_err() {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let root = dir.path();
+    let a = root.join("a.exr");
+    std::fs::write(&a, exr_bytes(16, 12)).expect("write");
+    let run = |args: &[&str], to_stdout: bool| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_rsm"));
+        c.args(args).current_dir(root).stdin(Stdio::null());
+        let f = full().expect("/dev/full");
+        if to_stdout {
+            c.stdout(f).stderr(Stdio::piped());
+        } else {
+            c.stderr(f).stdout(Stdio::piped());
+        }
+        c.output().expect("run rsm").status.code()
+    };
+    // Errors with a full stderr: a missing scene (2), an unknown flag (clap, 2), a compare
+    // of a missing file (2), an output that cannot be written (1).
+    assert_eq!(run(&["render", "missing.toml"], false), Some(2));
+    assert_eq!(run(&["render", "--no-such-flag"], false), Some(2));
+    assert_eq!(run(&["compare", "a.exr", "missing.exr"], false), Some(2));
+    assert_eq!(run(&["render", "--out", "/proc/rsm-out"], false), Some(1));
+    // Successes with a full stdout.
+    assert_eq!(
+        run(&["compare", "a.exr", "a.exr", "--no-flip"], true),
+        Some(0)
+    );
+    assert_eq!(run(&["compare", "a.exr", "a.exr"], true), Some(0));
+    assert_eq!(
+        run(&["compare", "a.exr", "a.exr", "--json", "-"], true),
+        Some(0)
+    );
+    assert_eq!(run(&["--help"], true), Some(0));
 }

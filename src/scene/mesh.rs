@@ -46,8 +46,10 @@
 //!   when some face uses it.
 //! * Shading normals are the OBJ's vertex normals, normalised and turned to the side of
 //!   the geometric normal (counter-clockwise winding) where they point away from it; a zero
-//!   or non-finite vertex normal is replaced by the geometric normal. Without vertex normals
-//!   all three normals are the geometric normal.
+//!   or non-finite vertex normal is replaced by the geometric normal. A face without vertex
+//!   normals has the geometric normal at all three vertices, whatever the other faces of
+//!   its group have (the text given to tobj refers such faces to a zero normal, so that a
+//!   group mixing faces with and without normals keeps the others' normals).
 //! * Degenerate triangles (a non-finite vertex, or `|cross| <= 1e-12 * l^2` with `l` the
 //!   longest edge) are skipped and counted in [`LoadedMesh::skipped`].
 //! * When some material has a texture, every triangle gets its three texture coordinates
@@ -126,9 +128,27 @@ impl LoadedMesh {
     }
 }
 
-/// Reads a text file; a missing file, a directory or non-UTF-8 content is an
-/// [`Error::Read`] naming the path.
+/// The most bytes [`read_text`] reads from one file (scene, OBJ or MTL): 1 GiB. An OBJ of
+/// a million triangles is about 60 MB.
+pub const MAX_TEXT_FILE_BYTES: u64 = 1 << 30;
+
+/// Reads a text file of at most [`MAX_TEXT_FILE_BYTES`]; a missing file, a directory, a
+/// larger file (or an endless stream such as a pipe that never ends), a NUL byte (binary
+/// data, `/dev/zero`) or non-UTF-8 content is an [`Error::Read`] naming the path. The file
+/// is read in pieces, so an endless stream stops at the limit.
 pub fn read_text(path: &Path) -> Result<String> {
+    read_text_with_limit(path, MAX_TEXT_FILE_BYTES)
+}
+
+/// [`read_text`] with another limit, in bytes.
+pub fn read_text_with_limit(path: &Path, limit: u64) -> Result<String> {
+    use std::io::Read;
+    let invalid = |message: String| {
+        Error::read(
+            path,
+            std::io::Error::new(std::io::ErrorKind::InvalidData, message),
+        )
+    };
     if path.is_dir() {
         return Err(Error::read(
             path,
@@ -138,7 +158,38 @@ pub fn read_text(path: &Path) -> Result<String> {
             ),
         ));
     }
-    std::fs::read_to_string(path).map_err(|e| Error::read(path, e))
+    let file = std::fs::File::open(path).map_err(|e| Error::read(path, e))?;
+    let mut reader = file.take(limit.saturating_add(1));
+    let mut bytes = Vec::new();
+    let mut chunk = vec![0u8; 1 << 20];
+    loop {
+        let n = match reader.read(&mut chunk) {
+            Ok(0) => break,
+            Ok(n) => n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(Error::read(path, e)),
+        };
+        if let Some(k) = chunk[..n].iter().position(|&b| b == 0) {
+            return Err(invalid(format!(
+                "holds a NUL byte at offset {}: binary data, not a text file",
+                bytes.len() + k
+            )));
+        }
+        bytes.extend_from_slice(&chunk[..n]);
+        if bytes.len() as u64 > limit {
+            return Err(invalid(format!(
+                "is larger than the {limit} bytes ({:.1} MiB) accepted for a text file (or \
+                 an endless stream)",
+                limit as f64 / (1u64 << 20) as f64
+            )));
+        }
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        invalid(format!(
+            "is not UTF-8 text (invalid byte at offset {})",
+            e.utf8_error().valid_up_to()
+        ))
+    })
 }
 
 /// Reads a texture: given the `mtllib` file name and the `map_Kd` file name as written,
@@ -437,8 +488,13 @@ pub fn face_normal(positions: [Vec3; 3]) -> Option<Vec3> {
 
 // ---------------------------------------------------------------------------------------
 // Line validators. They check every statement this module reads and produce a canonical
-// ("sanitised") text, one output line per input line, holding only the statements tobj
-// needs, so that tobj never sees input it mishandles.
+// ("sanitised") text, one output line per input line after a first line `vn 0 0 0` (the
+// zero normal, index 1, which faces without normals refer to), holding only the statements
+// tobj needs, so that tobj never sees input it mishandles.
+
+/// The sanitised OBJ text's first line: the zero normal (index 1), which every face
+/// written without normals refers to; [`convert`] gives it the geometric normal.
+const ZERO_NORMAL_LINE: &str = "vn 0 0 0\n";
 
 /// The result of checking an OBJ text.
 #[derive(Debug, Default)]
@@ -549,7 +605,10 @@ fn plural(what: &str) -> String {
 
 /// Checks an OBJ text line by line (see the module docs).
 fn check_obj(file: &str, text: &str) -> Result<ObjCheck> {
-    let mut out = ObjCheck::default();
+    let mut out = ObjCheck {
+        sanitised: ZERO_NORMAL_LINE.to_owned(),
+        ..ObjCheck::default()
+    };
     let (mut nv, mut nvt, mut nvn) = (0usize, 0usize, 0usize);
     for (index, line) in text.lines().enumerate() {
         let number = index + 1;
@@ -640,9 +699,10 @@ fn check_obj(file: &str, text: &str) -> Result<ObjCheck> {
                         }
                         let n = resolve_index(n, nvn, "normal").map_err(fail)?;
                         with_normal += 1;
-                        reference = format!("{reference}/{texcoord}/{}", n + 1);
-                    } else if !texcoord.is_empty() {
-                        reference = format!("{reference}/{texcoord}");
+                        // +2: one-based, after the zero normal.
+                        reference = format!("{reference}/{texcoord}/{}", n + 2);
+                    } else {
+                        reference = format!("{reference}/{texcoord}/1");
                     }
                     refs.push(reference);
                 }
@@ -932,7 +992,8 @@ mod tests {
         };
         assert_eq!(ok.mtllib, vec![(6, "a b.mtl".to_owned())]);
         assert_eq!(ok.usemtl, vec![(8, "red".to_owned())]);
-        assert_eq!(ok.sanitised.lines().count(), 8);
+        // The zero normal, then one line per input line.
+        assert_eq!(ok.sanitised.lines().count(), 9);
         assert_eq!(line_of(&obj_error("mtllib\n")), Some(1));
         assert_eq!(line_of(&obj_error("\nusemtl  \n")), Some(2));
         assert_eq!(line_of(&obj_error("v 1 2 \\\n3\n")), Some(1));
@@ -972,6 +1033,89 @@ mod tests {
             assert_eq!(line_of(&e), Some(2), "{bad}: {e}");
         }
         assert_eq!(line_of(&mtl_error("Kd 0.5 0.5 0.5\n")), Some(1));
+    }
+
+    #[test]
+    fn text_reads_stop_at_the_limit_and_at_binary_data() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let path = dir.path().join("a.obj");
+        std::fs::write(&path, "v 0 0 0\n".repeat(1000)).expect("write");
+        assert!(read_text_with_limit(&path, 8000).is_ok());
+        let e = read_text_with_limit(&path, 7999).expect_err("over the limit");
+        assert!(e.to_string().contains("larger than the 7999 bytes"), "{e}");
+        std::fs::write(&path, b"v 0 0 0\n\0v 1 0 0\n").expect("write");
+        let e = read_text(&path).expect_err("a NUL byte");
+        assert!(e.to_string().contains("NUL byte at offset 8"), "{e}");
+        std::fs::write(&path, b"v 0 0 0\n\xff\n").expect("write");
+        let e = read_text(&path).expect_err("not UTF-8");
+        assert!(
+            e.to_string()
+                .contains("not UTF-8 text (invalid byte at offset 8)"),
+            "{e}"
+        );
+        #[cfg(unix)]
+        {
+            let e = read_text(Path::new("/dev/zero")).expect_err("/dev/zero");
+            assert!(e.to_string().contains("NUL byte at offset 0"), "{e}");
+        }
+    }
+
+    /// An endless stream of text (a FIFO fed forever) stops at the limit.
+    #[cfg(unix)]
+    #[test]
+    fn an_endless_stream_stops_at_the_limit() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let fifo = dir.path().join("endless.obj");
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        if !made.is_ok_and(|s| s.success()) {
+            return; // no mkfifo here
+        }
+        let writer_path = fifo.clone();
+        let writer = std::thread::spawn(move || {
+            use std::io::Write;
+            let Ok(mut f) = std::fs::OpenOptions::new().write(true).open(&writer_path) else {
+                return;
+            };
+            let line = "v 0 0 0\n".repeat(1024);
+            // Until the reader closes its end (a broken pipe).
+            while f.write_all(line.as_bytes()).is_ok() {}
+        });
+        let e = read_text_with_limit(&fifo, 1 << 20).expect_err("endless");
+        assert!(
+            e.to_string().contains("larger than the 1048576 bytes"),
+            "{e}"
+        );
+        drop(e);
+        writer.join().expect("writer");
+    }
+
+    #[test]
+    fn a_face_without_normals_keeps_the_normals_of_its_group() {
+        // Two faces of one group with a tilted vertex normal, one between them without:
+        // the first two keep it, the third has the geometric normal.
+        let obj = "g one\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvn 0.6 0 0.8\n\
+                   f 1//1 2//1 3//1\nf 1 3 4\nf 1//1 3//1 4//1\n";
+        let mesh = match load_obj_text("g.obj", obj, &no_mtl) {
+            Ok(m) => m,
+            Err(e) => panic!("{e}"),
+        };
+        assert_eq!(mesh.triangles.len(), 3);
+        let tilted = Vec3::new(0.6, 0.0, 0.8).normalize();
+        assert_eq!(mesh.triangles[0].normals, [tilted; 3]);
+        assert_eq!(mesh.triangles[1].normals, [Vec3::Z; 3]);
+        assert_eq!(mesh.triangles[2].normals, [tilted; 3]);
+        // Texture coordinates with and without normals in one group, negative indices.
+        let obj = "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nvn 0 0.6 0.8\n\
+                   f 1/1 2/1 3/1\nf -3/-1/-1 -2/-1/-1 -1/-1/-1\n";
+        let mesh = match load_obj_text("t.obj", obj, &no_mtl) {
+            Ok(m) => m,
+            Err(e) => panic!("{e}"),
+        };
+        assert_eq!(mesh.triangles[0].normals, [Vec3::Z; 3]);
+        assert_eq!(
+            mesh.triangles[1].normals,
+            [Vec3::new(0.0, 0.6, 0.8).normalize(); 3]
+        );
     }
 
     #[test]
