@@ -20,43 +20,44 @@ use rsm_reference::image::{Image, exr};
 use rsm_reference::progress::Progress;
 use rsm_reference::render;
 use rsm_reference::scene::{Light, Scene, file};
-use rsm_reference::settings::{Estimator, SingularityGuard};
+use rsm_reference::settings::{Estimator, Settings, SingularityGuard};
 
 use sampler::{Bug, Pattern, Warp};
 
 /// The built-in Cornell box, small: 64x48 pixels, 32^2 RSM.
-fn small_cornell() -> Scene {
-    let mut scene = file::builtin_cornell().unwrap();
+fn small_cornell() -> (Scene, Settings) {
+    let (mut scene, mut settings) = file::builtin_cornell().unwrap();
     scene.camera.width = 64;
     scene.camera.height = 48;
-    scene.settings.rsm.size = 32;
-    scene.settings.gather.samples = 32;
-    scene
+    settings.rsm.size = 32;
+    settings.gather.samples = 32;
+    (scene, settings)
 }
 
 /// An open box lit by a point light inside it: a cube map of 12^2 per face, discs of
 /// radius 3.6 texels crossing face edges; with a min-distance guard.
-fn point_box() -> Scene {
+fn point_box() -> (Scene, Settings) {
     let (t, m) = common::open_box(1.0, 0.6);
     let cam = common::camera(Vec3::new(0.0, 0.5, 0.45), Vec3::new(0.0, 0.1, -0.5), 40, 30);
     let light = Light::Point(rsm_reference::scene::PointLight {
         position: Vec3::new(0.05, 0.4, 0.0),
         intensity: Vec3::new(1.0, 0.9, 0.8),
     });
-    let mut scene = common::scene(t, m, cam, vec![light]);
-    scene.settings.rsm.size = 12;
-    scene.settings.gather.samples = 48;
-    scene.settings.gather.r_max = 0.3;
-    scene.settings.gather.guard = SingularityGuard::MinDistance(0.01);
-    scene
+    let scene = common::scene(t, m, cam, vec![light]);
+    let mut settings = Settings::default();
+    settings.rsm.size = 12;
+    settings.gather.samples = 48;
+    settings.gather.r_max = 0.3;
+    settings.gather.guard = SingularityGuard::MinDistance(0.01);
+    (scene, settings)
 }
 
 /// Renders `scene` with `exhaustive-disc` (its `indirect` is `Dr`) and returns the
 /// conformance input and `Dr`.
-fn input_and_dr(scene: &Scene) -> (ConformInput, Image) {
-    let mut s = scene.clone();
-    s.settings.gather.estimator = Estimator::ExhaustiveDisc;
-    let frame = render::render(&s, &Progress::none(), false).unwrap();
+fn input_and_dr((scene, settings): &(Scene, Settings)) -> (ConformInput, Image) {
+    let mut s = settings.clone();
+    s.gather.estimator = Estimator::ExhaustiveDisc;
+    let frame = render::render(scene, &s, &Progress::none()).unwrap();
     (ConformInput::from_frame(&s, &frame), frame.indirect)
 }
 
@@ -97,7 +98,7 @@ fn unbiased_expectation_is_dr_to_the_bit_on_planar_and_cube_maps() {
 fn the_export_directory_gives_the_same_moments() {
     let scene = small_cornell();
     let dir = tempfile::tempdir().unwrap();
-    export::export(&scene, dir.path(), &Progress::none(), false).unwrap();
+    export::export(&scene.0, &scene.1, dir.path(), &Progress::none()).unwrap();
     let from_files = conform::read_export(dir.path()).unwrap();
     let (input, dr) = input_and_dr(&scene);
     let a = conform::pixel_moments(&from_files, SampledEstimator::Unbiased, Density::Polar);
@@ -347,7 +348,7 @@ fn the_command_line_judges_reports_and_refuses_bad_input() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let scene = small_cornell();
-    export::export(&scene, &d.join("ex"), &Progress::none(), false).unwrap();
+    export::export(&scene.0, &scene.1, &d.join("ex"), &Progress::none()).unwrap();
     let input = conform::read_export(&d.join("ex")).unwrap();
     let good = sampler::frame(&input, Pattern::Iid, Warp::Polar, 64, 3, Bug::None);
     let bad = sampler::frame(&input, Pattern::Iid, Warp::Polar, 64, 3, Bug::MissingInvPi);

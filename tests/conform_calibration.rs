@@ -34,18 +34,18 @@ fn seeds() -> u64 {
 /// The calibration scene: the built-in Cornell box at 160x120, a 128^2 RSM, `r_max` 0.1,
 /// with the spot's intensity times `scale`.
 fn scene_input(scale: f32) -> ConformInput {
-    let mut scene = file::builtin_cornell().unwrap();
+    let (mut scene, mut settings) = file::builtin_cornell().unwrap();
     scene.camera.width = 160;
     scene.camera.height = 120;
-    scene.settings.rsm.size = 128;
-    scene.settings.gather.estimator = Estimator::ExhaustiveDisc;
+    settings.rsm.size = 128;
+    settings.gather.estimator = Estimator::ExhaustiveDisc;
     for light in &mut scene.lights {
         if let Light::Spot(s) = light {
             s.intensity *= scale;
         }
     }
-    let frame = render::render(&scene, &Progress::none(), false).unwrap();
-    ConformInput::from_frame(&scene, &frame)
+    let frame = render::render(&scene, &settings, &Progress::none()).unwrap();
+    ConformInput::from_frame(&settings, &frame)
 }
 
 /// The bright scene (intensity x 30: the brightest indirect pixels exceed 1, so that a

@@ -10,7 +10,7 @@ use rsm_reference::random::uniform_f32;
 use rsm_reference::raster::NO_TRIANGLE;
 use rsm_reference::render::camera_gbuffer;
 use rsm_reference::scene::{Camera, Light, Material, Scene, SpotLight, Textures, Triangle};
-use rsm_reference::settings::{Settings, SingularityGuard};
+use rsm_reference::settings::SingularityGuard;
 use rsm_reference::trace::{
     SceneBvh, direct_traced, true_one_bounce, unoccluded_one_bounce_camera_side,
 };
@@ -363,7 +363,6 @@ fn split_room(camera_width: u32, camera_height: u32) -> Scene {
             beam_angle: 60f32.to_radians(),
             cutoff_angle: 80f32.to_radians(),
         })],
-        settings: Settings::default(),
         skipped_triangles: 0,
     }
 }

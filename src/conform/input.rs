@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 use crate::image::exr;
 use crate::render::Frame;
 use crate::rsm::{LightFrame, MapKind};
-use crate::scene::Scene;
+use crate::settings::Settings;
 
 /// The camera's visible points: the G-buffer's pixel centres.
 #[derive(Clone, Debug)]
@@ -68,10 +68,11 @@ fn flux_over_pi(flux: &[Vec3]) -> Vec<Vec3> {
 }
 
 impl ConformInput {
-    /// The input of a frame rendered by [`crate::render::render`] from `scene`.
-    pub fn from_frame(scene: &Scene, frame: &Frame) -> ConformInput {
+    /// The input of a frame rendered by [`crate::render::render`] from `scene` with
+    /// `settings`.
+    pub fn from_frame(settings: &Settings, frame: &Frame) -> ConformInput {
         let g = &frame.gbuffer;
-        let gather = &scene.settings.gather;
+        let gather = &settings.gather;
         ConformInput {
             receivers: Receivers {
                 width: g.width,
@@ -95,7 +96,7 @@ impl ConformInput {
                     flux_over_pi: flux_over_pi(&rsm.flux),
                 })
                 .collect(),
-            radius_texels: (f64::from(gather.r_max) * f64::from(scene.settings.rsm.size)) as f32,
+            radius_texels: (f64::from(gather.r_max) * f64::from(settings.rsm.size)) as f32,
             min_distance: gather.guard.min_distance(),
             exported_estimator: gather.estimator.name().to_string(),
             exported_samples: gather.samples,

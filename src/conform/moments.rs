@@ -51,7 +51,7 @@ use crate::gather::cube::CubeGather;
 use crate::gather::disc::{self, InverseCube};
 use crate::gather::vpl;
 use crate::rsm::MapKind;
-use crate::rsm::cube::FACES;
+use crate::rsm::faces::FACES;
 
 /// Which weights the sampled gather uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -14,6 +14,7 @@ use rsm_reference::image::Image;
 use rsm_reference::random::{hash3, uniform_f64};
 use rsm_reference::rsm::MapKind;
 use rsm_reference::rsm::cube;
+use rsm_reference::rsm::faces;
 
 /// Where the sample points come from.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -173,9 +174,10 @@ pub fn frame(
                                     + s as usize
                             } else {
                                 let (u, v) = (2.0 * s / side - 1.0, 2.0 * t / side - 1.0);
-                                let Some(i) =
-                                    cube::texel_of_direction(cube::plane_direction(f, u, v), size)
-                                else {
+                                let Some(i) = faces::texel_of_direction(
+                                    faces::plane_direction(f, u, v),
+                                    size,
+                                ) else {
                                     continue;
                                 };
                                 let m = u.abs().max(v.abs());
