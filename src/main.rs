@@ -1189,27 +1189,36 @@ fn run_conform(args: &ConformArgs) -> ExitCode {
         report_only: args.report_only,
         out: args.out.clone(),
     };
-    let result = conform::run(&options).and_then(|run| {
-        let json_stdout = args.json.as_deref() == Some(Path::new("-"));
-        match &args.json {
-            Some(_) if json_stdout => say!(
-                "{}",
-                serde_json::to_string_pretty(&run.json).unwrap_or_default()
-            ),
-            Some(path) => conform::report::write_json(path, &run.json)?,
-            None => {}
-        }
-        if !json_stdout {
-            say!("rsm conform: {}", args.export.display());
-            print!("{}", run.summary);
-        }
-        Ok(run.verdict)
-    });
+    // No report replaces a candidate frame or a file of the export (checked before the work).
+    let guard = rsm_reference::image::atomic::OutputGuard::new(args.candidates.iter());
+    let guarded = match &args.json {
+        Some(path) if path != Path::new("-") => guard.check(path),
+        _ => Ok(()),
+    };
+    let result = guarded
+        .and_then(|()| conform::run(&options))
+        .and_then(|run| {
+            let json_stdout = args.json.as_deref() == Some(Path::new("-"));
+            match &args.json {
+                Some(_) if json_stdout => say!(
+                    "{}",
+                    serde_json::to_string_pretty(&run.json).unwrap_or_default()
+                ),
+                Some(path) => conform::report::write_json(path, &run.json)?,
+                None => {}
+            }
+            if !json_stdout {
+                say!("rsm conform: {}", args.export.display());
+                use std::io::Write as _;
+                let _ = write!(std::io::stdout(), "{}", run.summary);
+            }
+            Ok(run.verdict)
+        });
     match result {
         Ok(conform::Verdict::Fail) => ExitCode::from(1),
         Ok(_) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            complain!("error: {e}");
             let code = match e {
                 Error::Write { .. } => 3,
                 e => e.exit_code().clamp(1, 255) as u8,

@@ -24,6 +24,7 @@ const LAYERS: &[(&str, u32)] = &[
     ("compare", 8),
     ("export", 8),
     ("study", 8),
+    ("conform", 8),
 ];
 
 /// Inside `rsm`, the order of its submodules (each imports only earlier ones).
