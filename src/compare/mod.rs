@@ -678,7 +678,7 @@ fn flip_report(
 
 /// Writes the report's error map as an 8-bit PNG with its legend burnt in below it
 /// ([`legend`]), atomically: the signed error `a - b` of each pixel's worst channel
-/// through [`png::false_colour`] (red where the candidate is too bright, blue where too
+/// through [`false_colour`](crate::image::png::false_colour) (red where the candidate is too bright, blue where too
 /// dark, white where equal), saturated at `max` (default: [`legend::robust_scale`], the
 /// 99th percentile of `|a - b|` over the compared pixels); non-finite pixels black; pixels
 /// outside the mask [`legend::NO_SURFACE`] grey. The map's pixel `(i, j)` is the PNG's.
