@@ -600,13 +600,16 @@ struct CompareArgs {
     /// eps of the relative MSE mean((a-b)^2 / (b^2 + eps)), in the images' unit squared.
     #[arg(long, default_value_t = 1e-2)]
     eps: f64,
-    /// Per-pixel tolerance, absolute part: a pixel is over when some channel has
-    /// |a - b| > pixel_abs + pixel_rel * |b|.
-    #[arg(long, default_value_t = 1e-6)]
-    pixel_abs: f64,
-    /// Per-pixel tolerance, relative part (see --pixel-abs).
-    #[arg(long, default_value_t = 1e-3)]
-    pixel_rel: f64,
+    /// Per-pixel tolerance, absolute part, in the images' unit: a pixel is over when some
+    /// channel has |a - b| > pixel_abs + pixel_rel * |b|. Default: 1e-6 with explicit
+    /// limits; otherwise the default gate's (1e-7 for radiance, 1.5/255 for display values).
+    #[arg(long)]
+    pixel_abs: Option<f64>,
+    /// Per-pixel tolerance, relative part, a fraction of |b| (see --pixel-abs). Default:
+    /// 1e-3 with explicit limits; otherwise the default gate's (1e-4 for radiance, 0 for
+    /// display values).
+    #[arg(long)]
+    pixel_rel: Option<f64>,
     /// Pass/fail on the relative MSE: the same as --max-rel-mse.
     #[arg(long)]
     tolerance: Option<f64>,
@@ -629,6 +632,14 @@ struct CompareArgs {
     /// tolerance (0: none may be).
     #[arg(long)]
     max_fraction_over: Option<f64>,
+    /// Print the figures without a verdict: exit 0 unless the input is unusable (2). Refused
+    /// with a limit (--tolerance, --max-*). Without it and without limits, the default gate
+    /// of docs/validation.md decides (radiance: at most 0.1% of the pixels over
+    /// 1e-7 + 1e-4 |b| and a relative MSE of at most 1e-8; display values: at most 0.1% of
+    /// the pixels off by more than one code value, none by more than 8); any limit
+    /// replaces that gate entirely.
+    #[arg(long)]
+    report_only: bool,
     /// Skip FLIP.
     #[arg(long)]
     no_flip: bool,
@@ -651,7 +662,24 @@ struct CompareArgs {
 
 /// Runs `rsm compare`; `Ok(passed)`. Nothing is written when an error is returned.
 fn run_compare(args: &CompareArgs) -> Result<bool> {
-    use rsm_reference::compare::{self, CompareOptions, FlipOptions, Thresholds};
+    use rsm_reference::compare::{self, CompareOptions, FlipOptions, Gate, Thresholds};
+    let given = Thresholds {
+        max_rel_mse: args.max_rel_mse.or(args.tolerance),
+        max_abs: args.max_abs,
+        max_mean_abs: args.max_mean_abs,
+        max_rmse: args.max_rmse,
+        max_flip: args.max_flip,
+        max_fraction_over: args.max_fraction_over,
+    };
+    let explicit = given != Thresholds::default();
+    if args.report_only && explicit {
+        return Err(Error::parameter(
+            "--report-only",
+            "gives the figures without a verdict; it cannot be combined with a limit \
+             (--tolerance, --max-rel-mse, --max-abs, --max-mean-abs, --max-rmse, --max-flip, \
+             --max-fraction-over)",
+        ));
+    }
     let transfer = compare::Transfer::from_name(&args.transfer).ok_or_else(|| {
         Error::parameter(
             "--transfer",
@@ -703,22 +731,33 @@ fn run_compare(args: &CompareArgs) -> Result<bool> {
         )?),
         None => None,
     };
+    let (pixel_tolerance, thresholds, gate) = if explicit {
+        let d = compare::PixelTolerance::default();
+        let tol = compare::PixelTolerance {
+            abs: args.pixel_abs.unwrap_or(d.abs),
+            rel: args.pixel_rel.unwrap_or(d.rel),
+        };
+        (tol, given, Gate::Explicit)
+    } else {
+        let (d, limits) = compare::default_gate(domain);
+        let tol = compare::PixelTolerance {
+            abs: args.pixel_abs.unwrap_or(d.abs),
+            rel: args.pixel_rel.unwrap_or(d.rel),
+        };
+        if args.report_only {
+            (tol, Thresholds::default(), Gate::ReportOnly)
+        } else {
+            let description = compare::describe_default_gate(domain, tol);
+            (tol, limits, Gate::Default { description })
+        }
+    };
     let options = CompareOptions {
         domain,
         eps: args.eps,
-        pixel_tolerance: compare::PixelTolerance {
-            abs: args.pixel_abs,
-            rel: args.pixel_rel,
-        },
+        pixel_tolerance,
         mask,
-        thresholds: Thresholds {
-            max_rel_mse: args.max_rel_mse.or(args.tolerance),
-            max_abs: args.max_abs,
-            max_mean_abs: args.max_mean_abs,
-            max_rmse: args.max_rmse,
-            max_flip: args.max_flip,
-            max_fraction_over: args.max_fraction_over,
-        },
+        thresholds,
+        gate,
         flip: (!args.no_flip).then_some(FlipOptions {
             exposure: args.exposure,
             pixels_per_degree: args.pixels_per_degree,
@@ -737,6 +776,9 @@ fn run_compare(args: &CompareArgs) -> Result<bool> {
     if let Some(map) = document.as_object_mut() {
         map.insert("candidate".into(), json!(path_str(&args.candidate)));
         map.insert("reference".into(), json!(path_str(&args.reference)));
+        if args.report_only {
+            map.insert("passed".into(), serde_json::Value::Null);
+        }
     }
     let json_stdout = args.json.as_deref() == Some(Path::new("-"));
     if let Some(path) = &args.error_map {
@@ -770,7 +812,7 @@ fn run_compare(args: &CompareArgs) -> Result<bool> {
             let _ = write!(std::io::stdout(), "{}", report.summary());
         }
     }
-    Ok(report.passed())
+    Ok(args.report_only || report.passed())
 }
 
 fn study_settings(args: &ReferenceArgs) -> Result<StudySettings> {

@@ -9,8 +9,12 @@ pub(super) struct Signs {
     pub mean_ratio: Option<f64>,
     pub compared_pixels: usize,
     pub mean_abs_error: f64,
-    /// The verdict.
+    /// The verdict (`false` when there is none).
     pub passed: bool,
+    /// Per channel (R, G, B), the candidate's mean over the compared pixels.
+    pub candidate_mean: [f64; 3],
+    /// Per channel, the reference's mean.
+    pub reference_mean: [f64; 3],
     /// Compared pixels where the reference is lit (some channel above zero).
     pub lit: usize,
     /// Of those, the pixels where the candidate is exactly zero.
@@ -61,6 +65,9 @@ pub(super) fn hints(s: &Signs) -> Vec<String> {
             ));
         }
     }
+    if let Some(h) = one_channel(s) {
+        hints.push(h);
+    }
     let (lit, zero_where_lit) = (s.lit, s.zero_where_lit);
     if lit > 0 && zero_where_lit * 4 > lit {
         hints.push(format!(
@@ -76,4 +83,39 @@ pub(super) fn hints(s: &Signs) -> Vec<String> {
         ));
     }
     hints
+}
+
+/// The hint when one channel alone is off: its mean ratio departs from 1 by more than 0.5%
+/// while the other two channels' ratios stay within a fifth of that departure.
+fn one_channel(s: &Signs) -> Option<String> {
+    if s.compared_pixels == 0 || s.mean_abs_error <= 0.0 {
+        return None;
+    }
+    let mut ratio = [0.0; 3];
+    for c in 0..3 {
+        let (a, b) = (s.candidate_mean[c], s.reference_mean[c]);
+        if !(a.is_finite() && b.is_finite() && b > 0.0) {
+            return None;
+        }
+        ratio[c] = a / b;
+    }
+    let off = [0, 1, 2].map(|c| (ratio[c] - 1.0).abs());
+    let worst = (0..3).max_by(|&x, &y| off[x].total_cmp(&off[y]))?;
+    let others = (0..3).filter(|&c| c != worst).map(|c| off[c]).fold(0.0, f64::max);
+    if off[worst] <= 5e-3 || others > off[worst] / 5.0 {
+        return None;
+    }
+    let names = ["R", "G", "B"];
+    let rest: Vec<&str> = (0..3).filter(|&c| c != worst).map(|c| names[c]).collect();
+    Some(format!(
+        "only the {} channel is off: its mean is {:.4} times the reference's while {} and {} \
+         agree within {:.2}%: look at what is per channel (a swapped or dropped channel, the \
+         albedo's or the flux's {} component, a channel's format)",
+        names[worst],
+        ratio[worst],
+        rest[0],
+        rest[1],
+        100.0 * others,
+        names[worst]
+    ))
 }

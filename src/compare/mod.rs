@@ -131,6 +131,77 @@ pub struct Thresholds {
     pub max_fraction_over: Option<f64>,
 }
 
+/// Which gate decided the verdict (recorded in the report as `gate`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Gate {
+    /// The limits in [`CompareOptions::thresholds`], as given. Default.
+    #[default]
+    Explicit,
+    /// The documented default gate of [`default_gate`], applied because no limit was given.
+    Default {
+        /// The gate in words, as printed.
+        description: String,
+    },
+    /// No verdict: the figures only (`rsm compare --report-only`).
+    ReportOnly,
+}
+
+/// The default gate for `domain` when no limit is given: the per-pixel tolerance and the
+/// limits that `docs/validation.md` gives for a GPU gather replaying `pattern.bin`.
+///
+/// - [`Domain::Linear`]: a pixel is over when some channel has
+///   `abs(a - b) > 1e-7 + 1e-4 abs(b)`; at most 0.1% of the compared pixels over, and a
+///   relative MSE of at most 1e-8.
+/// - [`Domain::Display`]: a pixel is over when some channel differs by more than one 8-bit
+///   code value (`abs(a - b) > 1.5/255`); at most 0.1% of the compared pixels over, and no
+///   channel of any pixel off by more than 8 code values (`8.5/255`).
+pub fn default_gate(domain: Domain) -> (PixelTolerance, Thresholds) {
+    match domain {
+        Domain::Linear => (
+            PixelTolerance {
+                abs: 1e-7,
+                rel: 1e-4,
+            },
+            Thresholds {
+                max_fraction_over: Some(1e-3),
+                max_rel_mse: Some(1e-8),
+                ..Thresholds::default()
+            },
+        ),
+        Domain::Display => (
+            PixelTolerance {
+                abs: 1.5 / 255.0,
+                rel: 0.0,
+            },
+            Thresholds {
+                max_fraction_over: Some(1e-3),
+                max_abs: Some(8.5 / 255.0),
+                ..Thresholds::default()
+            },
+        ),
+    }
+}
+
+/// The default gate of [`default_gate`] with the per-pixel tolerance `tol`, in words.
+pub fn describe_default_gate(domain: Domain, tol: PixelTolerance) -> String {
+    let (_, t) = default_gate(domain);
+    let mut parts = vec![format!(
+        "a pixel is over when |a-b| > {:e} + {:e} |b|",
+        tol.abs, tol.rel
+    )];
+    if let Some(f) = t.max_fraction_over {
+        parts.push(format!("fraction_over <= {f:e}"));
+    }
+    if let Some(m) = t.max_rel_mse {
+        parts.push(format!("relative_mse <= {m:e}"));
+    }
+    if let Some(m) = t.max_abs {
+        parts.push(format!("max_abs_error <= {m:e}"));
+    }
+    parts.join(", ")
+}
+
 /// The FLIP settings.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct FlipOptions {
@@ -167,6 +238,9 @@ pub struct CompareOptions {
     pub flip: Option<FlipOptions>,
     /// How many pixel locations to list (non-finite, over tolerance). Default 10.
     pub max_locations: usize,
+    /// Which gate the thresholds are, for the report. Default [`Gate::Explicit`]; with
+    /// [`Gate::ReportOnly`] the report carries no verdict.
+    pub gate: Gate,
 }
 
 impl Default for CompareOptions {
@@ -179,6 +253,7 @@ impl Default for CompareOptions {
             thresholds: Thresholds::default(),
             flip: Some(FlipOptions::default()),
             max_locations: 10,
+            gate: Gate::Explicit,
         }
     }
 }
@@ -271,8 +346,11 @@ pub struct Report {
     pub failures: Vec<String>,
     /// Patterns in the difference that point at a cause.
     pub hints: Vec<String>,
-    /// The verdict ([`Report::passed`]).
+    /// The verdict ([`Report::passed`]); without meaning under [`Gate::ReportOnly`]
+    /// (`rsm compare --report-only` writes `null`).
     pub passed: bool,
+    /// Which gate decided the verdict.
+    pub gate: Gate,
     /// Per pixel, the signed difference `a - b` of the channel whose absolute difference is
     /// largest; NaN where a value is not finite. For [`write_error_map`].
     #[serde(skip)]
@@ -377,6 +455,16 @@ impl Report {
         }
         for h in &self.hints {
             s += &format!("  hint: {h}\n");
+        }
+        match &self.gate {
+            Gate::Explicit => {}
+            Gate::Default { description } => {
+                s += &format!("  gate: default (docs/validation.md): {description}\n");
+            }
+            Gate::ReportOnly => {
+                s += "report only: no verdict\n";
+                return s;
+            }
         }
         if self.passed {
             s += "PASS\n";
@@ -580,7 +668,9 @@ pub fn compare(candidate: &Image, reference: &Image, options: &CompareOptions) -
         mean_ratio,
         compared_pixels,
         mean_abs_error,
-        passed,
+        passed: passed && options.gate != Gate::ReportOnly,
+        candidate_mean,
+        reference_mean,
         lit,
         zero_where_lit,
         reference_nonfinite: reference_nonfinite.count,
@@ -613,6 +703,7 @@ pub fn compare(candidate: &Image, reference: &Image, options: &CompareOptions) -
         failures,
         hints,
         passed,
+        gate: options.gate.clone(),
         signed_error,
         selected,
     })
