@@ -629,7 +629,10 @@ fn pngs_compare_against_the_reference_tone_mapped_the_same_way() {
         d,
     );
     assert_eq!(code, 0, "{out}{err}");
-    let (code, out, _) = rsm(&["compare", "lin.png", "srgb.png", "--json", "-"], d);
+    let (code, out, _) = rsm(
+        &["compare", "lin.png", "srgb.png", "--report-only", "--json", "-"],
+        d,
+    );
     assert_eq!(code, 0);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["domain"], "display");
@@ -640,4 +643,123 @@ fn pngs_compare_against_the_reference_tone_mapped_the_same_way() {
     // The library: display domain for a loaded PNG.
     let loaded = compare::load_image(&d.join("srgb.png"), None).unwrap();
     assert_eq!(loaded.domain, Domain::Display);
+}
+
+#[test]
+fn no_limit_applies_the_default_gate_and_says_so() {
+    let dir = files();
+    let d = dir.path();
+    // A clearly wrong candidate: every pixel 1% too bright (relative error 1e-2, far over
+    // the default gate's 1e-4 per pixel).
+    let (code, out, err) = rsm(&["compare", "off.exr", "ref.exr"], d);
+    assert_eq!(code, 1, "{out}{err}");
+    assert!(
+        out.contains("gate: default (docs/validation.md)"),
+        "{out}"
+    );
+    assert!(out.contains("FAIL"), "{out}");
+    assert!(out.contains("fraction_over"), "{out}");
+    // The JSON report records the gate and its checks.
+    let (code, out, _) = rsm(&["compare", "off.exr", "ref.exr", "--json", "-"], d);
+    assert_eq!(code, 1, "{out}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["gate"]["kind"], "default", "{out}");
+    assert!(
+        v["gate"]["description"]
+            .as_str()
+            .unwrap()
+            .contains("relative_mse <= 1e-8"),
+        "{out}"
+    );
+    assert_eq!(v["passed"], false);
+    assert_eq!(v["pixel_tolerance"]["rel"], 1e-4);
+    // Identical images pass it.
+    let (code, out, err) = rsm(&["compare", "same.exr", "ref.exr"], d);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("gate: default"), "{out}");
+    assert!(out.contains("PASS"), "{out}");
+    // An explicit limit replaces the default gate entirely.
+    let (code, out, _) = rsm(
+        &["compare", "off.exr", "ref.exr", "--max-rel-mse", "1", "--json", "-"],
+        d,
+    );
+    assert_eq!(code, 0, "{out}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["gate"]["kind"], "explicit", "{out}");
+    assert_eq!(v["checks"].as_array().unwrap().len(), 1, "{out}");
+    // Two PNGs off by several code values fail the display-domain default gate.
+    let r = ramp(16, 12, 0.5);
+    png::write_preview(&d.join("a.png"), &r, 0.0).unwrap();
+    png::write_preview(&d.join("b.png"), &r, 0.5).unwrap();
+    let (code, out, _) = rsm(&["compare", "a.png", "b.png"], d);
+    assert_eq!(code, 1, "{out}");
+    assert!(out.contains("gate: default"), "{out}");
+    let (code, out, _) = rsm(&["compare", "a.png", "a.png"], d);
+    assert_eq!(code, 0, "{out}");
+}
+
+#[test]
+fn report_only_gives_figures_without_a_verdict() {
+    let dir = files();
+    let d = dir.path();
+    let (code, out, err) = rsm(&["compare", "off.exr", "ref.exr", "--report-only"], d);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("relative MSE"), "{out}");
+    assert!(out.contains("report only: no verdict"), "{out}");
+    assert!(!out.contains("PASS") && !out.contains("FAIL"), "{out}");
+    assert!(!out.contains("check "), "{out}");
+    let (code, out, _) = rsm(
+        &["compare", "off.exr", "ref.exr", "--report-only", "--json", "-"],
+        d,
+    );
+    assert_eq!(code, 0, "{out}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["gate"]["kind"], "report_only", "{out}");
+    assert!(v["passed"].is_null(), "{out}");
+    assert!(v["relative_mse"].as_f64().unwrap() > 0.0, "{out}");
+    // With a limit it is refused, before anything is read.
+    for limit in ["--tolerance", "--max-abs", "--max-fraction-over"] {
+        let (code, out, err) = rsm(
+            &["compare", "off.exr", "ref.exr", "--report-only", limit, "0.1"],
+            d,
+        );
+        assert_eq!(code, 2, "{limit}: {out}{err}");
+        assert!(err.contains("--report-only"), "{err}");
+    }
+    // Unusable input is still exit 2.
+    let (code, _, err) = rsm(&["compare", "missing.exr", "ref.exr", "--report-only"], d);
+    assert_eq!(code, 2, "{err}");
+}
+
+#[test]
+fn a_hint_names_the_one_channel_that_is_off() {
+    let b = ramp(16, 12, 0.5);
+    let mut a = b.clone();
+    for p in &mut a.pixels {
+        p.y *= 0.9;
+    }
+    let r = compare::compare(&a, &b, &CompareOptions::default()).unwrap();
+    assert!(
+        r.hints.iter().any(|h| h.contains("only the G channel")),
+        "{:?}",
+        r.hints
+    );
+    // A global scale names no channel.
+    let mut s = b.clone();
+    for p in &mut s.pixels {
+        *p *= 0.9;
+    }
+    let r = compare::compare(&s, &b, &CompareOptions::default()).unwrap();
+    assert!(
+        !r.hints.iter().any(|h| h.contains("channel is off")),
+        "{:?}",
+        r.hints
+    );
+    // Through the program, with the default gate.
+    let dir = files();
+    let d = dir.path();
+    exr::write_rgb(&d.join("green.exr"), &a, "").unwrap();
+    let (code, out, _) = rsm(&["compare", "green.exr", "ref.exr"], d);
+    assert_eq!(code, 1, "{out}");
+    assert!(out.contains("only the G channel is off"), "{out}");
 }
