@@ -630,7 +630,14 @@ fn pngs_compare_against_the_reference_tone_mapped_the_same_way() {
     );
     assert_eq!(code, 0, "{out}{err}");
     let (code, out, _) = rsm(
-        &["compare", "lin.png", "srgb.png", "--report-only", "--json", "-"],
+        &[
+            "compare",
+            "lin.png",
+            "srgb.png",
+            "--report-only",
+            "--json",
+            "-",
+        ],
         d,
     );
     assert_eq!(code, 0);
@@ -653,10 +660,7 @@ fn no_limit_applies_the_default_gate_and_says_so() {
     // the default gate's 1e-4 per pixel).
     let (code, out, err) = rsm(&["compare", "off.exr", "ref.exr"], d);
     assert_eq!(code, 1, "{out}{err}");
-    assert!(
-        out.contains("gate: default (docs/validation.md)"),
-        "{out}"
-    );
+    assert!(out.contains("gate: default (docs/validation.md)"), "{out}");
     assert!(out.contains("FAIL"), "{out}");
     assert!(out.contains("fraction_over"), "{out}");
     // The JSON report records the gate and its checks.
@@ -680,7 +684,15 @@ fn no_limit_applies_the_default_gate_and_says_so() {
     assert!(out.contains("PASS"), "{out}");
     // An explicit limit replaces the default gate entirely.
     let (code, out, _) = rsm(
-        &["compare", "off.exr", "ref.exr", "--max-rel-mse", "1", "--json", "-"],
+        &[
+            "compare",
+            "off.exr",
+            "ref.exr",
+            "--max-rel-mse",
+            "1",
+            "--json",
+            "-",
+        ],
         d,
     );
     assert_eq!(code, 0, "{out}");
@@ -709,7 +721,14 @@ fn report_only_gives_figures_without_a_verdict() {
     assert!(!out.contains("PASS") && !out.contains("FAIL"), "{out}");
     assert!(!out.contains("check "), "{out}");
     let (code, out, _) = rsm(
-        &["compare", "off.exr", "ref.exr", "--report-only", "--json", "-"],
+        &[
+            "compare",
+            "off.exr",
+            "ref.exr",
+            "--report-only",
+            "--json",
+            "-",
+        ],
         d,
     );
     assert_eq!(code, 0, "{out}");
@@ -720,7 +739,14 @@ fn report_only_gives_figures_without_a_verdict() {
     // With a limit it is refused, before anything is read.
     for limit in ["--tolerance", "--max-abs", "--max-fraction-over"] {
         let (code, out, err) = rsm(
-            &["compare", "off.exr", "ref.exr", "--report-only", limit, "0.1"],
+            &[
+                "compare",
+                "off.exr",
+                "ref.exr",
+                "--report-only",
+                limit,
+                "0.1",
+            ],
             d,
         );
         assert_eq!(code, 2, "{limit}: {out}{err}");

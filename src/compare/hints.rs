@@ -91,17 +91,20 @@ fn one_channel(s: &Signs) -> Option<String> {
     if s.compared_pixels == 0 || s.mean_abs_error <= 0.0 {
         return None;
     }
-    let mut ratio = [0.0; 3];
-    for c in 0..3 {
+    let usable = |c: usize| {
         let (a, b) = (s.candidate_mean[c], s.reference_mean[c]);
-        if !(a.is_finite() && b.is_finite() && b > 0.0) {
-            return None;
-        }
-        ratio[c] = a / b;
+        a.is_finite() && b.is_finite() && b > 0.0
+    };
+    if !(0..3).all(usable) {
+        return None;
     }
+    let ratio = [0, 1, 2].map(|c| s.candidate_mean[c] / s.reference_mean[c]);
     let off = [0, 1, 2].map(|c| (ratio[c] - 1.0).abs());
     let worst = (0..3).max_by(|&x, &y| off[x].total_cmp(&off[y]))?;
-    let others = (0..3).filter(|&c| c != worst).map(|c| off[c]).fold(0.0, f64::max);
+    let others = (0..3)
+        .filter(|&c| c != worst)
+        .map(|c| off[c])
+        .fold(0.0, f64::max);
     if off[worst] <= 5e-3 || others > off[worst] / 5.0 {
         return None;
     }

@@ -42,10 +42,14 @@
 //!   first [`CompareOptions::max_locations`]); they are left out of the metrics and are
 //!   *always* a failure. Non-finite reference pixels are counted and left out.
 //! * `checks`: each threshold of [`Thresholds`] that was set, with its value and verdict.
-//! * `hints`: patterns that point at a cause (a ratio of means of `pi` is a missing `1/pi`).
+//! * `hints`: patterns that point at a cause (a ratio of means of `pi` is a missing `1/pi`;
+//!   one channel alone off names that channel).
+//! * `gate`: which gate the thresholds are ([`Gate`]).
 //!
 //! [`Report::passed`] is true when every check passes, the candidate has no non-finite
-//! pixel inside the mask, and at least one pixel was compared.
+//! pixel inside the mask, and at least one pixel was compared. `compare` checks exactly
+//! the thresholds it is given (none by default); [`default_gate`] is the gate that
+//! `rsm compare` applies when given no limit.
 
 use std::path::Path;
 
