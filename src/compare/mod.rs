@@ -190,9 +190,15 @@ pub fn default_gate(domain: Domain) -> (PixelTolerance, Thresholds) {
 /// The default gate of [`default_gate`] with the per-pixel tolerance `tol`, in words.
 pub fn describe_default_gate(domain: Domain, tol: PixelTolerance) -> String {
     let (_, t) = default_gate(domain);
+    // Display values read best in 8-bit code values.
+    let value = |v: f64| match domain {
+        Domain::Linear => format!("{v:e}"),
+        Domain::Display => format!("{}/255", (v * 255.0 * 1e6).round() / 1e6),
+    };
     let mut parts = vec![format!(
-        "a pixel is over when |a-b| > {:e} + {:e} |b|",
-        tol.abs, tol.rel
+        "a pixel is over when |a-b| > {} + {:e} |b|",
+        value(tol.abs),
+        tol.rel
     )];
     if let Some(f) = t.max_fraction_over {
         parts.push(format!("fraction_over <= {f:e}"));
@@ -201,7 +207,7 @@ pub fn describe_default_gate(domain: Domain, tol: PixelTolerance) -> String {
         parts.push(format!("relative_mse <= {m:e}"));
     }
     if let Some(m) = t.max_abs {
-        parts.push(format!("max_abs_error <= {m:e}"));
+        parts.push(format!("max_abs_error <= {}", value(m)));
     }
     parts.join(", ")
 }
