@@ -781,6 +781,33 @@ fn a_hint_names_the_one_channel_that_is_off() {
         "{:?}",
         r.hints
     );
+    // Error in G alone that leaves its mean unchanged (a spatial shift) names G too.
+    let mut shifted = b.clone();
+    for j in 0..b.height {
+        for i in 0..b.width {
+            let mut p = b.get(i, j);
+            p.y = b.get(i, b.height - 1 - j).y;
+            shifted.set(i, j, p);
+        }
+    }
+    let r = compare::compare(
+        &shifted,
+        &b,
+        &CompareOptions {
+            thresholds: Thresholds {
+                max_rel_mse: Some(0.0),
+                ..Thresholds::default()
+            },
+            ..CompareOptions::default()
+        },
+    )
+    .unwrap();
+    assert!(!r.passed());
+    assert!(
+        r.hints.iter().any(|h| h.contains("in the G channel")),
+        "{:?}",
+        r.hints
+    );
     // Through the program, with the default gate.
     let dir = files();
     let d = dir.path();

@@ -15,6 +15,8 @@ pub(super) struct Signs {
     pub candidate_mean: [f64; 3],
     /// Per channel, the reference's mean.
     pub reference_mean: [f64; 3],
+    /// Per channel, the sum of `abs(a - b)` over the compared pixels.
+    pub channel_abs_error: [f64; 3],
     /// Compared pixels where the reference is lit (some channel above zero).
     pub lit: usize,
     /// Of those, the pixels where the candidate is exactly zero.
@@ -86,11 +88,39 @@ pub(super) fn hints(s: &Signs) -> Vec<String> {
 }
 
 /// The hint when one channel alone is off: its mean ratio departs from 1 by more than 0.5%
-/// while the other two channels' ratios stay within a fifth of that departure.
+/// while the other two channels' ratios stay within a fifth of that departure; or, when the
+/// comparison failed, one channel holds more than 90% of the absolute error.
 fn one_channel(s: &Signs) -> Option<String> {
     if s.compared_pixels == 0 || s.mean_abs_error <= 0.0 {
         return None;
     }
+    one_channel_mean(s).or_else(|| one_channel_error(s))
+}
+
+/// The error concentrated in one channel (a failed comparison only).
+fn one_channel_error(s: &Signs) -> Option<String> {
+    let e = s.channel_abs_error;
+    let total: f64 = e.iter().sum();
+    if s.passed || !(total.is_finite() && total > 0.0) {
+        return None;
+    }
+    let worst = (0..3).max_by(|&x, &y| e[x].total_cmp(&e[y]))?;
+    let share = e[worst] / total;
+    if share <= 0.9 {
+        return None;
+    }
+    Some(format!(
+        "{:.1}% of the absolute error is in the {} channel: look at what is per channel (a \
+         swapped or dropped channel, the albedo's or the flux's {} component, a channel's \
+         format)",
+        100.0 * share,
+        ["R", "G", "B"][worst],
+        ["R", "G", "B"][worst]
+    ))
+}
+
+/// One channel's mean ratio off while the others agree.
+fn one_channel_mean(s: &Signs) -> Option<String> {
     let usable = |c: usize| {
         let (a, b) = (s.candidate_mean[c], s.reference_mean[c]);
         a.is_finite() && b.is_finite() && b > 0.0

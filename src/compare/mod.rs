@@ -602,6 +602,7 @@ pub fn compare(candidate: &Image, reference: &Image, options: &CompareOptions) -
     let mut signed_error = vec![0.0f32; n];
     let mut zero_where_lit = 0usize;
     let mut lit = 0usize;
+    let mut channel_abs_error = [0.0f64; 3];
     for k in 0..n {
         let (p, q) = (a.pixels[k], b.pixels[k]);
         if !(p.is_finite() && q.is_finite()) {
@@ -612,8 +613,10 @@ pub fn compare(candidate: &Image, reference: &Image, options: &CompareOptions) -
         let mut worst = 0.0f64;
         let mut over = false;
         let mut ratio = 0.0f64;
+        let mut abs_c = [0.0f64; 3];
         for c in 0..3 {
             let d = f64::from(pc[c]) - f64::from(qc[c]);
+            abs_c[c] = d.abs();
             if d.abs() > worst.abs() {
                 worst = d;
             }
@@ -635,6 +638,9 @@ pub fn compare(candidate: &Image, reference: &Image, options: &CompareOptions) -
             continue;
         }
         max_tolerance_ratio = max_tolerance_ratio.max(ratio);
+        for (total, e) in channel_abs_error.iter_mut().zip(abs_c) {
+            *total += e;
+        }
         if over {
             pixels_over += 1;
             if first_over.len() < options.max_locations {
@@ -681,6 +687,7 @@ pub fn compare(candidate: &Image, reference: &Image, options: &CompareOptions) -
         passed: passed && options.gate != Gate::ReportOnly,
         candidate_mean,
         reference_mean,
+        channel_abs_error,
         lit,
         zero_where_lit,
         reference_nonfinite: reference_nonfinite.count,
