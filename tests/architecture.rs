@@ -112,7 +112,9 @@ fn every_import_points_down() {
     let mut wrong = Vec::new();
     for file in &files {
         let from = module_of(&src, file);
-        if from == "main" || from == "lib" {
+        // The program (`main.rs` and its `cmd` modules) is a crate of its own above the
+        // library: it reaches the library only through `rsm_reference::`.
+        if from == "main" || from == "lib" || from == "cmd" || from.starts_with("cmd::") {
             continue;
         }
         let Some((from_layer, _)) = layer(&from) else {

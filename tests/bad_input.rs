@@ -255,7 +255,7 @@ fn compare_case(
     let mut a: Vec<String> = vec!["compare".into()];
     a.extend(args.iter().map(|s| s.to_string()));
     a.extend(
-        ["--json", "report.json", "--error-map", "map.png"]
+        ["--json=report.json", "--error-map", "map.png"]
             .iter()
             .map(|s| s.to_string()),
     );
@@ -953,7 +953,8 @@ fn cases() -> Vec<Case> {
             ]
             .iter()
             .map(|s| s.to_string())
-            .chain(TINY.iter().map(|s| s.to_string()))
+            // `reference` does not offer the gather's `--samples`.
+            .chain(TINY.iter().take(6).map(|s| s.to_string()))
             .collect(),
             code: 1,
             expect: vec!["cannot write", "blocker/r"],
@@ -1039,7 +1040,7 @@ fn cases() -> Vec<Case> {
                 file("c.exr", cornell_exr.clone()),
                 file("r.exr", cornell_exr.clone()),
             ],
-            args: ["compare", "c.exr", "r.exr", "--json", "c.exr"]
+            args: ["compare", "c.exr", "r.exr", "--json=c.exr"]
                 .map(String::from)
                 .to_vec(),
             code: 3,
@@ -1071,7 +1072,7 @@ fn cases() -> Vec<Case> {
                 file("c.exr", cornell_exr.clone()),
                 file("r.exr", cornell_exr.clone()),
             ],
-            args: ["compare", "c.exr", "r.exr", "--json", "/dev/null"]
+            args: ["compare", "c.exr", "r.exr", "--json=/dev/null"]
                 .map(String::from)
                 .to_vec(),
             code: 3,
@@ -1297,9 +1298,6 @@ fn full_stdout_and_stderr_keep_the_exit_status() {
         Some(0)
     );
     assert_eq!(run(&["compare", "a.exr", "a.exr"], true), Some(0));
-    assert_eq!(
-        run(&["compare", "a.exr", "a.exr", "--json", "-"], true),
-        Some(0)
-    );
+    assert_eq!(run(&["compare", "a.exr", "a.exr", "--json"], true), Some(0));
     assert_eq!(run(&["--help"], true), Some(0));
 }

@@ -281,8 +281,7 @@ fn exit_status_0_on_pass_1_on_fail() {
             "ref.exr",
             "--tolerance",
             "1e-9",
-            "--json",
-            "r.json",
+            "--json=r.json",
             "--error-map",
             "e.png",
         ],
@@ -316,16 +315,15 @@ fn exit_status_0_on_pass_1_on_fail() {
     assert_eq!(code, 0, "{stdout}");
     // A report that cannot be written (its directory is a file) exits 3, not 1.
     std::fs::write(d.join("plain"), b"a file").unwrap();
-    for option in ["--json", "--error-map"] {
-        let (code, _, err) = rsm(
-            &["compare", "same.exr", "ref.exr", option, "plain/r.out"],
-            d,
-        );
-        assert_eq!(code, 3, "{option}: {err}");
+    for option in [&["--json=plain/r.out"][..], &["--error-map", "plain/r.out"]] {
+        let mut args = vec!["compare", "same.exr", "ref.exr"];
+        args.extend(option);
+        let (code, _, err) = rsm(&args, d);
+        assert_eq!(code, 3, "{option:?}: {err}");
         assert!(err.contains("plain"), "{err}");
     }
-    // A NaN candidate fails even without limits; `--json -` prints only JSON.
-    let (code, stdout, _) = rsm(&["compare", "nan.exr", "ref.exr", "--json", "-"], d);
+    // A NaN candidate fails even without limits; `--json` prints only JSON.
+    let (code, stdout, _) = rsm(&["compare", "nan.exr", "ref.exr", "--json"], d);
     assert_eq!(code, 1);
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     assert_eq!(v["candidate_nonfinite"]["count"], 1);
@@ -377,7 +375,7 @@ fn layers_are_chosen_per_file() {
 fn unusable_input_exits_2_and_writes_nothing() {
     let dir = files();
     let d = dir.path();
-    let outputs = ["--json", "r.json", "--error-map", "e.png"];
+    let outputs = ["--json=r.json", "--error-map", "e.png"];
     let check_nothing_written = || {
         assert!(!d.join("r.json").exists());
         assert!(!d.join("e.png").exists());
@@ -557,7 +555,6 @@ fn pngs_compare_against_the_reference_tone_mapped_the_same_way() {
             "--exposure",
             "1",
             "--json",
-            "-",
         ],
         d,
     );
@@ -630,14 +627,7 @@ fn pngs_compare_against_the_reference_tone_mapped_the_same_way() {
     );
     assert_eq!(code, 0, "{out}{err}");
     let (code, out, _) = rsm(
-        &[
-            "compare",
-            "lin.png",
-            "srgb.png",
-            "--report-only",
-            "--json",
-            "-",
-        ],
+        &["compare", "lin.png", "srgb.png", "--report-only", "--json"],
         d,
     );
     assert_eq!(code, 0);
@@ -664,7 +654,7 @@ fn no_limit_applies_the_default_gate_and_says_so() {
     assert!(out.contains("FAIL"), "{out}");
     assert!(out.contains("fraction_over"), "{out}");
     // The JSON report records the gate and its checks.
-    let (code, out, _) = rsm(&["compare", "off.exr", "ref.exr", "--json", "-"], d);
+    let (code, out, _) = rsm(&["compare", "off.exr", "ref.exr", "--json"], d);
     assert_eq!(code, 1, "{out}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["gate"]["kind"], "default", "{out}");
@@ -691,7 +681,6 @@ fn no_limit_applies_the_default_gate_and_says_so() {
             "--max-rel-mse",
             "1",
             "--json",
-            "-",
         ],
         d,
     );
@@ -721,14 +710,7 @@ fn report_only_gives_figures_without_a_verdict() {
     assert!(!out.contains("PASS") && !out.contains("FAIL"), "{out}");
     assert!(!out.contains("check "), "{out}");
     let (code, out, _) = rsm(
-        &[
-            "compare",
-            "off.exr",
-            "ref.exr",
-            "--report-only",
-            "--json",
-            "-",
-        ],
+        &["compare", "off.exr", "ref.exr", "--report-only", "--json"],
         d,
     );
     assert_eq!(code, 0, "{out}");

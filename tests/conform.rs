@@ -360,7 +360,7 @@ fn the_command_line_judges_reports_and_refuses_bad_input() {
         v.extend_from_slice(extra);
         rsm(&v, d)
     };
-    let (code, out, err) = with(&["good.exr", "--out", "maps", "--json", "r.json"]);
+    let (code, out, err) = with(&["good.exr", "--out", "maps", "--json=r.json"]);
     assert_eq!(code, 0, "{out}{err}");
     assert!(
         out.contains("PASS") && out.contains("global ratio"),
@@ -378,7 +378,7 @@ fn the_command_line_judges_reports_and_refuses_bad_input() {
         out.contains("FAIL") && out.contains("% above the expectation"),
         "{out}"
     );
-    let (code, out, _) = with(&["bad.exr", "--report-only", "--json", "-"]);
+    let (code, out, _) = with(&["bad.exr", "--report-only", "--json"]);
     assert_eq!(code, 0);
     let j: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(j["verdict"], "report-only");

@@ -196,7 +196,13 @@ fn a_full_disk_is_reported_and_leaves_no_temporary_file() {
         &["study", "--out", "o", "--spp", "2"],
         &["reference", "--out", "o", "--spp", "2"],
     ] {
-        let args: Vec<&str> = command.iter().chain(tiny.iter()).copied().collect();
+        // `reference` does not offer the gather's `--samples`.
+        let keep = if command[0] == "reference" {
+            6
+        } else {
+            tiny.len()
+        };
+        let args: Vec<&str> = command.iter().chain(&tiny[..keep]).copied().collect();
         let (code, stderr, dir) = with_full_disk(&args);
         assert_ne!(code, 99, "ulimit -f is not available");
         assert_eq!(code, 1, "rsm {args:?}: {stderr}");

@@ -187,6 +187,34 @@ pub fn default_gate(domain: Domain) -> (PixelTolerance, Thresholds) {
     }
 }
 
+/// The per-pixel tolerance, the limits and the gate of one comparison: the limits `given`
+/// when any is set, else the default gate of `domain` ([`default_gate`]), or no verdict at
+/// all when `report_only` (with no limit given). `abs` and `rel` override the chosen
+/// tolerance's parts.
+pub fn choose_gate(
+    domain: Domain,
+    given: Thresholds,
+    report_only: bool,
+    abs: Option<f64>,
+    rel: Option<f64>,
+) -> (PixelTolerance, Thresholds, Gate) {
+    let with = |d: PixelTolerance| PixelTolerance {
+        abs: abs.unwrap_or(d.abs),
+        rel: rel.unwrap_or(d.rel),
+    };
+    if given != Thresholds::default() {
+        return (with(PixelTolerance::default()), given, Gate::Explicit);
+    }
+    let (d, limits) = default_gate(domain);
+    let tol = with(d);
+    if report_only {
+        (tol, Thresholds::default(), Gate::ReportOnly)
+    } else {
+        let description = describe_default_gate(domain, tol);
+        (tol, limits, Gate::Default { description })
+    }
+}
+
 /// The default gate of [`default_gate`] with the per-pixel tolerance `tol`, in words.
 pub fn describe_default_gate(domain: Domain, tol: PixelTolerance) -> String {
     let (_, t) = default_gate(domain);

@@ -112,6 +112,12 @@ impl SurfaceBuffer {
     pub fn index(&self, i: u32, j: u32) -> usize {
         j as usize * self.width as usize + i as usize
     }
+
+    /// Per pixel, row-major: whether it sees a surface. The pixels every mean, metric and
+    /// test of the program is taken over.
+    pub fn covered(&self) -> Vec<bool> {
+        self.triangle.iter().map(|&t| t != NO_TRIANGLE).collect()
+    }
 }
 
 /// `n` copies of `value`, written in parallel (a large map's planes are tens of

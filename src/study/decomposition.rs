@@ -619,11 +619,7 @@ impl StudyImages {
 
     /// The covered pixels (those that see a surface), row-major.
     pub fn mask(&self) -> Vec<bool> {
-        self.gbuffer
-            .triangle
-            .iter()
-            .map(|&t| t != NO_TRIANGLE)
-            .collect()
+        self.gbuffer.covered()
     }
 
     /// The quantities by name, in the order `S, I, Dr, D, U, T`.

@@ -1,0 +1,414 @@
+//! The commands of `rsm`, one module each. Each parses its options into the library's
+//! settings, calls one library function, and prints what came back; the work itself is in
+//! the library. What several commands share (the scene and its overrides, the thread
+//! pool, the JSON convention, the printed parameters) is here.
+
+pub mod compare;
+pub mod conform;
+pub mod export;
+pub mod reference;
+pub mod render;
+pub mod study;
+pub mod sweep;
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use serde_json::{Value, json};
+
+use rsm_reference::error::{Error, Result};
+use rsm_reference::image::atomic::{self, OutputGuard};
+use rsm_reference::render as pipeline;
+use rsm_reference::scene::{Light, Scene, file};
+use rsm_reference::settings::{Estimator, Parameter, Settings, SingularityGuard};
+
+/// The scene file and the camera's size: every command that renders takes them.
+#[derive(Args, Debug, Default, Clone)]
+pub struct SceneArgs {
+    /// The scene file (TOML). Default: the built-in Cornell box.
+    #[arg(value_name = "SCENE")]
+    pub file: Option<PathBuf>,
+    /// Image width in pixels (overrides camera.width).
+    #[arg(long)]
+    pub width: Option<u32>,
+    /// Image height in pixels (overrides camera.height).
+    #[arg(long)]
+    pub height: Option<u32>,
+    /// Worker threads (default: one per core). Results do not depend on it.
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+/// The side of the light's maps: the RSM, and the shadow map of the direct light.
+#[derive(Args, Debug, Default, Clone)]
+pub struct MapArgs {
+    // The settings' flags: their help is the declaration in `settings::PARAMETERS`.
+    #[arg(long, help = flag_help("rsm-size"))]
+    pub rsm_size: Option<u32>,
+}
+
+/// The sampled gather's options: only commands that run the gather offer them.
+#[derive(Args, Debug, Default, Clone)]
+pub struct GatherArgs {
+    #[arg(long, help = flag_help("samples"))]
+    pub samples: Option<u32>,
+    #[arg(long, help = flag_help("r-max"))]
+    pub r_max: Option<f32>,
+    #[arg(long, help = flag_help("estimator"))]
+    pub estimator: Option<String>,
+    #[arg(long, help = flag_help("seed"))]
+    pub seed: Option<u64>,
+}
+
+/// The singularity guard: the gather's and the unoccluded reference `U`'s.
+#[derive(Args, Debug, Default, Clone)]
+pub struct GuardArgs {
+    #[arg(long, help = flag_help("min-distance"))]
+    pub min_distance: Option<f32>,
+}
+
+/// `--json[=FILE]`, the same on every command.
+#[derive(Args, Debug, Default, Clone)]
+pub struct JsonArgs {
+    /// Print the summary as one JSON document on stdout in place of the human-readable
+    /// report. `--json=FILE` writes it to FILE instead (atomically) and keeps the report.
+    #[arg(
+        long,
+        value_name = "FILE",
+        num_args = 0..=1,
+        require_equals = true,
+        default_missing_value = "-"
+    )]
+    pub json: Option<PathBuf>,
+}
+
+impl JsonArgs {
+    /// Whether the JSON replaces the human-readable report on stdout.
+    pub fn on_stdout(&self) -> bool {
+        self.json.as_deref() == Some(Path::new("-"))
+    }
+
+    /// The file the JSON goes to, if any (not stdout).
+    pub fn file(&self) -> Option<&Path> {
+        self.json.as_deref().filter(|p| *p != Path::new("-"))
+    }
+
+    /// Checks, before the work, that the JSON file may be written (not an input of the
+    /// run, not a special file).
+    pub fn check(&self, guard: &OutputGuard) -> Result<()> {
+        self.file().map_or(Ok(()), |p| guard.check(p))
+    }
+
+    /// Prints `document` on stdout or writes it to the file; nothing without `--json`.
+    pub fn emit(&self, document: &Value) -> Result<()> {
+        let text = serde_json::to_string_pretty(document)
+            .map_err(|e| Error::parameter("--json", e.to_string()))?;
+        if self.on_stdout() {
+            say!("{text}");
+        } else if let Some(path) = self.file() {
+            atomic::write_atomically(path, |w| {
+                use std::io::Write;
+                w.write_all(text.as_bytes())?;
+                w.write_all(b"\n")
+            })?;
+        }
+        Ok(())
+    }
+}
+
+/// The help of the flag `--FLAG` that overrides a setting: from its declaration
+/// ([`Parameter::help`]).
+fn flag_help(flag: &str) -> String {
+    Parameter::by_flag(flag).map_or_else(String::new, Parameter::help)
+}
+
+/// What the command line overrides in a scene file; `None`: the file's value (or the
+/// default). Built from the option groups a command offers.
+#[derive(Debug, Default, Clone)]
+pub struct Overrides {
+    pub width: Option<u32>,
+    pub height: Option<u32>,
+    pub rsm_size: Option<u32>,
+    pub samples: Option<u32>,
+    pub r_max: Option<f32>,
+    pub estimator: Option<String>,
+    pub seed: Option<u64>,
+    pub min_distance: Option<f32>,
+}
+
+impl Overrides {
+    /// The overrides of the option groups given (`None`: the command does not offer it).
+    pub fn new(
+        scene: &SceneArgs,
+        map: Option<&MapArgs>,
+        gather: Option<&GatherArgs>,
+        guard: Option<&GuardArgs>,
+    ) -> Overrides {
+        Overrides {
+            width: scene.width,
+            height: scene.height,
+            rsm_size: map.and_then(|m| m.rsm_size),
+            samples: gather.and_then(|g| g.samples),
+            r_max: gather.and_then(|g| g.r_max),
+            estimator: gather.and_then(|g| g.estimator.clone()),
+            seed: gather.and_then(|g| g.seed),
+            min_distance: guard.and_then(|g| g.min_distance),
+        }
+    }
+
+    /// The flags given, each with the scene-file key it overrides.
+    pub fn given(&self) -> [(&'static str, &'static str, bool); 8] {
+        let key = |flag| Parameter::by_flag(flag).map_or("", |p| p.key);
+        [
+            ("width", "camera.width", self.width.is_some()),
+            ("height", "camera.height", self.height.is_some()),
+            ("rsm-size", key("rsm-size"), self.rsm_size.is_some()),
+            ("samples", key("samples"), self.samples.is_some()),
+            ("r-max", key("r-max"), self.r_max.is_some()),
+            ("estimator", key("estimator"), self.estimator.is_some()),
+            ("seed", key("seed"), self.seed.is_some()),
+            (
+                "min-distance",
+                key("min-distance"),
+                self.min_distance.is_some(),
+            ),
+        ]
+    }
+}
+
+/// Loads the scene `file` (the built-in Cornell box when `None`) with the overrides,
+/// checks the scene and the run's settings ([`pipeline::check`]), and checks that the
+/// output directory `out` can take a file, all before any work.
+pub fn load(file: Option<&Path>, o: &Overrides, out: &Path) -> Result<(Scene, Settings)> {
+    let (mut scene, mut settings) = match file {
+        Some(path) => file::load_scene(path).map_err(|e| command_hint(e, path))?,
+        None => file::builtin_cornell()?,
+    };
+    if let Some(w) = o.width {
+        scene.camera.width = w;
+    }
+    if let Some(h) = o.height {
+        scene.camera.height = h;
+    }
+    let s = &mut settings;
+    if let Some(n) = o.rsm_size {
+        s.rsm.size = n;
+    }
+    if let Some(n) = o.samples {
+        s.gather.samples = n;
+    }
+    if let Some(r) = o.r_max {
+        s.gather.r_max = r;
+    }
+    if let Some(name) = &o.estimator {
+        s.gather.estimator = Estimator::from_name(name).ok_or_else(|| {
+            let names: Vec<&str> = Estimator::ALL.iter().map(|e| e.name()).collect();
+            Error::parameter(
+                "--estimator",
+                format!(
+                    "unknown estimator `{name}`; expected one of {}",
+                    names.join(", ")
+                ),
+            )
+        })?;
+    }
+    if let Some(seed) = o.seed {
+        // The scene file's `gather.seed` range (a TOML integer): the same for the flag.
+        if i64::try_from(seed).is_err() {
+            return Err(Error::parameter(
+                "--seed",
+                format!("{seed} is out of range 0..=2^63-1 ({})", i64::MAX),
+            ));
+        }
+        s.gather.seed = seed;
+    }
+    if let Some(d) = o.min_distance {
+        s.gather.guard = SingularityGuard::MinDistance(d);
+    }
+    pipeline::check(&scene, &settings).map_err(|e| name_source(e, file, o))?;
+    // An output directory that can never be written fails now, not after the work.
+    atomic::check_dir(out)?;
+    Ok((scene, settings))
+}
+
+/// The commands' names, for the hint when a scene file that does not exist looks like a
+/// mistyped command (`rsm stduy`: the default command reads it as a scene file).
+const COMMANDS: [&str; 7] = [
+    "render",
+    "export",
+    "compare",
+    "conform",
+    "reference",
+    "study",
+    "sweep",
+];
+
+/// Adds to a missing scene file's error that `rsm` took it for a scene because it is not a
+/// command, when it looks like one (no extension, no directory).
+fn command_hint(e: Error, path: &Path) -> Error {
+    let looks_like_command = !path.exists()
+        && path.extension().is_none()
+        && path.parent().is_none_or(|p| p.as_os_str().is_empty());
+    if !looks_like_command {
+        return e;
+    }
+    Error::Scene {
+        file: path.display().to_string(),
+        message: format!(
+            "no such scene file, and not a command (the commands: {}; see `rsm --help`)",
+            COMMANDS.join(", ")
+        ),
+    }
+}
+
+/// Names what the user wrote in a range error of the run's checks: the flag when the
+/// value came from one (`invalid --rsm-size (rsm.size): ...`), else the scene file and its
+/// key (`scene.toml: rsm.size: ...`).
+fn name_source(e: Error, file: Option<&Path>, o: &Overrides) -> Error {
+    let Error::Parameter { field, message } = e else {
+        return e;
+    };
+    for (flag, key, set) in o.given() {
+        if set && key == field.as_str() {
+            return Error::parameter(format!("--{flag} ({field})"), message);
+        }
+    }
+    match file {
+        Some(path) => Error::Scene {
+            file: path.display().to_string(),
+            message: format!("{field}: {message}"),
+        },
+        None => Error::Parameter { field, message },
+    }
+}
+
+/// The worker threads of a run: `threads` of them (default: one per core).
+pub fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
+    if threads == Some(0) || threads.is_some_and(|t| t > 1024) {
+        return Err(Error::parameter(
+            "--threads",
+            format!("{} is out of range 1..=1024", threads.unwrap_or(0)),
+        ));
+    }
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| Error::parameter("--threads", e.to_string()))
+}
+
+/// Checks an `--exposure` value (stops).
+pub fn check_exposure(exposure: Option<f32>) -> Result<()> {
+    if exposure.is_some_and(|e| !e.is_finite()) {
+        return Err(Error::parameter("--exposure", "must be finite"));
+    }
+    Ok(())
+}
+
+/// The parameters as written into output files: without the thread count, which does not
+/// change any result, so that the files are bit-identical for any `--threads`.
+pub fn without_threads(parameters: &Value) -> Value {
+    let mut p = parameters.clone();
+    if let Some(map) = p.as_object_mut() {
+        map.remove("threads");
+    }
+    p
+}
+
+/// A path as JSON text.
+pub fn path_str(p: &Path) -> String {
+    p.display().to_string()
+}
+
+/// Which of the run's settings a command uses, for what it prints and reports: the
+/// gather's (`render`, `export`, `study`, `sweep`) or only the maps and the guard
+/// (`reference`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Uses {
+    /// The RSM gather and everything else.
+    Gather,
+    /// The maps' side (the shadow-mapped direct light) and the singularity guard of `U`.
+    MapsAndGuard,
+}
+
+/// The run's parameters as JSON (those the command uses).
+pub fn parameters_json(scene: &Scene, s: &Settings, threads: usize, uses: Uses) -> Value {
+    let c = &scene.camera;
+    let mut p = json!({
+        "camera": {
+            "eye": c.eye.to_array(), "target": c.target.to_array(), "up": c.up.to_array(),
+            "fov": c.fov_y_degrees, "width": c.width, "height": c.height,
+        },
+        "lights": scene.lights.iter().map(|l| l.kind()).collect::<Vec<_>>(),
+        "triangles": scene.triangles.len(),
+        "rsm": { "size": s.rsm.size },
+        "gather": {
+            "samples": s.gather.samples, "r_max": s.gather.r_max,
+            "estimator": s.gather.estimator.name(), "seed": s.gather.seed,
+            "guard": s.gather.guard.name(), "min_distance": s.gather.guard.min_distance(),
+        },
+        "shadow": {
+            "constant_bias": s.shadow.constant_bias, "slope_bias": s.shadow.slope_bias,
+            "normal_offset": s.shadow.normal_offset,
+            "pcf_radius": s.shadow.pcf_radius,
+        },
+        "threads": threads,
+    });
+    if uses == Uses::MapsAndGuard {
+        p["gather"] = json!({
+            "guard": s.gather.guard.name(), "min_distance": s.gather.guard.min_distance(),
+        });
+    }
+    p
+}
+
+/// Prints the run's parameters (those the command uses) as the report's header.
+pub fn print_parameters(command: &str, scene: &Scene, s: &Settings, threads: usize, uses: Uses) {
+    let c = &scene.camera;
+    say!("rsm {command}: {}", scene.source);
+    say!(
+        "  scene      {} triangles ({} skipped), {} light(s): {}",
+        scene.triangles.len(),
+        scene.skipped_triangles,
+        scene.lights.len(),
+        scene
+            .lights
+            .iter()
+            .map(|l| l.kind())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    say!(
+        "  camera     {}x{}, fov {} deg",
+        c.width,
+        c.height,
+        c.fov_y_degrees
+    );
+    let maps = if uses == Uses::Gather {
+        "rsm       "
+    } else {
+        "shadow map"
+    };
+    if scene.lights.iter().any(|l| matches!(l, Light::Point(_))) {
+        say!(
+            "  {maps} {0}x{0} texels (per face of a point light's cube map)",
+            s.rsm.size
+        );
+    } else {
+        say!("  {maps} {0}x{0} texels", s.rsm.size);
+    }
+    let guard = match s.gather.guard {
+        SingularityGuard::None => "none".to_string(),
+        SingularityGuard::MinDistance(d) => format!("min-distance {d} m"),
+    };
+    match uses {
+        Uses::Gather => say!(
+            "  gather     {} estimator, {} samples, r_max {}, seed {}, guard {guard}",
+            s.gather.estimator,
+            s.gather.samples,
+            s.gather.r_max,
+            s.gather.seed,
+        ),
+        Uses::MapsAndGuard => say!("  guard      {guard} (of U)"),
+    }
+    say!("  threads    {threads}");
+}

@@ -1,0 +1,120 @@
+//! `rsm reference`: the path-traced ground truth alone.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+use serde_json::json;
+
+use rsm_reference::error::Result;
+use rsm_reference::progress::Progress;
+use rsm_reference::study::{metrics, reference};
+
+use super::study::TruthArgs;
+use super::{
+    GuardArgs, JsonArgs, MapArgs, Overrides, SceneArgs, Uses, load, parameters_json, path_str,
+    print_parameters, thread_pool,
+};
+
+/// Options of `rsm reference`. The gather's options are not offered: the ground truth does
+/// not depend on them.
+#[derive(Args, Debug, Default)]
+pub struct ReferenceArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    #[command(flatten)]
+    pub map: MapArgs,
+    #[command(flatten)]
+    pub guard: GuardArgs,
+    #[command(flatten)]
+    pub truth: TruthArgs,
+    /// Output directory, created if needed.
+    #[arg(long, default_value = "out")]
+    pub out: PathBuf,
+    /// Exposure of the PNG previews in stops (radiance times 2^exposure, then clamped).
+    /// Default: the exposure that maps the mean luminance of T to 0.18.
+    #[arg(long, allow_negative_numbers = true)]
+    pub exposure: Option<f32>,
+    #[command(flatten)]
+    pub json: JsonArgs,
+}
+
+/// Runs `rsm reference`.
+pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
+    let pool = thread_pool(args.scene.threads)?;
+    let overrides = Overrides::new(&args.scene, Some(&args.map), None, Some(&args.guard));
+    let (scene, run_settings) = load(args.scene.file.as_deref(), &overrides, &args.out)?;
+    let settings = args.truth.settings(args.exposure)?;
+    let threads = pool.current_num_threads();
+    let quiet = args.json.on_stdout();
+    let progress = progress.clone().showing(!quiet);
+    if !quiet {
+        print_parameters(
+            "reference",
+            &scene,
+            &run_settings,
+            threads,
+            Uses::MapsAndGuard,
+        );
+        say!(
+            "  reference  {} samples per pixel, seed {}",
+            settings.spp,
+            settings.seed
+        );
+    }
+    let start = Instant::now();
+    let run =
+        pool.install(|| reference::reference_run(&scene, &run_settings, &settings, &progress))?;
+    let seconds = start.elapsed().as_secs_f64();
+    let files = reference::write_reference(&run, settings.exposure, &args.out)?;
+    let refs = &run.references;
+    // Means over the pixels that see a surface, as `study` reports them.
+    let mask = refs.gbuffer.covered();
+    let covered = mask.iter().filter(|&&c| c).count();
+    let w = refs.gbuffer.width as usize;
+    let seen = |i: u32, j: u32| mask[j as usize * w + i as usize];
+    let (ts, us) = (refs.t.region(seen), refs.u.region(seen));
+    let traced = metrics::mean(&refs.direct_traced, Some(&mask))?;
+    let direct = metrics::mean(&run.direct, Some(&mask))?;
+    let mut parameters = parameters_json(&scene, &run_settings, threads, Uses::MapsAndGuard);
+    parameters["reference"] = json!({ "spp": settings.spp, "seed": settings.seed });
+    args.json.emit(&json!({
+        "scene": scene.source,
+        "parameters": parameters,
+        "seconds": seconds,
+        "spp": settings.spp,
+        "covered_pixels": covered,
+        "mean": {
+            "T": ts.mean.to_array(), "U": us.mean.to_array(),
+            "direct_traced": traced, "direct": direct,
+        },
+        "standard_error": { "T": ts.standard_error.to_array(), "U": us.standard_error.to_array() },
+        "outputs": {
+            "exr": path_str(&files.exr),
+            "pngs": files.pngs.iter().map(|p| path_str(p)).collect::<Vec<_>>(),
+        },
+    }))?;
+    if quiet {
+        return Ok(());
+    }
+    say!(
+        "mean radiance over the {covered} pixels that see a surface (W/m^2/sr) +- standard error:"
+    );
+    for (name, st) in [("T", ts), ("U", us)] {
+        say!(
+            "  {name:<3} ({:.5}, {:.5}, {:.5}) +- ({:.1e}, {:.1e}, {:.1e})",
+            st.mean.x,
+            st.mean.y,
+            st.mean.z,
+            st.standard_error.x,
+            st.standard_error.y,
+            st.standard_error.z
+        );
+    }
+    say!(
+        "  took {seconds:.1} s; wrote {} and {} PNG files",
+        files.exr.display(),
+        files.pngs.len()
+    );
+    Ok(())
+}
