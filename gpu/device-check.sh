@@ -61,7 +61,7 @@ for name in gpu gpu-lanes8; do
     "$bin/rsm" compare "$work/$name.exr" "$work/export/indirect.exr" \
         --mask "$work/export/gbuffer.exr" \
         --pixel-rel 1e-5 --pixel-abs 1e-9 --max-fraction-over 0.001 --max-rel-mse 1e-10 \
-        --json "$out/compare${name#gpu}.json" > "$work/$name-compare.txt" || status=1
+        --json="$out/compare${name#gpu}.json" > "$work/$name-compare.txt" || status=1
 done
 
 echo "== CPU gather of the same frame (rsm render)"
