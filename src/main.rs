@@ -89,6 +89,9 @@ enum Command {
     /// direct: linear radiance; _a/_b are the independent half-sample images, _se the
     /// per-pixel standard error) and T.png, U.png, direct_traced.png.
     Reference(cmd::reference::ReferenceArgs),
+    /// Put the tiles of `rsm reference --tile K/N` (one directory each) back together into
+    /// the frame: reference.exr and the previews, byte for byte those of the whole run.
+    Merge(cmd::merge::MergeArgs),
     /// The error study: S, I, Dr, D, U and T, and the error split into its causes
     /// (interpolation, sampling, truncation, discretization, visibility).
     ///
@@ -137,6 +140,7 @@ fn main() -> ExitCode {
         },
         Some(Command::Conform(args)) => return cmd::conform::run(args),
         Some(Command::Reference(args)) => cmd::reference::run(args, &progress),
+        Some(Command::Merge(args)) => cmd::merge::run(args),
         Some(Command::Study(args)) => cmd::study::run(args, &progress),
         Some(Command::Sweep(args)) => cmd::sweep::run(args, &progress),
         None => cmd::study::run(&cli.study, &progress),
@@ -160,6 +164,7 @@ fn output_dir(cli: &Cli) -> Option<PathBuf> {
         Some(Command::Render(a)) => Some(a.out.clone()),
         Some(Command::Export(a)) => Some(a.out.clone()),
         Some(Command::Reference(a)) => Some(a.out.clone()),
+        Some(Command::Merge(a)) => Some(a.out.clone()),
         Some(Command::Study(a)) => Some(a.out.clone()),
         Some(Command::Sweep(a)) => Some(a.out.clone()),
         Some(Command::Compare(_)) | Some(Command::Conform(_)) => None,

@@ -4,11 +4,11 @@
 //! across face edges, and the command line (exit codes, outputs, bad input).
 
 mod common;
+
+use common::rsm;
 #[path = "conform_sampler/mod.rs"]
 mod sampler;
 
-use std::path::Path;
-use std::process::Command;
 
 use glam::Vec3;
 use rsm_reference::conform::{
@@ -328,19 +328,6 @@ fn a_correct_candidate_passes_and_planted_bugs_fail() {
     assert!(!one.global.judged && one.passed());
     let two = conform::evaluate(&m, &shared, &opts_shared);
     assert!(two.global.judged && two.global.variance_from == "frames");
-}
-
-fn rsm(args: &[&str], dir: &Path) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_rsm"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run rsm");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 #[test]

@@ -6,6 +6,7 @@
 pub mod compare;
 pub mod conform;
 pub mod export;
+pub mod merge;
 pub mod reference;
 pub mod render;
 pub mod study;
@@ -233,12 +234,13 @@ pub fn load(file: Option<&Path>, o: &Overrides, out: &Path) -> Result<(Scene, Se
 
 /// The commands' names, for the hint when a scene file that does not exist looks like a
 /// mistyped command (`rsm stduy`: the default command reads it as a scene file).
-const COMMANDS: [&str; 7] = [
+const COMMANDS: [&str; 8] = [
     "render",
     "export",
     "compare",
     "conform",
     "reference",
+    "merge",
     "study",
     "sweep",
 ];

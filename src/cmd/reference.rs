@@ -8,12 +8,15 @@ use serde_json::json;
 
 use rsm_reference::error::Result;
 use rsm_reference::progress::Progress;
+use rsm_reference::render::tile::Tile;
+use rsm_reference::scene::Scene;
+use rsm_reference::study::merge::TileManifest;
 use rsm_reference::study::{metrics, reference};
 
 use super::study::TruthArgs;
 use super::{
     GuardArgs, JsonArgs, MapArgs, Overrides, SceneArgs, Uses, load, parameters_json, path_str,
-    print_parameters, thread_pool,
+    print_parameters, thread_pool, without_threads,
 };
 
 /// Options of `rsm reference`. The gather's options are not offered: the ground truth does
@@ -35,6 +38,11 @@ pub struct ReferenceArgs {
     /// Default: the exposure that maps the mean luminance of T to 0.18.
     #[arg(long, allow_negative_numbers = true)]
     pub exposure: Option<f32>,
+    /// Compute only tile K of N (K from 0): a band of about height/N rows, written as
+    /// reference.exr (that band) and tile.json; `rsm merge` puts the tiles together into
+    /// the bit-identical whole. No previews are written for a tile.
+    #[arg(long, value_name = "K/N", conflicts_with = "exposure")]
+    pub tile: Option<String>,
     #[command(flatten)]
     pub json: JsonArgs,
 }
@@ -45,6 +53,14 @@ pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     let overrides = Overrides::new(&args.scene, Some(&args.map), None, Some(&args.guard));
     let (scene, run_settings) = load(args.scene.file.as_deref(), &overrides, &args.out)?;
     let settings = args.truth.settings(args.exposure)?;
+    let tile = match &args.tile {
+        Some(text) => {
+            let tile = Tile::parse(text, "--tile")?;
+            tile.check(scene.camera.height, "--tile")?;
+            Some(tile)
+        }
+        None => None,
+    };
     let threads = pool.current_num_threads();
     let quiet = args.json.on_stdout();
     let progress = progress.clone().showing(!quiet);
@@ -62,10 +78,16 @@ pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
             settings.seed
         );
     }
+    let mut parameters = parameters_json(&scene, &run_settings, threads, Uses::MapsAndGuard);
+    parameters["reference"] = json!({ "spp": settings.spp, "seed": settings.seed });
     let start = Instant::now();
-    let run =
-        pool.install(|| reference::reference_run(&scene, &run_settings, &settings, &progress))?;
+    let run = pool.install(|| {
+        reference::reference_run_tile(&scene, &run_settings, &settings, tile, &progress)
+    })?;
     let seconds = start.elapsed().as_secs_f64();
+    if let Some(tile) = tile {
+        return write_tile(args, tile, &scene, &run, settings.spp, &parameters, seconds);
+    }
     let files = reference::write_reference(&run, settings.exposure, &args.out)?;
     let refs = &run.references;
     // Means over the pixels that see a surface, as `study` reports them.
@@ -76,8 +98,6 @@ pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     let (ts, us) = (refs.t.region(seen), refs.u.region(seen));
     let traced = metrics::mean(&refs.direct_traced, Some(&mask))?;
     let direct = metrics::mean(&run.direct, Some(&mask))?;
-    let mut parameters = parameters_json(&scene, &run_settings, threads, Uses::MapsAndGuard);
-    parameters["reference"] = json!({ "spp": settings.spp, "seed": settings.seed });
     args.json.emit(&json!({
         "scene": scene.source,
         "parameters": parameters,
@@ -116,5 +136,45 @@ pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
         files.exr.display(),
         files.pngs.len()
     );
+    Ok(())
+}
+
+/// Writes tile `tile` of the run: its band's `reference.exr` and `tile.json`.
+fn write_tile(
+    args: &ReferenceArgs,
+    tile: Tile,
+    scene: &Scene,
+    run: &reference::ReferenceRun,
+    spp: u32,
+    parameters: &serde_json::Value,
+    seconds: f64,
+) -> Result<()> {
+    let rows = tile.rows(scene.camera.height);
+    let exr = reference::write_reference_exr(run.images(), &args.out)?;
+    let manifest = TileManifest {
+        tile,
+        frame: [scene.camera.width, scene.camera.height],
+        rows: [rows.start, rows.end],
+        spp,
+        parameters: without_threads(parameters),
+    };
+    let path = manifest.write(&args.out)?;
+    args.json.emit(&json!({
+        "scene": scene.source,
+        "parameters": parameters,
+        "seconds": seconds,
+        "tile": manifest.to_json(),
+        "outputs": { "exr": path_str(&exr), "manifest": path_str(&path) },
+    }))?;
+    if !args.json.on_stdout() {
+        say!(
+            "  tile {tile}: rows {}..{} of {}; took {seconds:.1} s; wrote {} and {}",
+            rows.start,
+            rows.end,
+            scene.camera.height,
+            exr.display(),
+            path.display()
+        );
+    }
     Ok(())
 }

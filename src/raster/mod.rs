@@ -91,6 +91,11 @@ pub struct SurfaceBuffer {
     pub normal: Vec<Vec3>,
     /// Diffuse albedo of the visible triangle's material; zero where empty.
     pub albedo: Vec<Vec3>,
+    /// The frame row of this buffer's first row: 0 for a whole frame, the band's first row
+    /// for a band of rows cut from one ([`SurfaceBuffer::rows`]). Per-pixel random numbers
+    /// are keyed by the frame's pixel index ([`SurfaceBuffer::frame_index`]), so that a band
+    /// computes exactly the frame's values for its rows.
+    pub first_row: u32,
 }
 
 impl SurfaceBuffer {
@@ -105,7 +110,36 @@ impl SurfaceBuffer {
             position: filled(n, Vec3::ZERO),
             normal: filled(n, Vec3::ZERO),
             albedo: filled(n, Vec3::ZERO),
+            first_row: 0,
         }
+    }
+
+    /// The band of rows `rows` (of this buffer's own rows), as a buffer of its own that
+    /// remembers where it lies in the frame ([`SurfaceBuffer::first_row`]).
+    ///
+    /// # Panics
+    ///
+    /// When `rows` is not inside `0..height` (a caller's error, not the user's).
+    pub fn rows(&self, rows: std::ops::Range<u32>) -> SurfaceBuffer {
+        assert!(rows.start <= rows.end && rows.end <= self.height);
+        let w = self.width as usize;
+        let span = rows.start as usize * w..rows.end as usize * w;
+        SurfaceBuffer {
+            width: self.width,
+            height: rows.end - rows.start,
+            triangle: self.triangle[span.clone()].to_vec(),
+            ndc_depth: self.ndc_depth[span.clone()].to_vec(),
+            position: self.position[span.clone()].to_vec(),
+            normal: self.normal[span.clone()].to_vec(),
+            albedo: self.albedo[span].to_vec(),
+            first_row: self.first_row + rows.start,
+        }
+    }
+
+    /// The frame's row-major index of this buffer's pixel `k`: the key of the pixel's
+    /// random numbers.
+    pub fn frame_index(&self, k: usize) -> usize {
+        self.first_row as usize * self.width as usize + k
     }
 
     /// The row-major index of pixel `(i, j)` (`j = 0` at the top).

@@ -2,6 +2,7 @@
 //! direct light and the gathered indirect light, summed over the lights.
 
 pub mod output;
+pub mod tile;
 
 use std::time::Instant;
 

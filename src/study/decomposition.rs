@@ -288,7 +288,26 @@ pub fn references(
     guard: SingularityGuard,
     progress: &Progress,
 ) -> Result<References> {
-    let gbuffer = camera_gbuffer(scene);
+    references_of_rows(scene, settings, guard, 0..scene.camera.height, progress)
+}
+
+/// [`references`] for the band of rows `band` of the frame only (a tile,
+/// [`crate::render::tile`]): images `width x band.len()` whose pixels are bit-identical to
+/// the frame's pixels of those rows; the G-buffer is the band's
+/// ([`SurfaceBuffer::rows`]).
+pub fn references_of_rows(
+    scene: &Scene,
+    settings: &StudySettings,
+    guard: SingularityGuard,
+    band: std::ops::Range<u32>,
+    progress: &Progress,
+) -> Result<References> {
+    let full = camera_gbuffer(scene);
+    let gbuffer = if band == (0..full.height) {
+        full
+    } else {
+        full.rows(band)
+    };
     let (w, h) = (gbuffer.width, gbuffer.height);
     let bvh = SceneBvh::new(&scene.triangles);
     let rows = u64::from(h);

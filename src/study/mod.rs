@@ -9,6 +9,8 @@
 pub mod decomposition;
 pub mod flip;
 pub mod html;
+#[cfg(feature = "trace")]
+pub mod merge;
 pub mod metrics;
 #[cfg(feature = "trace")]
 pub mod plot;

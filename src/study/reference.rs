@@ -8,12 +8,14 @@ use std::path::{Path, PathBuf};
 use crate::error::Result;
 use crate::image::{Image, atomic, exr, png};
 use crate::progress::Progress;
+use crate::render::tile::Tile;
 use crate::rsm::Rsm;
 use crate::scene::Scene;
 use crate::settings::Settings;
 use crate::shading::direct::direct_image;
-use crate::study::decomposition::{References, StudySettings, references};
+use crate::study::decomposition::{References, StudySettings, references_of_rows};
 use crate::study::flip;
+use crate::trace::estimate::Estimate;
 
 /// The ground truth of one run.
 pub struct ReferenceRun {
@@ -33,8 +35,25 @@ pub fn reference_run(
     study: &StudySettings,
     progress: &Progress,
 ) -> Result<ReferenceRun> {
+    reference_run_tile(scene, settings, study, None, progress)
+}
+
+/// [`reference_run`] for one tile of the frame (`None`: the whole frame): the images of
+/// the tile's rows, bit-identical to the frame's ([`crate::render::tile`]).
+pub fn reference_run_tile(
+    scene: &Scene,
+    settings: &Settings,
+    study: &StudySettings,
+    tile: Option<Tile>,
+    progress: &Progress,
+) -> Result<ReferenceRun> {
     crate::render::check(scene, settings)?;
-    let refs = references(scene, study, settings.gather.guard, progress)?;
+    let height = scene.camera.height;
+    let band = match tile {
+        Some(t) => t.check(height, "--tile")?,
+        None => 0..height,
+    };
+    let refs = references_of_rows(scene, study, settings.gather.guard, band, progress)?;
     let g = &refs.gbuffer;
     let mut direct = Image::new(g.width, g.height);
     for light in &scene.lights {
@@ -61,6 +80,31 @@ pub struct ReferenceFiles {
     pub pngs: Vec<PathBuf>,
 }
 
+/// The images of `reference.exr`, borrowed from a run or from merged tiles.
+#[derive(Clone, Copy)]
+pub struct ReferenceImages<'a> {
+    /// `T` with its halves.
+    pub t: &'a Estimate,
+    /// `U` with its halves.
+    pub u: &'a Estimate,
+    /// The ray-traced direct light.
+    pub direct_traced: &'a Image,
+    /// The shadow-mapped direct light.
+    pub direct: &'a Image,
+}
+
+impl ReferenceRun {
+    /// The images that `reference.exr` holds.
+    pub fn images(&self) -> ReferenceImages<'_> {
+        ReferenceImages {
+            t: &self.references.t,
+            u: &self.references.u,
+            direct_traced: &self.references.direct_traced,
+            direct: &self.direct,
+        }
+    }
+}
+
 /// Writes `run` into `dir` (created if needed): `reference.exr` and the previews, at
 /// `exposure` stops, or, when `None`, at the exposure that maps the mean luminance of `T`
 /// to 0.18 ([`flip::auto_exposure`]).
@@ -69,9 +113,35 @@ pub fn write_reference(
     exposure: Option<f32>,
     dir: &Path,
 ) -> Result<ReferenceFiles> {
+    write_reference_images(run.images(), exposure, dir)
+}
+
+/// [`write_reference`] of the images alone (a run's, or the merged tiles').
+pub fn write_reference_images(
+    images: ReferenceImages<'_>,
+    exposure: Option<f32>,
+    dir: &Path,
+) -> Result<ReferenceFiles> {
+    let exr = write_reference_exr(images, dir)?;
+    let (t, u) = (images.t, images.u);
+    let exposure = exposure.unwrap_or_else(|| flip::auto_exposure(&t.mean, None));
+    let mut pngs = Vec::new();
+    for (name, img) in [
+        ("T", &t.mean),
+        ("U", &u.mean),
+        ("direct_traced", images.direct_traced),
+    ] {
+        let p = dir.join(format!("{name}.png"));
+        png::write_preview(&p, img, exposure)?;
+        pngs.push(p);
+    }
+    Ok(ReferenceFiles { exr, pngs })
+}
+
+/// Writes `reference.exr` alone into `dir` (created if needed); its path.
+pub fn write_reference_exr(images: ReferenceImages<'_>, dir: &Path) -> Result<PathBuf> {
     atomic::ensure_dir(dir)?;
-    let r = &run.references;
-    let (t, u) = (&r.t, &r.u);
+    let (t, u) = (images.t, images.u);
     let (w, h) = (t.mean.width, t.mean.height);
     let (t_se, u_se) = (t.standard_error(), u.standard_error());
     let path = dir.join("reference.exr");
@@ -88,20 +158,9 @@ pub fn write_reference(
             exr::Layer::rgb("U_a", &u.half_a.pixels),
             exr::Layer::rgb("U_b", &u.half_b.pixels),
             exr::Layer::rgb("U_se", &u_se.pixels),
-            exr::Layer::rgb("direct_traced", &r.direct_traced.pixels),
-            exr::Layer::rgb("direct", &run.direct.pixels),
+            exr::Layer::rgb("direct_traced", &images.direct_traced.pixels),
+            exr::Layer::rgb("direct", &images.direct.pixels),
         ],
     )?;
-    let exposure = exposure.unwrap_or_else(|| flip::auto_exposure(&t.mean, None));
-    let mut pngs = Vec::new();
-    for (name, img) in [
-        ("T", &t.mean),
-        ("U", &u.mean),
-        ("direct_traced", &r.direct_traced),
-    ] {
-        let p = dir.join(format!("{name}.png"));
-        png::write_preview(&p, img, exposure)?;
-        pngs.push(p);
-    }
-    Ok(ReferenceFiles { exr: path, pngs })
+    Ok(path)
 }

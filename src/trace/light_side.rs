@@ -272,7 +272,7 @@ fn light_side(
     let min_distance_sq = d_min * d_min;
     estimate::render(gbuffer.width, gbuffer.height, spp, progress, |k, s| {
         let x = SurfacePoint::receiver(scene, gbuffer, k)?;
-        let rng = SampleStream::new(seed, tag, k, s);
+        let rng = SampleStream::new(seed, tag, gbuffer.frame_index(k), s);
         let Some((y, flux)) = sampler.bounce(scene, bvh, rng.get(0), rng.get(1)) else {
             return Some(Vec3::ZERO);
         };

@@ -61,7 +61,7 @@ pub fn true_one_bounce(
 ) -> Result<Estimate> {
     estimate::render(gbuffer.width, gbuffer.height, spp, progress, |k, s| {
         let x = SurfacePoint::receiver(scene, gbuffer, k)?;
-        let rng = SampleStream::new(seed, TAG, k, s);
+        let rng = SampleStream::new(seed, TAG, gbuffer.frame_index(k), s);
         Some(x.albedo * bounce_sample(scene, bvh, light, &x, rng.get(0), rng.get(1)))
     })
 }
@@ -144,7 +144,7 @@ pub fn unoccluded_one_bounce_camera_side(
     let d_min_sq = d_min * d_min;
     estimate::render(gbuffer.width, gbuffer.height, spp, progress, |k, s| {
         let x = SurfacePoint::receiver(scene, gbuffer, k)?;
-        let rng = SampleStream::new(seed, TAG_UNOCCLUDED, k, s);
+        let rng = SampleStream::new(seed, TAG_UNOCCLUDED, gbuffer.frame_index(k), s);
         let w = cosine_hemisphere(x.normal, rng.get(0), rng.get(1));
         let mut sum = Vec3::ZERO;
         bvh.for_each_hit(x.spawn(bvh), w, 0.0, f32::INFINITY, |hit| {

@@ -1,0 +1,161 @@
+//! Tiles: `rsm reference --tile K/N` computes a band of rows, and `rsm merge` puts the
+//! bands together into the whole frame's files, byte for byte.
+
+use std::path::Path;
+
+mod common;
+
+use common::rsm;
+
+/// The Cornell box at 40x29 pixels (29 rows: bands of unequal height) with a second light,
+/// a point light, so that the per-light sums are merged too.
+fn scene_dir() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    std::fs::write(
+        d.join("box.obj"),
+        include_str!("../scenes/cornell/cornell.obj"),
+    )
+    .expect("write");
+    std::fs::write(
+        d.join("cornell.mtl"),
+        include_str!("../scenes/cornell/cornell.mtl"),
+    )
+    .expect("write");
+    let point =
+        "[[light]]\ntype = \"point\"\nposition = [0.3, 0.4, 0.25]\nintensity = [0.2, 0.2, 0.2]\n";
+    std::fs::write(
+        d.join("scene.toml"),
+        common::scene_toml(40, 29, point, 16, 4),
+    )
+    .expect("write");
+    dir
+}
+
+fn bytes(path: &Path) -> Vec<u8> {
+    std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+fn reference(d: &Path, out: &str, extra: &[&str]) {
+    let mut args = vec!["reference", "scene.toml", "--spp", "4", "--out", out];
+    args.extend(extra);
+    let (code, _, stderr) = rsm(&args, d);
+    assert_eq!(code, 0, "{args:?}: {stderr}");
+}
+
+#[test]
+fn merged_tiles_are_the_whole_frame_byte_for_byte() {
+    let dir = scene_dir();
+    let d = dir.path();
+    reference(d, "whole", &[]);
+    for count in [1u32, 2, 7] {
+        let mut dirs = Vec::new();
+        // Tiles computed in any order, with any thread count, merged in any order.
+        for k in (0..count).rev() {
+            let name = format!("t{count}-{k}");
+            let tile = format!("{k}/{count}");
+            let threads = if k % 2 == 0 { "1" } else { "2" };
+            reference(d, &name, &["--tile", &tile, "--threads", threads]);
+            assert!(
+                !d.join(&name).join("T.png").exists(),
+                "no previews for a tile"
+            );
+            dirs.push(name);
+        }
+        let merged = format!("merged{count}");
+        let mut args = vec!["merge", "--out", &merged];
+        args.extend(dirs.iter().map(String::as_str));
+        let (code, stdout, stderr) = rsm(&args, d);
+        assert_eq!(code, 0, "{stderr}");
+        assert!(stdout.contains(&format!("{count} tiles")), "{stdout}");
+        for file in ["reference.exr", "T.png", "U.png", "direct_traced.png"] {
+            assert!(
+                bytes(&d.join("whole").join(file)) == bytes(&d.join(&merged).join(file)),
+                "{count} tiles: {file} differs from the whole run's"
+            );
+        }
+    }
+}
+
+#[test]
+fn merge_refuses_tiles_that_do_not_make_one_frame() {
+    let dir = scene_dir();
+    let d = dir.path();
+    for k in 0..3 {
+        reference(d, &format!("t{k}"), &["--tile", &format!("{k}/3")]);
+    }
+    // Another run: other samples per pixel; another seed.
+    let (code, _, e) = rsm(
+        &[
+            "reference",
+            "scene.toml",
+            "--spp",
+            "6",
+            "--tile",
+            "1/3",
+            "--out",
+            "spp6",
+        ],
+        d,
+    );
+    assert_eq!(code, 0, "{e}");
+    reference(d, "seed2", &["--tile", "1/3", "--reference-seed", "2"]);
+    std::fs::create_dir(d.join("empty")).expect("mkdir");
+    let cases: [(&[&str], &[&str]); 6] = [
+        (&["t0", "t1"], &["tiles missing: 2/3"]),
+        (
+            &["t0", "t1", "t1", "t2"],
+            &["t1/tile.json", "tile 1/3 is also in t1"],
+        ),
+        (&["t0", "spp6", "t2"], &["spp6/tile.json", "`spp` differs"]),
+        (
+            &["t0", "seed2", "t2"],
+            &["seed2/tile.json", "`parameters` differs"],
+        ),
+        (&["t0", "empty", "t2"], &["empty/tile.json"]),
+        // The output may not replace a tile's own file.
+        (
+            &["t0", "t1", "t2", "--out", "t0"],
+            &["t0/reference.exr", "input"],
+        ),
+    ];
+    for (args, expect) in cases {
+        let mut a = vec!["merge"];
+        a.extend(args);
+        if !args.contains(&"--out") {
+            a.extend(["--out", "m"]);
+        }
+        let (code, _, stderr) = rsm(&a, d);
+        assert_ne!(code, 0, "{a:?}");
+        for e in expect {
+            assert!(stderr.contains(e), "{a:?}: `{e}` not in {stderr}");
+        }
+        assert!(!d.join("m").join("reference.exr").exists(), "{a:?}");
+    }
+    // A band whose size is not its manifest's.
+    std::fs::copy(d.join("t0/reference.exr"), d.join("t2/reference.exr")).expect("copy");
+    let (code, _, stderr) = rsm(&["merge", "t0", "t1", "t2", "--out", "m"], d);
+    assert_eq!(code, 2);
+    assert!(
+        stderr.contains("t2/reference.exr") && stderr.contains("40x10"),
+        "{stderr}"
+    );
+    // A tile that does not exist, or has no rows.
+    for (tile, expect) in [("3/3", "0..3"), ("0/30", "at most 29 tiles"), ("1", "K/N")] {
+        let (code, _, stderr) = rsm(
+            &[
+                "reference",
+                "scene.toml",
+                "--spp",
+                "2",
+                "--tile",
+                tile,
+                "--out",
+                "x",
+            ],
+            d,
+        );
+        assert_eq!(code, 2, "{tile}");
+        assert!(stderr.contains(expect), "{tile}: {stderr}");
+    }
+}
