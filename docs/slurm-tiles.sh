@@ -14,11 +14,14 @@
 # default `rsm` on the PATH) and the scene's files at the same paths (a shared file
 # system). Extra sbatch options (partition, time, cores per task) go in $SBATCH_OPTS; each
 # task uses the cores Slurm gives it (--threads from SLURM_CPUS_PER_TASK when set).
-# Prints the two job ids. docs/slurm-check.sh runs this on a local single-node Slurm.
+# N may not exceed the frame's height (each tile needs a row: `rsm reference` refuses it,
+# and the merge job would then never run); WORK/tiles must be empty (tiles of an earlier
+# run would not merge). Prints the two job ids. docs/slurm-check.sh runs this on a local
+# single-node Slurm.
 set -euo pipefail
 
 if [ "$#" -lt 3 ]; then
-    sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'
+    sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'
     exit 2
 fi
 scene="$1"
@@ -33,7 +36,16 @@ if [ "$count" -lt 1 ]; then
     echo "N must be at least 1" >&2
     exit 2
 fi
+if [ -d "$work/tiles" ] && [ -n "$(ls -A "$work/tiles")" ]; then
+    echo "$work/tiles is not empty: tiles of another run would not merge; remove it" >&2
+    exit 2
+fi
 mkdir -p "$work/tiles" "$work/logs"
+# The cores Slurm gives a task, unless the options name --threads themselves.
+add_threads=1
+for a in "$@"; do
+    case "$a" in --threads | --threads=*) add_threads=0 ;; esac
+done
 # Quote the scene and the options once, for the job scripts.
 scene_arg=""
 if [ "$scene" != "-" ]; then scene_arg="$(printf '%q' "$scene")"; fi
@@ -49,7 +61,9 @@ array=$(sbatch --parsable ${SBATCH_OPTS:-} \
 #!/usr/bin/env bash
 set -euo pipefail
 threads=()
-if [ -n "\${SLURM_CPUS_PER_TASK:-}" ]; then threads=(--threads "\$SLURM_CPUS_PER_TASK"); fi
+if [ "$add_threads" = 1 ] && [ -n "\${SLURM_CPUS_PER_TASK:-}" ]; then
+    threads=(--threads "\$SLURM_CPUS_PER_TASK")
+fi
 exec $(printf '%q' "$rsm") reference $scene_arg $options \
     --tile "\$SLURM_ARRAY_TASK_ID/$count" --out $(printf '%q' "$work")/tiles/"\$SLURM_ARRAY_TASK_ID" \
     "\${threads[@]}"

@@ -123,28 +123,43 @@ fn a_command_refuses_the_flags_that_would_not_change_its_result() {
         "{stderr}"
     );
     // compare: options of an output or a metric that is not asked for.
-    for args in [
-        &["compare", "a.exr", "b.exr", "--error-map-max", "1"][..],
-        &["compare", "a.exr", "b.exr", "--mask-channel", "R"],
-        &[
-            "compare",
-            "a.exr",
-            "b.exr",
-            "--no-flip",
+    // (Refused by the parser, before the files are read: they need not exist.)
+    for (args, named) in [
+        (
+            &["compare", "a.exr", "b.exr", "--error-map-max", "1"][..],
+            "--error-map",
+        ),
+        (
+            &["compare", "a.exr", "b.exr", "--mask-channel", "R"],
+            "--mask",
+        ),
+        (
+            &[
+                "compare",
+                "a.exr",
+                "b.exr",
+                "--no-flip",
+                "--pixels-per-degree",
+                "30",
+            ],
             "--pixels-per-degree",
-            "30",
-        ],
-        &[
-            "compare",
-            "a.exr",
-            "b.exr",
-            "--no-flip",
+        ),
+        (
+            &[
+                "compare",
+                "a.exr",
+                "b.exr",
+                "--no-flip",
+                "--max-flip",
+                "0.1",
+            ],
             "--max-flip",
-            "0.1",
-        ],
+        ),
     ] {
         let (code, _, stderr) = rsm(args, d);
         assert_eq!(code, 2, "{args:?}: {stderr}");
+        assert!(stderr.contains(named), "{args:?}: {stderr}");
+        assert!(!stderr.contains("a.exr"), "{args:?}: {stderr}");
     }
 }
 

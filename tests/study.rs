@@ -135,8 +135,8 @@ fn study_and_reference_commands_write_their_files() {
 
     let out = Command::new(env!("CARGO_BIN_EXE_rsm"))
         .args(["reference", "--out", "r"])
-        // `reference` does not offer the gather's `--samples`.
-        .args(common.iter().filter(|a| !["--samples", "16"].contains(a)))
+        // `reference` does not offer the gather's `--samples` (the pair at 6..8).
+        .args(common[..6].iter().chain(&common[8..]))
         .current_dir(dir.path())
         .output()
         .expect("run");

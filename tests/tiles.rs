@@ -100,8 +100,33 @@ fn merge_refuses_tiles_that_do_not_make_one_frame() {
     );
     assert_eq!(code, 0, "{e}");
     reference(d, "seed2", &["--tile", "1/3", "--reference-seed", "2"]);
+    // The same parameters but a brighter light: the scene's digest tells them apart.
+    let edited = std::fs::read_to_string(d.join("scene.toml"))
+        .expect("read")
+        .replace("intensity = [0.2, 0.2, 0.2]", "intensity = [0.3, 0.2, 0.2]");
+    std::fs::write(d.join("edited.toml"), edited).expect("write");
+    let (code, _, e) = rsm(
+        &[
+            "reference",
+            "edited.toml",
+            "--spp",
+            "4",
+            "--tile",
+            "1/3",
+            "--out",
+            "edited",
+        ],
+        d,
+    );
+    assert_eq!(code, 0, "{e}");
     std::fs::create_dir(d.join("empty")).expect("mkdir");
-    let cases: [(&[&str], &[&str]); 6] = [
+    // A manifest edited to an absurd frame is refused, not allocated.
+    std::fs::create_dir(d.join("huge")).expect("mkdir");
+    std::fs::copy(d.join("t1/reference.exr"), d.join("huge/reference.exr")).expect("copy");
+    let manifest = std::fs::read_to_string(d.join("t1/tile.json")).expect("read");
+    let manifest = manifest.replace("\"width\": 40", "\"width\": 4000000000");
+    std::fs::write(d.join("huge/tile.json"), manifest).expect("write");
+    let cases: [(&[&str], &[&str]); 8] = [
         (&["t0", "t1"], &["tiles missing: 2/3"]),
         (
             &["t0", "t1", "t1", "t2"],
@@ -113,6 +138,11 @@ fn merge_refuses_tiles_that_do_not_make_one_frame() {
             &["seed2/tile.json", "`parameters` differs"],
         ),
         (&["t0", "empty", "t2"], &["empty/tile.json"]),
+        (
+            &["t0", "edited", "t2"],
+            &["edited/tile.json", "`parameters` differs"],
+        ),
+        (&["huge", "t0", "t2"], &["huge/tile.json", "out of range"]),
         // The output may not replace a tile's own file.
         (
             &["t0", "t1", "t2", "--out", "t0"],

@@ -6,6 +6,7 @@ use clap::Args;
 use serde_json::json;
 
 use rsm_reference::error::Result;
+use rsm_reference::image::atomic::OutputGuard;
 use rsm_reference::study::merge;
 
 use super::{JsonArgs, check_exposure, path_str};
@@ -32,6 +33,12 @@ pub struct MergeArgs {
 pub fn run(args: &MergeArgs) -> Result<()> {
     check_exposure(args.exposure)?;
     rsm_reference::image::atomic::check_dir(&args.out)?;
+    // The JSON may not replace a tile's file.
+    let inputs = args
+        .tiles
+        .iter()
+        .flat_map(|d| [d.join("reference.exr"), d.join(merge::MANIFEST)]);
+    args.json.check(&OutputGuard::new(inputs))?;
     let (merged, files) = merge::merge_reference(&args.tiles, &args.out, args.exposure)?;
     let m = &merged.manifest;
     args.json.emit(&json!({

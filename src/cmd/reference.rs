@@ -54,11 +54,8 @@ pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     let (scene, run_settings) = load(args.scene.file.as_deref(), &overrides, &args.out)?;
     let settings = args.truth.settings(args.exposure)?;
     let tile = match &args.tile {
-        Some(text) => {
-            let tile = Tile::parse(text, "--tile")?;
-            tile.check(scene.camera.height, "--tile")?;
-            Some(tile)
-        }
+        // Its rows are checked against the frame by the run, before any work.
+        Some(text) => Some(Tile::parse(text, "--tile")?),
         None => None,
     };
     let threads = pool.current_num_threads();
@@ -156,7 +153,14 @@ fn write_tile(
         frame: [scene.camera.width, scene.camera.height],
         rows: [rows.start, rows.end],
         spp,
-        parameters: without_threads(parameters),
+        parameters: {
+            // Everything that decides a pixel, beyond the printed parameters: the scene's
+            // exact contents and the program's version.
+            let mut p = without_threads(parameters);
+            p["scene_digest"] = json!(format!("{:016x}", scene.digest()));
+            p["rsm_version"] = json!(env!("CARGO_PKG_VERSION"));
+            p
+        },
     };
     let path = manifest.write(&args.out)?;
     args.json.emit(&json!({

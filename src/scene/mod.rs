@@ -199,6 +199,55 @@ pub struct Scene {
 }
 
 impl Scene {
+    /// A 64-bit digest of everything that decides a rendered value: every triangle's
+    /// positions, normals and material, the materials' albedos, the textures' texels and
+    /// coordinates, the camera and the lights (their exact bits: FNV-1a). Two runs whose
+    /// scenes differ in any of these have different digests (up to hash collisions); the
+    /// file names and [`Scene::source`] do not enter it. Tiles of one run carry the same
+    /// digest ([`crate::render::tile`]).
+    pub fn digest(&self) -> u64 {
+        let mut h = Fnv1a::default();
+        let vec = |h: &mut Fnv1a, v: Vec3| {
+            for x in v.to_array() {
+                h.write(&x.to_bits().to_le_bytes());
+            }
+        };
+        h.write(&(self.triangles.len() as u64).to_le_bytes());
+        for t in &self.triangles {
+            for &p in t.positions.iter().chain(&t.normals) {
+                vec(&mut h, p);
+            }
+            h.write(&t.material.to_le_bytes());
+        }
+        h.write(&(self.materials.len() as u64).to_le_bytes());
+        for m in &self.materials {
+            vec(&mut h, m.albedo);
+        }
+        for map in &self.textures.maps {
+            match map {
+                Some(t) => {
+                    h.write(&[1]);
+                    h.write(&t.width().to_le_bytes());
+                    h.write(&t.height().to_le_bytes());
+                    for &v in t.texels() {
+                        vec(&mut h, v);
+                    }
+                }
+                None => h.write(&[0]),
+            }
+        }
+        for uv in self.textures.texcoords.iter().flatten() {
+            for x in uv.to_array() {
+                h.write(&x.to_bits().to_le_bytes());
+            }
+        }
+        // The camera and lights through their exact `Debug` form (shortest round-trip
+        // floats: equal text means equal bits).
+        h.write(format!("{:?}", self.camera).as_bytes());
+        h.write(format!("{:?}", self.lights).as_bytes());
+        h.0
+    }
+
     /// The axis-aligned bounds `(min, max)` of all triangles, metres. `(0, 0)` when empty.
     pub fn bounds(&self) -> (Vec3, Vec3) {
         let mut lo = Vec3::splat(f32::INFINITY);
@@ -235,5 +284,24 @@ impl Scene {
             t.material,
             barycentric,
         )
+    }
+}
+
+/// The 64-bit FNV-1a hash, for [`Scene::digest`]: fixed constants, the same on every
+/// machine and toolchain.
+struct Fnv1a(u64);
+
+impl Default for Fnv1a {
+    fn default() -> Self {
+        Fnv1a(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Fnv1a {
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 ^= u64::from(b);
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
     }
 }

@@ -177,6 +177,11 @@ impl Texture {
         Texture::from_image(&image)
     }
 
+    /// The linear texels, row-major with row 0 at the top.
+    pub fn texels(&self) -> &[Vec3] {
+        &self.texels
+    }
+
     /// The width `W` in texels.
     pub fn width(&self) -> u32 {
         self.width

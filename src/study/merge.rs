@@ -15,6 +15,7 @@ use serde_json::{Value, json};
 use crate::error::{Error, Result};
 use crate::image::{Image, atomic, exr};
 use crate::render::tile::Tile;
+use crate::scene::camera::{MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE};
 use crate::study::reference::{ReferenceFiles, ReferenceImages, write_reference_images};
 use crate::trace::estimate::Estimate;
 
@@ -99,9 +100,21 @@ impl TileManifest {
             whole(&v["rows"][1], "rows[1]")?,
         ];
         let spp = whole(&v["spp"], "spp")?;
-        if tile.count == 0 || tile.index >= tile.count {
+        let [w, h] = frame;
+        if w == 0
+            || h == 0
+            || w > MAX_IMAGE_SIDE
+            || h > MAX_IMAGE_SIDE
+            || u64::from(w) * u64::from(h) > MAX_IMAGE_PIXELS
+        {
             return Err(bad(format!(
-                "tile {}/{} does not exist",
+                "frame {w}x{h} is out of range (sides 1..={MAX_IMAGE_SIDE}, at most \
+                 {MAX_IMAGE_PIXELS} pixels)"
+            )));
+        }
+        if tile.count == 0 || tile.count > Tile::MAX_COUNT.min(h) || tile.index >= tile.count {
+            return Err(bad(format!(
+                "tile {}/{} does not exist in a frame {h} rows high",
                 tile.index, tile.count
             )));
         }
@@ -269,8 +282,13 @@ pub fn merge_reference(
     out: &Path,
     exposure: Option<f32>,
 ) -> Result<(MergedReference, ReferenceFiles)> {
-    let guard = atomic::OutputGuard::new(dirs.iter().map(|d| d.join("reference.exr")));
-    guard.check(&out.join("reference.exr"))?;
+    let inputs = dirs
+        .iter()
+        .flat_map(|d| [d.join("reference.exr"), d.join(MANIFEST)]);
+    let guard = atomic::OutputGuard::new(inputs);
+    for name in ["reference.exr", "T.png", "U.png", "direct_traced.png"] {
+        guard.check(&out.join(name))?;
+    }
     let merged = merge_reference_tiles(dirs)?;
     let files = write_reference_images(merged.images(), exposure, out)?;
     Ok((merged, files))
