@@ -21,6 +21,7 @@ const LAYERS: &[(&str, u32)] = &[
     ("gather", 6),
     ("trace", 6),
     ("render", 7),
+    ("export::import", 7),
     ("compare", 8),
     ("export", 8),
     ("study", 8),

@@ -4,13 +4,13 @@
 
 use std::path::Path;
 
-use glam::{Mat4, Vec3};
-use serde_json::Value;
+use glam::Vec3;
 
-use crate::error::{Error, Result};
-use crate::image::exr;
+use crate::error::Result;
+use crate::export::import;
+use crate::raster::NO_TRIANGLE;
 use crate::render::Frame;
-use crate::rsm::{LightFrame, MapKind};
+use crate::rsm::LightFrame;
 use crate::settings::Settings;
 
 /// The camera's visible points: the G-buffer's pixel centres.
@@ -80,11 +80,7 @@ impl ConformInput {
                 position: g.position.clone(),
                 normal: g.normal.clone(),
                 albedo: g.albedo.clone(),
-                covered: g
-                    .triangle
-                    .iter()
-                    .map(|&t| t != crate::raster::NO_TRIANGLE)
-                    .collect(),
+                covered: g.triangle.iter().map(|&t| t != NO_TRIANGLE).collect(),
             },
             lights: frame
                 .rsms
@@ -104,213 +100,41 @@ impl ConformInput {
     }
 }
 
-fn field<'a>(v: &'a Value, path: &Path, name: &str) -> Result<&'a Value> {
-    let mut cur = v;
-    for part in name.split('.') {
-        cur = cur.get(part).ok_or_else(|| Error::Image {
-            path: path.to_path_buf(),
-            message: format!("missing field `{name}`"),
-        })?;
-    }
-    Ok(cur)
-}
-
-fn number(v: &Value, path: &Path, name: &str) -> Result<f64> {
-    let x = field(v, path, name)?;
-    x.as_f64()
-        .filter(|x| x.is_finite())
-        .ok_or_else(|| Error::Image {
-            path: path.to_path_buf(),
-            message: format!("field `{name}` is not a finite number"),
-        })
-}
-
-fn vec3(v: &Value, path: &Path, name: &str) -> Result<Vec3> {
-    let m = floats(v, path, name, 3)?;
-    Ok(Vec3::new(m[0], m[1], m[2]))
-}
-
-fn floats(v: &Value, path: &Path, name: &str, count: usize) -> Result<Vec<f32>> {
-    let bad = || Error::Image {
-        path: path.to_path_buf(),
-        message: format!("field `{name}` must be an array of {count} finite numbers"),
-    };
-    let a = field(v, path, name)?.as_array().ok_or_else(bad)?;
-    if a.len() != count {
-        return Err(bad());
-    }
-    a.iter()
-        .map(|x| {
-            x.as_f64()
-                .filter(|x| x.is_finite())
-                .map(|x| x as f32)
-                .ok_or_else(bad)
-        })
-        .collect()
-}
-
-fn matrix(v: &Value, path: &Path, name: &str) -> Result<Mat4> {
-    let m = floats(v, path, name, 16)?;
-    let mut a = [0f32; 16];
-    a.copy_from_slice(&m);
-    Ok(Mat4::from_cols_array(&a))
-}
-
-/// Reads the export directory `dir` written by `rsm export`: `params.json`, `gbuffer.exr`
-/// and each light's RSM.
+/// Reads the export directory `dir` (written by `rsm export` or by the user's own
+/// pipeline: the contract is [`crate::export::import`]'s): `params.json`, `gbuffer.exr` and
+/// each light's RSM.
 ///
 /// # Errors
 ///
-/// [`Error::Read`] for a missing or unreadable file, [`Error::Image`] naming the file and
-/// field for malformed contents (wrong sizes, missing layers, non-finite values where
-/// finite ones are required).
+/// As [`import::read_buffers`]: [`crate::Error::Read`] for a missing or unreadable file,
+/// [`crate::Error::Image`] naming the file and the field, layer or texel for malformed contents
+/// (a missing field or layer, a wrong size, a non-finite position or flux, a non-unit
+/// normal).
 pub fn read_export(dir: &Path) -> Result<ConformInput> {
-    let params_path = dir.join("params.json");
-    let text = std::fs::read_to_string(&params_path).map_err(|e| Error::read(&params_path, e))?;
-    let params: Value = serde_json::from_str(&text).map_err(|e| Error::Image {
-        path: params_path.clone(),
-        message: format!("not valid JSON: {e}"),
-    })?;
-    let p = &params_path;
-    let width = number(&params, p, "camera.width")?;
-    let height = number(&params, p, "camera.height")?;
-    let radius = number(&params, p, "gather.radius_texels")?;
-    let min_distance = number(&params, p, "gather.min_distance")?;
-    if radius <= 0.0 || min_distance < 0.0 {
-        return Err(Error::Image {
-            path: p.clone(),
-            message: "gather.radius_texels must be positive and gather.min_distance >= 0".into(),
-        });
-    }
-    let exported_estimator = field(&params, p, "gather.estimator")?
-        .as_str()
-        .unwrap_or("")
-        .to_string();
-    let exported_samples = number(&params, p, "gather.samples")? as u32;
-
-    let gpath = dir.join("gbuffer.exr");
-    let g = exr::read_channels(&gpath)?;
-    let (w, h) = (g.width, g.height);
-    if f64::from(w) != width || f64::from(h) != height {
-        return Err(Error::Image {
-            path: gpath,
-            message: format!("is {w}x{h}, params.json says {width}x{height}"),
-        });
-    }
-    let position = g.xyz("position")?;
-    let normal = g.xyz("normal")?;
-    let albedo = g.rgb(Some("albedo"))?.pixels;
-    let coverage = g.depth("coverage")?;
-    let covered: Vec<bool> = coverage.iter().map(|&c| c > 0.5).collect();
-    for (k, &c) in covered.iter().enumerate() {
-        if c && !(position[k].is_finite() && normal[k].is_finite() && albedo[k].is_finite()) {
-            return Err(Error::Image {
-                path: gpath,
-                message: format!(
-                    "pixel ({}, {}) is covered but its position, normal or albedo is not finite",
-                    k as u32 % w,
-                    k as u32 / w
-                ),
-            });
-        }
-    }
-    let receivers = Receivers {
-        width: w,
-        height: h,
-        position,
-        normal,
-        albedo,
-        covered,
-    };
-
-    let lights_json = field(&params, p, "lights")?
-        .as_array()
-        .ok_or_else(|| Error::Image {
-            path: p.clone(),
-            message: "field `lights` must be an array".into(),
-        })?;
-    let mut lights = Vec::new();
-    for (l, lj) in lights_json.iter().enumerate() {
-        let name = |f: &str| format!("lights[{l}].{f}");
-        let bad = |f: &str, m: &str| Error::Image {
-            path: params_path.clone(),
-            message: format!("field `{}` {m}", name(f)),
-        };
-        let size = field(lj, p, "size")?
-            .as_u64()
-            .filter(|&s| s > 0 && s <= 1 << 14)
-            .ok_or_else(|| bad("size", "must be a positive integer"))? as u32;
-        let kind_name = field(lj, p, "map.kind")?.as_str().unwrap_or("");
-        let kind = match kind_name {
-            "perspective" => MapKind::Perspective {
-                tan_half: number(lj, p, "map.tan_half")? as f32,
-            },
-            "orthographic" => MapKind::Orthographic {
-                size: number(lj, p, "map.region_size")? as f32,
-            },
-            "cube" => MapKind::Cube,
-            _ => return Err(bad("map.kind", "must be perspective, orthographic or cube")),
-        };
-        let frame = LightFrame {
-            kind,
-            size,
-            origin: vec3(lj, p, "origin")?,
-            axis: vec3(lj, p, "axis")?,
-            right: vec3(lj, p, "right")?,
-            up: vec3(lj, p, "up")?,
-            view: matrix(lj, p, "view")?,
-            projection: matrix(lj, p, "projection")?,
-            view_projection: matrix(lj, p, "view_projection")?,
-            near: number(lj, p, "near")? as f32,
-            far: number(lj, p, "far")? as f32,
-        };
-        let file = field(lj, p, "rsm_file")?
-            .as_str()
-            .ok_or_else(|| bad("rsm_file", "must be a string"))?;
-        let rpath = dir.join(file);
-        let rsm = exr::read_channels(&rpath)?;
-        let rows = if kind == MapKind::Cube {
-            6 * size
-        } else {
-            size
-        };
-        if rsm.width != size || rsm.height != rows {
-            return Err(Error::Image {
-                path: rpath,
-                message: format!(
-                    "is {}x{}, params.json says {size}x{rows}",
-                    rsm.width, rsm.height
-                ),
-            });
-        }
-        let position = rsm.xyz("position")?;
-        let normal = rsm.xyz("normal")?;
-        let flux = rsm.rgb(Some("flux"))?.pixels;
-        if let Some(k) = (0..flux.len())
-            .find(|&k| !(flux[k].is_finite() && position[k].is_finite() && normal[k].is_finite()))
-        {
-            return Err(Error::Image {
-                path: rpath,
-                message: format!(
-                    "texel ({}, {}): position, normal or flux is not finite",
-                    k as u32 % size,
-                    k as u32 / size
-                ),
-            });
-        }
-        lights.push(LightMap {
-            frame,
-            position,
-            normal,
-            flux_over_pi: flux_over_pi(&flux),
-        });
-    }
+    let imported = import::read_buffers(dir)?;
+    let g = &imported.gbuffer;
     Ok(ConformInput {
-        receivers,
-        lights,
-        radius_texels: radius as f32,
-        min_distance: min_distance as f32,
-        exported_estimator,
-        exported_samples,
+        receivers: Receivers {
+            width: g.width,
+            height: g.height,
+            position: g.position.clone(),
+            normal: g.normal.clone(),
+            albedo: g.albedo.clone(),
+            covered: g.triangle.iter().map(|&t| t != NO_TRIANGLE).collect(),
+        },
+        lights: imported
+            .rsms
+            .iter()
+            .map(|rsm| LightMap {
+                frame: rsm.frame.clone(),
+                position: rsm.position.clone(),
+                normal: rsm.normal.clone(),
+                flux_over_pi: flux_over_pi(&rsm.flux),
+            })
+            .collect(),
+        radius_texels: imported.gather.radius_texels,
+        min_distance: imported.gather.min_distance,
+        exported_estimator: imported.gather.estimator.name().to_string(),
+        exported_samples: imported.gather.samples,
     })
 }

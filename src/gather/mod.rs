@@ -176,6 +176,15 @@ impl<'a> Gatherer<'a> {
         self
     }
 
+    /// Replaces the sample pattern made from the settings by `pattern` (a pattern read back
+    /// from a file, `pattern.bin`); its `radius_texels` is also the `exhaustive-disc` disc's
+    /// radius. With the pattern [`Gatherer::new`] made, the image is unchanged to the bit.
+    pub fn with_pattern(mut self, pattern: SamplePattern) -> Gatherer<'a> {
+        self.packed = kernel::PackedPattern::new(&pattern);
+        self.pattern = pattern;
+        self
+    }
+
     /// The sample pattern in use.
     pub fn pattern(&self) -> &SamplePattern {
         &self.pattern

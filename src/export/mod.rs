@@ -13,6 +13,9 @@
 //! | `pattern.json` | the same with the random numbers `(xi1, xi2)` of each sample |
 //! | `indirect.exr` | `S`, plain `R`, `G`, `B`: indirect outgoing radiance, W/m^2/sr, summed over the lights |
 
+pub mod import;
+pub mod recompute;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
