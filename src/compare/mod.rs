@@ -60,6 +60,7 @@ use crate::image::{Image, legend};
 use crate::study::{flip, metrics};
 
 mod hints;
+pub mod layers;
 mod load;
 mod verdict;
 
