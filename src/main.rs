@@ -162,7 +162,7 @@ const WATCHDOG_GRACE: std::time::Duration = std::time::Duration::from_millis(500
 fn output_dir(cli: &Cli) -> Option<PathBuf> {
     match &cli.command {
         Some(Command::Render(a)) => Some(a.out.clone()),
-        Some(Command::Export(a)) => Some(a.out.clone()),
+        Some(Command::Export(a)) => Some(a.out_dir()),
         Some(Command::Reference(a)) => Some(a.out.clone()),
         Some(Command::Merge(a)) => Some(a.out.clone()),
         Some(Command::Study(a)) => Some(a.out.clone()),

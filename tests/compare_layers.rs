@@ -245,3 +245,66 @@ fn buffers_of_another_kind_or_size_are_refused() {
         "{e}"
     );
 }
+
+#[test]
+fn the_command_line_compares_buffer_exports_layer_by_layer() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    cornell_export(&d.join("a"));
+    cornell_export(&d.join("b"));
+    let (code, out, err) = common::rsm(&["compare", "a/rsm.exr", "b/rsm.exr"], d);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("layer by layer") && out.contains("flux") && out.ends_with("PASS\n"),
+        "{out}"
+    );
+    let (code, out, _) = common::rsm(&["compare", "a/gbuffer.exr", "b/gbuffer.exr", "--json"], d);
+    assert_eq!(code, 0);
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(
+        (j["mode"].as_str(), j["kind"].as_str()),
+        (Some("layers"), Some("g-buffer"))
+    );
+    // A planted flux change inside a wall: FAIL, exit 1, counted as interior.
+    let mut c = layers::read(&d.join("a/rsm.exr")).unwrap();
+    let s = layers::compare_layers(&c, &c, &LayerTolerances::default())
+        .unwrap()
+        .silhouette;
+    let k = (0..s.len())
+        .filter(|&k| c.covered[k] && !s[k])
+        .max_by(|&x, &y| c.radiometry[x].x.total_cmp(&c.radiometry[y].x))
+        .unwrap();
+    c.radiometry[k] *= 1.1;
+    let depth = c.depth.clone().unwrap();
+    exr::write_layers(
+        &d.join("c.exr"),
+        c.width,
+        c.height,
+        &[
+            exr::Layer::xyz("position", &c.position),
+            exr::Layer::xyz("normal", &c.normal),
+            exr::Layer::rgb("flux", &c.radiometry),
+            exr::Layer::depth("depth", &depth),
+        ],
+    )
+    .unwrap();
+    let (code, out, _) = common::rsm(&["compare", "c.exr", "b/rsm.exr"], d);
+    assert_eq!(code, 1, "{out}");
+    assert!(out.contains("interior flux differs"), "{out}");
+    let (code, out, _) = common::rsm(&["compare", "c.exr", "b/rsm.exr", "--report-only"], d);
+    assert_eq!(code, 0);
+    assert!(out.contains("no verdict"), "{out}");
+    // Image options do not apply; another kind is exit 2.
+    let (code, _, err) = common::rsm(&["compare", "c.exr", "b/rsm.exr", "--max-abs", "1"], d);
+    assert_eq!(code, 2);
+    assert!(err.contains("layer by layer"), "{err}");
+    let (code, _, err) = common::rsm(&["compare", "a/gbuffer.exr", "b/rsm.exr"], d);
+    assert_eq!(code, 2);
+    assert!(err.contains("G-buffer"), "{err}");
+    // With --layer, one RGB layer is compared as an image, as before.
+    let (code, out, err) = common::rsm(&["compare", "c.exr", "b/rsm.exr", "--layer", "flux"], d);
+    assert!(
+        code == 1 && out.contains("over tolerance"),
+        "{code} {out} {err}"
+    );
+}

@@ -477,3 +477,51 @@ fn the_frame_of_an_export_and_render_agree() {
     let frame = render::render(&scene, &settings, &Progress::none()).unwrap();
     assert_eq!(bits(&exported.frame.indirect), bits(&frame.indirect));
 }
+
+#[test]
+fn the_command_line_recomputes_into_the_directory_or_out() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let (code, _, err) = common::rsm(
+        &[
+            "export",
+            "--out",
+            "ex",
+            "--width",
+            "40",
+            "--height",
+            "30",
+            "--rsm-size",
+            "32",
+            "--samples",
+            "16",
+        ],
+        d,
+    );
+    assert_eq!(code, 0, "{err}");
+    let s = exr::read_rgb(&d.join("ex/indirect.exr"), Some("")).unwrap();
+    let (code, out, err) = common::rsm(&["export", "--recompute", "ex", "--out", "re"], d);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("Dr") && out.contains("exhaustive.exr"),
+        "{out}"
+    );
+    let again = exr::read_rgb(&d.join("re/indirect.exr"), Some("")).unwrap();
+    assert_eq!(bits(&again), bits(&s));
+    assert!(d.join("re/exhaustive.exr").exists() && d.join("re/recompute.json").exists());
+    // Into the directory itself, with the JSON on stdout.
+    let (code, out, err) = common::rsm(&["export", "--recompute", "ex", "--json"], d);
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(j["written"]["D"]["file"], "exhaustive.exr");
+    assert!(d.join("ex/exhaustive.exr").exists());
+    // Scene options do not apply; a bad directory is exit 2 with the file named.
+    let (code, _, err) = common::rsm(&["export", "--recompute", "ex", "--samples", "8"], d);
+    assert_eq!(code, 2);
+    assert!(err.contains("--recompute"), "{err}");
+    std::fs::remove_file(d.join("ex/gbuffer.exr")).unwrap();
+    let (code, _, err) = common::rsm(&["export", "--recompute", "ex", "--out", "bad"], d);
+    assert_eq!(code, 2);
+    assert!(err.contains("gbuffer.exr"), "{err}");
+    assert!(!d.join("bad").exists());
+}

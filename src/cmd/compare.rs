@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::Args;
 use serde_json::json;
 
-use rsm_reference::compare::{self, CompareOptions, FlipOptions, Thresholds, Transfer};
+use rsm_reference::compare::{self, CompareOptions, FlipOptions, Thresholds, Transfer, layers};
 use rsm_reference::error::{Error, Result};
 use rsm_reference::image::atomic::OutputGuard;
 
@@ -164,6 +164,13 @@ pub fn run(args: &CompareArgs) -> Result<bool> {
     }
     let c_layer = args.candidate_layer.as_deref().or(args.layer.as_deref());
     let r_layer = args.reference_layer.as_deref().or(args.layer.as_deref());
+    if c_layer.is_none()
+        && r_layer.is_none()
+        && layers::is_buffer_export(&args.candidate)?
+        && layers::is_buffer_export(&args.reference)?
+    {
+        return run_layers(args, given);
+    }
     let (candidate, reference, domain) = compare::load_pair(
         (&args.candidate, c_layer),
         (&args.reference, r_layer),
@@ -229,4 +236,58 @@ pub fn run(args: &CompareArgs) -> Result<bool> {
         let _ = write!(std::io::stdout(), "{}", report.summary());
     }
     Ok(args.report_only || report.passed())
+}
+
+/// Two RSM or two G-buffer exports (detected by their layer names): compared layer by
+/// layer with the tolerances of `compare::layers`; the image options do not apply.
+fn run_layers(args: &CompareArgs, given: Thresholds) -> Result<bool> {
+    let image_only = [
+        ("--mask", args.mask.is_some()),
+        ("--error-map", args.error_map.is_some()),
+        ("--pixel-abs", args.pixel_abs.is_some()),
+        ("--pixel-rel", args.pixel_rel.is_some()),
+        ("--exposure", args.exposure.is_some()),
+        ("--tolerance, --max-*", given != Thresholds::default()),
+    ];
+    if let Some((flag, _)) = image_only.iter().find(|f| f.1) {
+        return Err(Error::parameter(
+            *flag,
+            "applies to images; two RSM or G-buffer exports are compared layer by layer with \
+             the tolerances of docs/validation.md (give --layer to compare one RGB layer as an \
+             image)",
+        ));
+    }
+    let candidate = layers::read(&args.candidate)?;
+    let reference = layers::read(&args.reference)?;
+    let report = layers::compare_layers(&candidate, &reference, &Default::default())?;
+    let mut document =
+        serde_json::to_value(&report).map_err(|e| Error::parameter("report", e.to_string()))?;
+    if let Some(map) = document.as_object_mut() {
+        map.insert("mode".into(), json!("layers"));
+        map.insert("candidate".into(), json!(path_str(&args.candidate)));
+        map.insert("reference".into(), json!(path_str(&args.reference)));
+        if args.report_only {
+            map.insert("passed".into(), serde_json::Value::Null);
+        }
+    }
+    args.json.emit(&document)?;
+    if !args.json.on_stdout() {
+        say!(
+            "rsm compare: {} against {}",
+            args.candidate.display(),
+            args.reference.display()
+        );
+        let summary = report.summary();
+        let summary = if args.report_only {
+            summary
+                .trim_end_matches("PASS")
+                .trim_end_matches("FAIL")
+                .to_string()
+                + "report only: no verdict"
+        } else {
+            summary
+        };
+        say!("{summary}");
+    }
+    Ok(args.report_only || report.passed)
 }

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 use clap::Args;
 use serde_json::json;
 
-use rsm_reference::error::Result;
-use rsm_reference::export;
+use rsm_reference::error::{Error, Result};
+use rsm_reference::export::{self, recompute};
 use rsm_reference::progress::Progress;
 use rsm_reference::study::metrics;
 
@@ -26,11 +26,26 @@ pub struct ExportArgs {
     pub gather: GatherArgs,
     #[command(flatten)]
     pub guard: GuardArgs,
-    /// Output directory, created if needed.
-    #[arg(long, default_value = "export")]
-    pub out: PathBuf,
+    /// Output directory, created if needed. Default: export (with --recompute: DIR).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Recompute S (indirect.exr), Dr and D (exhaustive.exr, layers Dr and D) from the
+    /// buffers of DIR (an export, or your own RSM and G-buffer written in its files, see
+    /// docs/import.md) instead of rendering a scene; writes into DIR, or --out when given.
+    #[arg(long, value_name = "DIR")]
+    pub recompute: Option<PathBuf>,
     #[command(flatten)]
     pub json: JsonArgs,
+}
+
+impl ExportArgs {
+    /// The directory written: `--out`, else the `--recompute` directory, else `export`.
+    pub fn out_dir(&self) -> PathBuf {
+        self.out
+            .clone()
+            .or_else(|| self.recompute.clone())
+            .unwrap_or_else(|| PathBuf::from("export"))
+    }
 }
 
 /// Runs `rsm export`.
@@ -42,16 +57,47 @@ pub fn run(args: &ExportArgs, progress: &Progress) -> Result<()> {
         Some(&args.gather),
         Some(&args.guard),
     );
-    let (scene, settings) = load(args.scene.file.as_deref(), &overrides, &args.out)?;
+    let out = args.out_dir();
+    if let Some(dir) = &args.recompute {
+        if args.scene.file.is_some() || overrides.given().iter().any(|g| g.2) {
+            return Err(Error::parameter(
+                "--recompute",
+                "reads DIR/params.json and DIR's buffers; a scene file and its options \
+                 (--width, --rsm-size, --samples, ...) do not apply",
+            ));
+        }
+        let quiet = args.json.on_stdout();
+        let progress = progress.clone().showing(!quiet);
+        let r = pool.install(|| recompute::recompute(dir, Some(&out), &progress))?;
+        args.json.emit(&r.report)?;
+        if !quiet {
+            say!("rsm export --recompute: {}", dir.display());
+            for (name, image) in [("S", &r.sampled), ("Dr", &r.disc), ("D", &r.map)] {
+                let m = image.mean();
+                say!(
+                    "  {name:<2} mean over all pixels (W/m^2/sr): ({:.6}, {:.6}, {:.6})",
+                    m.x,
+                    m.y,
+                    m.z
+                );
+            }
+            say!("wrote:");
+            for f in [&r.indirect_file, &r.exhaustive_file, &r.report_file] {
+                say!("  {}", path_str(f));
+            }
+        }
+        return Ok(());
+    }
+    let (scene, settings) = load(args.scene.file.as_deref(), &overrides, &out)?;
     let quiet = args.json.on_stdout();
     let progress = progress.clone().showing(!quiet);
-    let exported = pool.install(|| export::export(&scene, &settings, &args.out, &progress))?;
+    let exported = pool.install(|| export::export(&scene, &settings, &out, &progress))?;
     let files: Vec<String> = exported.files.all().iter().map(|p| path_str(p)).collect();
     let mask = exported.frame.gbuffer.covered();
     let mean = metrics::mean(&exported.frame.indirect, Some(&mask))?;
     args.json.emit(&json!({
         "scene": scene.source,
-        "out": path_str(&args.out),
+        "out": path_str(&out),
         "files": files,
         "expected_mean": mean,
         "covered_pixels": mask.iter().filter(|&&c| c).count(),
