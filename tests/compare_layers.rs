@@ -308,3 +308,91 @@ fn the_command_line_compares_buffer_exports_layer_by_layer() {
         "{code} {out} {err}"
     );
 }
+
+/// A floor (side 2 m) with a box of side 0.4 m and height 0.3 m whose corner is at
+/// `(x0, -0.2)`, lit straight down by a directional light over a fixed 2 m region: the
+/// scene's bounds, and so the map's frame, do not depend on `x0`.
+fn box_on_floor(x0: f32) -> rsm_reference::scene::Scene {
+    use rsm_reference::scene::{DirectionalLight, MapRegion};
+    let mut t: Vec<rsm_reference::scene::Triangle> = common::floor(0.0, 1.0, 0).to_vec();
+    let (x1, z0, z1, h) = (x0 + 0.4, -0.2, 0.2, 0.3);
+    let p = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
+    for q in [
+        common::quad(p(x0, h, z1), p(x1, h, z1), p(x1, h, z0), p(x0, h, z0), 1),
+        common::quad(
+            p(x0, 0.0, z1),
+            p(x1, 0.0, z1),
+            p(x1, h, z1),
+            p(x0, h, z1),
+            1,
+        ),
+        common::quad(
+            p(x1, 0.0, z0),
+            p(x0, 0.0, z0),
+            p(x0, h, z0),
+            p(x1, h, z0),
+            1,
+        ),
+        common::quad(
+            p(x1, 0.0, z1),
+            p(x1, 0.0, z0),
+            p(x1, h, z0),
+            p(x1, h, z1),
+            1,
+        ),
+        common::quad(
+            p(x0, 0.0, z0),
+            p(x0, 0.0, z1),
+            p(x0, h, z1),
+            p(x0, h, z0),
+            1,
+        ),
+    ] {
+        t.extend(q);
+    }
+    let light = rsm_reference::scene::Light::Directional(DirectionalLight {
+        direction: Vec3::new(0.0, -1.0, 0.0),
+        irradiance: Vec3::splat(2.0),
+        region: Some(MapRegion {
+            center: Vec3::ZERO,
+            size: 2.0,
+        }),
+    });
+    let camera = common::camera(Vec3::new(0.0, 2.0, 2.0), Vec3::ZERO, 16, 12);
+    common::scene(
+        t,
+        vec![common::grey(0.5), common::grey(0.8)],
+        camera,
+        vec![light],
+    )
+}
+
+#[test]
+fn geometry_moved_by_half_a_texel_differs_only_on_silhouettes() {
+    let n = 64;
+    let texel = 2.0 / n as f32;
+    let tmp = tempfile::tempdir().unwrap();
+    let read = |x0: f32, name: &str| {
+        let scene = box_on_floor(x0);
+        let rsm = rsm_reference::rsm::Rsm::render(&scene, &scene.lights[0], n);
+        let path = tmp.path().join(name);
+        rsm_reference::render::output::write_rsm(&path, &rsm).unwrap();
+        layers::read(&path).unwrap()
+    };
+    let reference = read(-0.21, "ref.exr");
+    let moved = read(-0.21 + 0.5 * texel, "moved.exr");
+    let r = layers::compare_layers(&moved, &reference, &LayerTolerances::default()).unwrap();
+    println!("{}", r.summary());
+    assert!(r.passed, "{}", r.summary());
+    // Some texels did change, all of them on the box's outline.
+    let position = figures(&r, "position");
+    assert!(position.silhouette.differing > 0, "{}", r.summary());
+    assert_eq!(position.interior.differing, 0);
+    assert!(r.first_silhouette.iter().all(|d| d.silhouette));
+    // Moved by two texels instead, the box's new edge columns lie inside the reference's
+    // floor and top: interior texels differ and the comparison fails.
+    let far = read(-0.21 + 2.0 * texel, "far.exr");
+    let r = layers::compare_layers(&far, &reference, &LayerTolerances::default()).unwrap();
+    assert!(!r.passed);
+    assert!(figures(&r, "position").interior.differing > 0);
+}

@@ -304,8 +304,11 @@ pub fn silhouettes(b: &Buffers, position_tol: f32, normal_cos: f32) -> Vec<bool>
                     } else if b.covered[p] {
                         let (np, nq) = (b.normal[p], b.normal[q]);
                         let step = np.dot(b.position[q] - b.position[p]).abs();
-                        !(step <= position_tol)
-                            || !(np.dot(nq) >= normal_cos * np.length() * nq.length())
+                        !within(f64::from(step), f64::from(position_tol))
+                            || !within(
+                                f64::from(normal_cos * np.length() * nq.length()),
+                                f64::from(np.dot(nq)),
+                            )
                     } else {
                         false
                     };
@@ -318,6 +321,11 @@ pub fn silhouettes(b: &Buffers, position_tol: f32, normal_cos: f32) -> Vec<bool>
         }
     }
     out
+}
+
+/// `a <= b`, false when either is NaN (a NaN difference is a difference).
+fn within(a: f64, b: f64) -> bool {
+    a <= b
 }
 
 /// The diagonal of the bounding box of the covered, finite positions of `a` and `b`
@@ -407,13 +415,12 @@ pub fn compare_layers(
                      tolerance: String,
                      f: &dyn Fn(usize) -> Option<(f64, bool)>| {
         let mut fig = [ClassFigures::default(), ClassFigures::default()];
-        for k in 0..n {
+        for (k, &s) in silhouette.iter().enumerate() {
             let Some((d, differs)) = f(k) else { continue };
-            let s = silhouette[k];
             let c = &mut fig[usize::from(s)];
             c.compared += 1;
             c.mean_difference += d;
-            if !(d <= c.max_difference) {
+            if d.is_nan() || d > c.max_difference {
                 c.max_difference = d;
             }
             if differs {
@@ -466,7 +473,7 @@ pub fn compare_layers(
         &|k| {
             both(k).then(|| {
                 let d = f64::from((a.position[k] - b.position[k]).length());
-                (d, !(d <= f64::from(pos_tol)))
+                (d, !within(d, f64::from(pos_tol)))
             })
         },
     );
@@ -478,7 +485,7 @@ pub fn compare_layers(
             both(k).then(|| {
                 let (x, y) = (a.normal[k].as_dvec3(), b.normal[k].as_dvec3());
                 let d = x.cross(y).length().atan2(x.dot(y)).to_degrees();
-                (d, !(d <= f64::from(t.normal_degrees)))
+                (d, !within(d, f64::from(t.normal_degrees)))
             })
         },
     );
@@ -486,7 +493,7 @@ pub fn compare_layers(
         layer("depth", "m", format!("|a - b| > {pos_tol:.3e} m"), &|k| {
             both(k).then(|| {
                 let d = (f64::from(da[k]) - f64::from(db[k])).abs();
-                (d, !(d <= f64::from(pos_tol)))
+                (d, !within(d, f64::from(pos_tol)))
             })
         });
     }
