@@ -396,3 +396,41 @@ fn geometry_moved_by_half_a_texel_differs_only_on_silhouettes() {
     assert!(!r.passed);
     assert!(figures(&r, "position").interior.differing > 0);
 }
+
+#[test]
+fn a_cube_maps_faces_are_compared_apart() {
+    // A point light in an open box: its RSM is N x 6N, six faces stacked; a texel's
+    // neighbourhood stays inside its face, so the rows where two faces meet in the file
+    // are not silhouettes for that reason alone.
+    let (t, m) = common::open_box(1.0, 0.6);
+    let cam = common::camera(Vec3::new(0.0, 0.5, 0.45), Vec3::new(0.0, 0.1, -0.5), 16, 12);
+    let light = rsm_reference::scene::Light::Point(rsm_reference::scene::PointLight {
+        position: Vec3::new(0.05, 0.3, 0.0),
+        intensity: Vec3::ONE,
+    });
+    let scene = common::scene(t, m, cam, vec![light]);
+    let n = 16;
+    let rsm = rsm_reference::rsm::Rsm::render(&scene, &scene.lights[0], n);
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("cube.exr");
+    rsm_reference::render::output::write_rsm(&path, &rsm).unwrap();
+    let b = layers::read(&path).unwrap();
+    assert_eq!((b.width, b.height, b.face_rows), (n, 6 * n, n));
+    let r = layers::compare_layers(&b, &b, &LayerTolerances::default()).unwrap();
+    assert!(r.passed);
+    // The same texels with the faces' boundaries ignored (one 16 x 96 image) have more
+    // silhouettes: the faces' seams.
+    let mut flat = b.clone();
+    flat.face_rows = flat.height;
+    let seams = layers::compare_layers(&flat, &flat, &LayerTolerances::default()).unwrap();
+    assert!(seams.silhouette_texels > r.silhouette_texels);
+    // A planted flux change in the middle of face 3 (-Y, the floor below the light).
+    let k = ((3 * n + n / 2) * n + n / 2) as usize;
+    assert!(b.covered[k] && !r.silhouette[k]);
+    let mut c = b.clone();
+    c.radiometry[k] *= 1.01;
+    let r = layers::compare_layers(&c, &b, &LayerTolerances::default()).unwrap();
+    assert!(!r.passed);
+    assert_eq!(figures(&r, "flux").interior.differing, 1);
+    assert_eq!(r.first_interior[0].j, 3 * n + n / 2);
+}
