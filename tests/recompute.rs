@@ -525,3 +525,36 @@ fn the_command_line_recomputes_into_the_directory_or_out() {
     assert!(err.contains("gbuffer.exr"), "{err}");
     assert!(!d.join("bad").exists());
 }
+
+#[test]
+fn conform_judges_the_gather_on_the_users_own_buffers() {
+    // The user's RSM pass differs (flux x 0.75 and one texel's normal turned): `rsm conform`'s
+    // expectation on the edited directory is the recomputed `Dr` of that directory, to the
+    // bit, and no longer the original export's.
+    let (scene, settings) = small_cornell();
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    export::export(&scene, &settings, dir, &Progress::none()).unwrap();
+    let original = recompute::recompute(dir, Some(&dir.join("a")), &Progress::none()).unwrap();
+    edit_rsm(dir, "rsm.exr", |rsm| {
+        for f in &mut rsm.flux {
+            *f *= 0.75;
+        }
+        let k = rsm.normal.iter().position(|n| n.y > 0.9).unwrap();
+        rsm.normal[k] = Vec3::new(0.6, 0.8, 0.0);
+    });
+    let edited = recompute::recompute(dir, Some(&dir.join("b")), &Progress::none()).unwrap();
+    let input = rsm_reference::conform::read_export(dir).unwrap();
+    let m = rsm_reference::conform::pixel_moments(
+        &input,
+        rsm_reference::conform::SampledEstimator::Unbiased,
+        rsm_reference::conform::Density::Polar,
+    );
+    let expected = Image {
+        width: m.width,
+        height: m.height,
+        pixels: m.expected.clone(),
+    };
+    assert_eq!(bits(&expected), bits(&edited.disc));
+    assert_ne!(bits(&expected), bits(&original.disc));
+}
