@@ -70,6 +70,17 @@ impl ExportedFiles {
     }
 }
 
+/// Whether [`export`] writes a file named `name` for a scene of `lights` lights (the files
+/// of the [module documentation](self)): the names an
+/// [`OutputGuard`](crate::image::atomic::OutputGuard) checks in the output directory
+/// before the work.
+pub fn writes_file(name: &str, lights: usize) -> bool {
+    matches!(
+        name,
+        "params.json" | "gbuffer.exr" | "pattern.bin" | "pattern.json" | "indirect.exr"
+    ) || (0..lights).any(|k| rsm_file_name(k, lights) == name)
+}
+
 /// What [`export`] made.
 pub struct Exported {
     /// The files written.
@@ -97,6 +108,7 @@ pub fn export(
     dir: &Path,
     progress: &Progress,
 ) -> Result<Exported> {
+    render::check_run(scene, settings, render::budget::Run::Export)?;
     let frame = render::render(scene, settings, progress)?;
     let pattern = match frame.rsms.first() {
         Some(rsm) => Gatherer::new(rsm, &settings.gather).pattern().clone(),

@@ -15,6 +15,107 @@ pub const RSM_BYTES_PER_TEXEL: u64 = 96;
 /// The largest number of gather samples per pixel accepted.
 pub const MAX_SAMPLES: u32 = 1 << 20;
 
+/// The fraction of the machine's memory a run may plan to use.
+pub const MEMORY_FRACTION: f64 = 0.75;
+
+/// The limit where the machine's memory cannot be read: 16 GiB.
+pub const FALLBACK_MEMORY_LIMIT: u64 = 16 << 30;
+
+/// The environment variable that sets the limit, in GiB (a positive number, `64` or
+/// `0.5`), instead of [`MEMORY_FRACTION`] of the machine's memory.
+pub const MEMORY_LIMIT_ENV: &str = "RSM_MEMORY_LIMIT";
+
+/// A memory limit and where it came from (for messages).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MemoryLimit {
+    /// Bytes.
+    pub bytes: u64,
+    /// Where it came from (`3/4 of this machine's 31.3 GiB`, `RSM_MEMORY_LIMIT=8`).
+    pub source: String,
+}
+
+/// The limit a run's estimated peak memory must stay within
+/// ([`crate::render::budget`]; the scene loader's textures too):
+/// [`MEMORY_FRACTION`] of the machine's memory (the smaller of the physical memory,
+/// `/proc/meminfo`'s `MemTotal`, and a cgroup's `memory.max`), or
+/// [`FALLBACK_MEMORY_LIMIT`] where neither can be read. The environment variable
+/// [`MEMORY_LIMIT_ENV`] (`RSM_MEMORY_LIMIT`, in GiB) replaces it, to raise it on a machine
+/// with swap or to lower it.
+///
+/// # Errors
+///
+/// [`Error::Parameter`] naming [`MEMORY_LIMIT_ENV`] when it is set to anything but a
+/// positive, finite number of GiB.
+pub fn memory_limit() -> Result<MemoryLimit> {
+    if let Some(text) = std::env::var_os(MEMORY_LIMIT_ENV) {
+        let text = text.to_string_lossy();
+        let gib: f64 = text
+            .trim()
+            .parse()
+            .ok()
+            .filter(|g: &f64| g.is_finite() && *g > 0.0)
+            .ok_or_else(|| {
+                Error::parameter(
+                    MEMORY_LIMIT_ENV,
+                    format!("`{text}` is not a positive number of GiB"),
+                )
+            })?;
+        return Ok(MemoryLimit {
+            bytes: (gib * GIB).min(u64::MAX as f64) as u64,
+            source: format!("{MEMORY_LIMIT_ENV}={text}"),
+        });
+    }
+    Ok(match machine_memory() {
+        Some(bytes) => MemoryLimit {
+            bytes: (bytes as f64 * MEMORY_FRACTION) as u64,
+            source: format!(
+                "{MEMORY_FRACTION} of this machine's {} (set {MEMORY_LIMIT_ENV}, in GiB, to change it)",
+                format_bytes(bytes)
+            ),
+        },
+        None => MemoryLimit {
+            bytes: FALLBACK_MEMORY_LIMIT,
+            source: format!(
+                "the fixed limit where the machine's memory is unknown (set \
+                 {MEMORY_LIMIT_ENV}, in GiB, to change it)"
+            ),
+        },
+    })
+}
+
+const GIB: f64 = (1u64 << 30) as f64;
+
+/// The machine's memory available to this process: the smaller of `/proc/meminfo`'s
+/// `MemTotal` and the cgroup's `memory.max` (v2) or `memory.limit_in_bytes` (v1), where
+/// they can be read.
+fn machine_memory() -> Option<u64> {
+    let total = std::fs::read_to_string("/proc/meminfo").ok().and_then(|t| {
+        let line = t.lines().find(|l| l.starts_with("MemTotal:"))?;
+        let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+        kib.checked_mul(1024)
+    });
+    let cgroup = [
+        "/sys/fs/cgroup/memory.max",
+        "/sys/fs/cgroup/memory/memory.limit_in_bytes",
+    ]
+    .iter()
+    .find_map(|p| std::fs::read_to_string(p).ok()?.trim().parse::<u64>().ok());
+    match (total, cgroup) {
+        (Some(t), Some(c)) => Some(t.min(c)),
+        (t, c) => t.or(c),
+    }
+}
+
+/// Bytes as `12.3 GiB` / `45.6 MiB`.
+pub fn format_bytes(bytes: u64) -> String {
+    let b = bytes as f64;
+    if b >= GIB {
+        format!("{:.1} GiB", b / GIB)
+    } else {
+        format!("{:.1} MiB", b / (1u64 << 20) as f64)
+    }
+}
+
 /// One parameter of a run, declared once: the scene file's key, the command-line flag that
 /// overrides it, its unit, default, range and meaning. Range errors name the key
 /// ([`Settings::validate`]); the program names the flag instead when the value came from

@@ -256,6 +256,39 @@ impl OutputGuard {
         }
         Ok(())
     }
+
+    /// Checks, before a run's work starts, the files it will write into the directory
+    /// `dir`: every entry of `dir` whose name `writes` accepts (the names a writer such as
+    /// [`crate::render::output::writes_file`] writes there) must pass [`check`](Self::check):
+    /// it is not an input of the run (a texture named `combined.png` beside the scene, with
+    /// `--out .`) and not a special file (a FIFO named `render.exr`). A `dir` that does
+    /// not exist yet holds nothing to protect.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Write`] naming the first such entry and the rule it breaks; an entry of
+    /// `dir` that cannot be listed is ignored (the write itself will report it).
+    pub fn check_outputs_in(&self, dir: &Path, writes: &dyn Fn(&str) -> bool) -> Result<()> {
+        let listed = if dir.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            dir
+        };
+        let Ok(entries) = std::fs::read_dir(listed) else {
+            return Ok(());
+        };
+        let mut names: Vec<std::ffi::OsString> = entries
+            .flatten()
+            .map(|e| e.file_name())
+            .filter(|n| n.to_str().is_some_and(writes))
+            .collect();
+        // A stable order, so that the same directory always gives the same message.
+        names.sort();
+        for name in names {
+            self.check(&dir.join(name))?;
+        }
+        Ok(())
+    }
 }
 
 /// Removes, from `dir`, the temporary files (named `.NAME.tmp-PID-N`, see the module
@@ -491,6 +524,36 @@ mod tests {
             // An input reached through a linked directory is still the input.
             std::os::unix::fs::symlink(d, d.join("again")).expect("symlink");
             assert!(guard.check(&d.join("again/combined.png")).is_err());
+        }
+    }
+
+    #[test]
+    fn the_guard_checks_what_a_run_writes_in_its_output_directory() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let d = dir.path();
+        std::fs::write(d.join("combined.png"), b"texture").expect("write");
+        std::fs::write(d.join("wood.png"), b"texture").expect("write");
+        std::fs::write(d.join("render.exr"), b"an old render").expect("write");
+        let guard = OutputGuard::new([d.join("combined.png"), d.join("wood.png")]);
+        let writes = |name: &str| matches!(name, "combined.png" | "render.exr");
+        let e = guard.check_outputs_in(d, &writes).expect_err("an input");
+        let message = e.to_string();
+        assert!(message.contains("combined.png"), "{message}");
+        assert!(message.contains("an input of this run"), "{message}");
+        // wood.png is an input but not written; render.exr is written but no input.
+        let writes = |name: &str| matches!(name, "render.exr" | "direct.png");
+        assert!(guard.check_outputs_in(d, &writes).is_ok());
+        // A directory that does not exist yet holds nothing to protect.
+        assert!(guard.check_outputs_in(&d.join("new"), &writes).is_ok());
+        #[cfg(unix)]
+        {
+            let made = std::process::Command::new("mkfifo")
+                .arg(d.join("direct.png"))
+                .status();
+            if made.is_ok_and(|s| s.success()) {
+                let e = guard.check_outputs_in(d, &writes).expect_err("a FIFO");
+                assert!(e.to_string().contains("a FIFO"), "{e}");
+            }
         }
     }
 }

@@ -1,6 +1,7 @@
 //! The pipeline of one frame: camera G-buffer, then per light the RSM, the shadow-mapped
 //! direct light and the gathered indirect light, summed over the lights.
 
+pub mod budget;
 pub mod output;
 pub mod tile;
 
@@ -59,8 +60,9 @@ pub struct CameraMatrices {
 }
 
 /// The camera matrices of `scene`, with the near and far distances
-/// [`camera_gbuffer`] uses (near `1e-4` of the bounds' diagonal; far 1.01 times the
-/// farthest bounding-box corner plus `1e-3` of the diagonal).
+/// [`camera_gbuffer`] uses (near `1e-4` of the bounds' diagonal, or half the eye's distance
+/// to the nearest triangle where that is smaller; far 1.01 times the farthest bounding-box
+/// corner plus `1e-3` of the diagonal).
 pub fn camera_matrices(scene: &Scene) -> CameraMatrices {
     let cam = &scene.camera;
     let (lo, hi) = scene.bounds();
@@ -77,7 +79,9 @@ pub fn camera_matrices(scene: &Scene) -> CameraMatrices {
         .fold(0.0f32, f32::max)
         * 1.01
         + 1e-3 * diagonal;
-    let near = 1e-4 * diagonal;
+    // An eye nearer a surface than 1e-4 of the diagonal (a camera above a huge ground
+    // quad) must not clip that surface away: then half its distance to the nearest one.
+    let near = (1e-4 * diagonal).min(0.5 * scene.clearance(cam.eye, 2e-4 * diagonal));
     let view = cam.view();
     let projection = cam.projection(near, far);
     CameraMatrices {
@@ -104,14 +108,23 @@ pub fn camera_gbuffer(scene: &Scene) -> SurfaceBuffer {
     )
 }
 
-/// Checks that `scene` can be run with `settings`: the camera's and every parameter's
-/// ranges, and the checks that need both (the RSM side against a point light's cube map,
-/// [`crate::rsm::cube::check_size`]). The errors name the field. Every entry point of a
-/// run ([`render`], [`crate::export::export`], the study and the sweep) calls it first.
+/// Checks that `scene` can be rendered with `settings`: [`check_run`] of a
+/// [`budget::Run::Render`].
 pub fn check(scene: &Scene, settings: &Settings) -> Result<()> {
+    check_run(scene, settings, budget::Run::Render)
+}
+
+/// Checks that `run` can be done on `scene` with `settings`: the camera's and every
+/// parameter's ranges, the checks that need both (the RSM side against a point light's
+/// cube map, [`crate::rsm::cube::check_size`]), and the run's estimated peak memory against
+/// the limit ([`budget::check`]). The errors name the field. Every entry point of a run
+/// ([`render`], [`crate::export::export`], the study, the references and the sweep) calls
+/// it first, with its own `run`.
+pub fn check_run(scene: &Scene, settings: &Settings, run: budget::Run) -> Result<()> {
     scene.camera.validate()?;
     settings.validate()?;
-    crate::rsm::cube::check_size(&scene.lights, settings.rsm.size)
+    crate::rsm::cube::check_size(&scene.lights, settings.rsm.size)?;
+    budget::check(scene, settings, run)
 }
 
 /// Renders one frame of `scene` with `settings` (checked first, [`check`]); bars on

@@ -65,6 +65,16 @@ pub fn write_frame(frame: &Frame, dir: &Path, exposure: f32) -> Result<WrittenFi
     })
 }
 
+/// Whether [`write_frame`] writes a file named `name` for a scene of `lights` lights
+/// (`render.exr`, the three previews, the RSM files of [`rsm_file_name`]): the names an
+/// [`OutputGuard`](atomic::OutputGuard) checks in the output directory before the work.
+pub fn writes_file(name: &str, lights: usize) -> bool {
+    matches!(
+        name,
+        "render.exr" | "direct.png" | "indirect.png" | "combined.png"
+    ) || (0..lights).any(|k| rsm_file_name(k, lights) == name)
+}
+
 /// The RSM file name of light `k` of `lights`: `rsm.exr` for a single light, `rsm-K.exr`
 /// when there are several.
 pub fn rsm_file_name(k: usize, lights: usize) -> String {

@@ -75,6 +75,19 @@ pub struct LightFrame {
 impl LightFrame {
     /// The frame of `light`'s map of `size` texels for a scene whose bounds are `(lo, hi)`.
     pub fn new(light: &Light, bounds: (Vec3, Vec3), size: u32) -> LightFrame {
+        LightFrame::with_near_limit(light, bounds, size, f32::INFINITY)
+    }
+
+    /// [`LightFrame::new`] with a spot or point light's near distance at most `near_limit`
+    /// metres (it is `1e-4` of the bounds' diagonal otherwise): a light closer than that to
+    /// a surface would clip the surface away. [`crate::rsm::Rsm::render`] passes half the
+    /// light's distance to the nearest triangle.
+    pub fn with_near_limit(
+        light: &Light,
+        bounds: (Vec3, Vec3),
+        size: u32,
+        near_limit: f32,
+    ) -> LightFrame {
         let (lo, hi) = bounds;
         let corners: Vec<Vec3> = (0..8)
             .map(|k| {
@@ -95,7 +108,7 @@ impl LightFrame {
                     .iter()
                     .map(|c| (*c - spot.position).length())
                     .fold(0.0f32, f32::max);
-                let near = 1e-4 * diagonal;
+                let near = (1e-4 * diagonal).min(near_limit);
                 let far = far_corner * 1.01 + near;
                 let tan_half = spot.cutoff_angle.tan();
                 let projection = transform::perspective(tan_half, 1.0, near, far);
@@ -119,7 +132,7 @@ impl LightFrame {
                     .iter()
                     .map(|c| (*c - point.position).length())
                     .fold(0.0f32, f32::max);
-                let near = 1e-4 * diagonal;
+                let near = (1e-4 * diagonal).min(near_limit);
                 let far = far_corner * 1.01 + near;
                 let mut frame = face_frame(point.position, 0, size, near, far);
                 frame.kind = MapKind::Cube;

@@ -82,7 +82,12 @@ impl Rsm {
     /// Renders the RSM of `light` over `scene` at `size x size` texels (per face of a point
     /// light's cube map).
     pub fn render(scene: &Scene, light: &Light, size: u32) -> Rsm {
-        let frame = LightFrame::new(light, scene.bounds(), size);
+        let bounds = scene.bounds();
+        // A light nearer a surface than the default near distance must not clip it away.
+        let near_limit = light.position().map_or(f32::INFINITY, |x| {
+            0.5 * scene.clearance(x, 2e-4 * (bounds.1 - bounds.0).length().max(1e-3))
+        });
+        let frame = LightFrame::with_near_limit(light, bounds, size, near_limit);
         let viewpoint = match light {
             Light::Spot(s) => Viewpoint::Point(s.position),
             Light::Directional(d) => Viewpoint::Direction(d.direction),

@@ -55,6 +55,46 @@ impl Camera {
     /// Default of [`Camera::height`] (scene-file key `camera.height`), pixels.
     pub const DEFAULT_HEIGHT: u32 = 480;
 
+    /// This camera resized to `width` pixels wide with the height that keeps its aspect
+    /// (rounded, at least 1), checked ([`Camera::validate`]). `why` says who resizes it, for
+    /// the message (`rsm sweep renders 320 pixels wide unless --width or --height is
+    /// given`).
+    ///
+    /// # Errors
+    ///
+    /// An [`Error::Parameter`] naming what the user wrote, `camera.width` and
+    /// `camera.height` with their values, then the size they were turned into and why,
+    /// and what is wrong with it: the user never wrote the derived height.
+    pub fn resized_to_width(&self, width: u32, why: &str) -> Result<Camera> {
+        let aspect = f64::from(self.height) / f64::from(self.width.max(1));
+        let height = (f64::from(width) * aspect)
+            .round()
+            .clamp(1.0, f64::from(u32::MAX)) as u32;
+        let resized = Camera {
+            width,
+            height,
+            ..self.clone()
+        };
+        resized.validate().map_err(|e| match e {
+            Error::Parameter { field, message }
+                if field == "camera.width" || field == "camera.height" || field == "camera.fov" =>
+            {
+                Error::parameter(
+                    format!(
+                        "camera.width and camera.height ({} x {})",
+                        self.width, self.height
+                    ),
+                    format!(
+                        "{why}, keeping the aspect, which makes {width} x {height}: {field}: \
+                         {message}"
+                    ),
+                )
+            }
+            other => other,
+        })?;
+        Ok(resized)
+    }
+
     /// Checks the camera; the error names the field (`camera.<field>`).
     pub fn validate(&self) -> Result<()> {
         for (name, v) in [("eye", self.eye), ("target", self.target), ("up", self.up)] {

@@ -100,14 +100,14 @@
 //! ```
 //!
 //! The scene must hold at least one non-degenerate triangle, and no spot or point light may lie on
-//! a surface (within [`LIGHT_ON_SURFACE_TOLERANCE`] of the scene's diagonal of a
-//! triangle): such a light sits inside a wall, lighting both of its two-sided faces from
+//! a surface (within [`light_on_surface_tolerance`] of a triangle: 1 micrometre, or 16
+//! `f32` steps of the light's coordinates where those are larger): such a light sits inside a wall, lighting both of its two-sided faces from
 //! distance zero, which is almost always a mistake in the file. Errors are
 //! [`Error::Scene`] naming the scene file (with the line and column for syntax and type
 //! errors, the field for range errors), or the errors of `scene::mesh` naming the mesh
 //! file and line.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 use serde::Deserialize;
@@ -135,18 +135,33 @@ const CORNELL_MTL: &str = include_str!("../../scenes/cornell/cornell.mtl");
 /// Errors: [`Error::Read`] when the file cannot be read, [`Error::Scene`] when it is
 /// malformed or a value is out of range, the errors of [`mesh::load_obj`] for its meshes.
 pub fn load_scene(path: &Path) -> Result<(Scene, Settings)> {
+    load_scene_with_inputs(path).map(|(scene, settings, _)| (scene, settings))
+}
+
+/// [`load_scene`], and the files it read: the scene file, then every mesh's
+/// [`LoadedMesh::inputs`] (OBJ, material libraries, textures), as opened. The commands
+/// that write files give them to an [`OutputGuard`](crate::image::atomic::OutputGuard), so
+/// that no output replaces an input of the run.
+///
+/// Errors: as [`load_scene`].
+pub fn load_scene_with_inputs(path: &Path) -> Result<(Scene, Settings, Vec<PathBuf>)> {
     let text = mesh::read_text(path)?;
     let dir = path.parent().unwrap_or(Path::new(""));
-    parse_scene(&text, &path.display().to_string(), &|file: &str| {
-        mesh::load_obj(&dir.join(file))
-    })
+    // The textures of all meshes together stay within the run's memory limit.
+    let texture_bytes = std::cell::Cell::new(crate::settings::memory_limit()?.bytes);
+    let (scene, settings, mut inputs) =
+        parse_scene(&text, &path.display().to_string(), &|file: &str| {
+            mesh::load_obj_within(&dir.join(file), &texture_bytes)
+        })?;
+    inputs.insert(0, path.to_path_buf());
+    Ok((scene, settings, inputs))
 }
 
 /// The Cornell box embedded in the program (`scenes/cornell/`): the geometry Cornell
 /// University published, in metres, lit by a spot light under the ceiling.
 /// Its [`Scene::source`] is [`BUILTIN_CORNELL_SOURCE`]; its settings are the defaults.
 pub fn builtin_cornell() -> Result<(Scene, Settings)> {
-    parse_scene(CORNELL_TOML, BUILTIN_CORNELL_SOURCE, &|file: &str| {
+    let (scene, settings, _) = parse_scene(CORNELL_TOML, BUILTIN_CORNELL_SOURCE, &|file: &str| {
         if file != "cornell.obj" {
             return Err(Error::Scene {
                 file: BUILTIN_CORNELL_SOURCE.to_owned(),
@@ -172,7 +187,8 @@ pub fn builtin_cornell() -> Result<(Scene, Settings)> {
                 }
             },
         )
-    })
+    })?;
+    Ok((scene, settings))
 }
 
 // ---------------------------------------------------------------------------------------
@@ -393,16 +409,17 @@ pub fn parse_scene_text(
     source: &str,
     load_mesh: &dyn Fn(&str) -> Result<LoadedMesh>,
 ) -> Result<(Scene, Settings)> {
-    parse_scene(text, source, load_mesh)
+    parse_scene(text, source, load_mesh).map(|(scene, settings, _)| (scene, settings))
 }
 
 /// Parses a scene document. `source` names it in messages and becomes [`Scene::source`];
-/// `load_mesh` loads the mesh named by a `[[mesh]]` table's `file`.
+/// `load_mesh` loads the mesh named by a `[[mesh]]` table's `file`. Returns the scene, the
+/// settings and the meshes' [`LoadedMesh::inputs`].
 pub(crate) fn parse_scene(
     text: &str,
     source: &str,
     load_mesh: &dyn Fn(&str) -> Result<LoadedMesh>,
-) -> Result<(Scene, Settings)> {
+) -> Result<(Scene, Settings, Vec<PathBuf>)> {
     let scene_error = |message: String| Error::Scene {
         file: source.to_owned(),
         message,
@@ -551,6 +568,7 @@ pub(crate) fn parse_scene(
             skipped_triangles: geometry.skipped,
         },
         settings,
+        geometry.inputs,
     ))
 }
 
@@ -588,39 +606,41 @@ fn shapes(docs: Vec<ShapeDoc>) -> Result<LoadedMesh> {
     Ok(out)
 }
 
-/// A spot or point light closer to a triangle than this fraction of the scene's bounding-box
-/// diagonal lies on that surface, and is refused (see the module docs).
-pub const LIGHT_ON_SURFACE_TOLERANCE: f64 = 1e-6;
+/// A spot or point light closer to a triangle than this many metres lies on that surface,
+/// and is refused (see the module docs): 1 micrometre.
+pub const LIGHT_ON_SURFACE_DISTANCE: f64 = 1e-6;
 
-/// Refuses a spot or point light that lies on a triangle; the error is
-/// `light[i].position: ...`.
+/// ... or closer than this many `f32` steps of its own position's largest coordinate
+/// (where `f32` cannot place it on one side of the surface): 16.
+pub const LIGHT_ON_SURFACE_STEPS: f64 = 16.0;
+
+/// The distance within which a light at `x` lies on a surface: the larger of
+/// [`LIGHT_ON_SURFACE_DISTANCE`] and [`LIGHT_ON_SURFACE_STEPS`] `f32` steps at `x`. It is
+/// local to the light: a huge ground quad elsewhere in the scene does not widen it.
+pub fn light_on_surface_tolerance(x: Vec3) -> f64 {
+    let largest = f64::from(x.abs().max_element());
+    LIGHT_ON_SURFACE_DISTANCE.max(LIGHT_ON_SURFACE_STEPS * f64::from(f32::EPSILON) * largest)
+}
+
+/// Refuses a spot or point light that lies on a triangle ([`light_on_surface_tolerance`]);
+/// the error is `light[i].position: ...`.
 fn check_lights_off_surfaces(
     lights: &[Light],
     triangles: &[crate::scene::Triangle],
 ) -> std::result::Result<(), String> {
-    let (mut lo, mut hi) = (
-        glam::DVec3::splat(f64::INFINITY),
-        glam::DVec3::splat(f64::NEG_INFINITY),
-    );
-    for t in triangles {
-        for p in t.positions {
-            lo = lo.min(p.as_dvec3());
-            hi = hi.max(p.as_dvec3());
-        }
-    }
-    let tolerance = LIGHT_ON_SURFACE_TOLERANCE * (hi - lo).length().max(1e-30);
     for (i, light) in lights.iter().enumerate() {
         let Some(position) = light.position() else {
             continue;
         };
+        let tolerance = light_on_surface_tolerance(position);
         let x = position.as_dvec3();
         for (k, t) in triangles.iter().enumerate() {
             let d = point_triangle_distance(x, t.positions.map(|p| p.as_dvec3()));
             if d <= tolerance {
                 return Err(format!(
                     "light[{i}].position: {} lies on the surface of triangle {k} \
-                     (distance {d:.1e} m): the light would sit inside a wall; move it off \
-                     the surface",
+                     (distance {d:.1e} m, within {tolerance:.1e} m): the light would sit \
+                     inside a wall; move it off the surface",
                     position
                 ));
             }
@@ -630,7 +650,7 @@ fn check_lights_off_surfaces(
 }
 
 /// The distance from `x` to the triangle `t` (Ericson, Real-Time Collision Detection 5.1.5).
-fn point_triangle_distance(x: glam::DVec3, t: [glam::DVec3; 3]) -> f64 {
+pub(crate) fn point_triangle_distance(x: glam::DVec3, t: [glam::DVec3; 3]) -> f64 {
     let [a, b, c] = t;
     let (ab, ac, ap) = (b - a, c - a, x - a);
     let (d1, d2) = (ab.dot(ap), ac.dot(ap));

@@ -58,7 +58,7 @@
 
 use std::collections::HashMap;
 use std::io::Cursor;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use glam::{Vec2, Vec3};
@@ -92,6 +92,10 @@ pub struct LoadedMesh {
     pub textures: Textures,
     /// How many degenerate triangles were skipped.
     pub skipped: usize,
+    /// The files read for it, as opened: the OBJ file, its material libraries and their
+    /// textures ([`load_obj`]); empty for a mesh held in memory. A run refuses to write
+    /// an output over any of them ([`crate::image::atomic::OutputGuard`]).
+    pub inputs: Vec<PathBuf>,
 }
 
 impl LoadedMesh {
@@ -124,6 +128,7 @@ impl LoadedMesh {
             }));
         self.materials.extend(other.materials);
         self.skipped += other.skipped;
+        self.inputs.extend(other.inputs);
         Ok(())
     }
 }
@@ -204,23 +209,43 @@ pub type TextureReader<'a> =
 /// Errors: [`Error::Read`] when the OBJ file or a library cannot be read, [`Error::Mesh`]
 /// (with the line) when either is malformed or a texture cannot be loaded.
 pub fn load_obj(path: &Path) -> Result<LoadedMesh> {
+    load_obj_within(path, &std::cell::Cell::new(u64::MAX))
+}
+
+/// [`load_obj`], with the bytes its textures may take: each texture is refused before it
+/// is decoded when its decoding needs more than `texture_bytes` holds
+/// ([`Texture::load_within`]), and what it keeps is taken from `texture_bytes`. The scene
+/// loader shares one budget, the run's memory limit, among all its meshes.
+pub fn load_obj_within(path: &Path, texture_bytes: &std::cell::Cell<u64>) -> Result<LoadedMesh> {
     let text = read_text(path)?;
     let dir = path.parent().unwrap_or(Path::new(""));
     let name = path.display().to_string();
-    load_obj_text_with_textures(
+    let inputs = std::cell::RefCell::new(vec![path.to_path_buf()]);
+    let mut mesh = load_obj_text_with_textures(
         &name,
         &text,
         &|lib: &str| {
             let lib_path = dir.join(lib);
+            inputs.borrow_mut().push(lib_path.clone());
             let lib_text = read_text(&lib_path)?;
             Ok((lib_path.display().to_string(), lib_text))
         },
         &|lib: &str, file: &str| {
             let lib_path = dir.join(lib);
             let path = lib_path.parent().unwrap_or(Path::new("")).join(file);
-            (path.display().to_string(), Texture::load(&path))
+            inputs.borrow_mut().push(path.clone());
+            let texture = Texture::load_within(&path, texture_bytes.get());
+            if let Ok(t) = &texture {
+                let kept = u64::from(t.width())
+                    * u64::from(t.height())
+                    * crate::scene::texture::TEXTURE_BYTES_PER_TEXEL;
+                texture_bytes.set(texture_bytes.get().saturating_sub(kept));
+            }
+            (path.display().to_string(), texture)
         },
-    )
+    )?;
+    mesh.inputs = inputs.into_inner();
+    Ok(mesh)
 }
 
 /// Loads an OBJ file held in memory, without textures: a `map_Kd` is an error.

@@ -216,6 +216,25 @@ impl Scene {
         }
     }
 
+    /// The distance from `x` to the nearest triangle, metres, when it is below `within`;
+    /// `within` otherwise. Triangles whose bounding box lies `within` or farther from `x`
+    /// are skipped without the exact test, so the common case costs a pass of box tests.
+    pub fn clearance(&self, x: Vec3, within: f32) -> f32 {
+        let mut best = f64::from(within);
+        let xd = x.as_dvec3();
+        for t in &self.triangles {
+            let lo = t.positions[0].min(t.positions[1]).min(t.positions[2]);
+            let hi = t.positions[0].max(t.positions[1]).max(t.positions[2]);
+            let gap = (lo - x).max(x - hi).max(Vec3::ZERO).as_dvec3().length();
+            if gap >= best {
+                continue;
+            }
+            let d = file::point_triangle_distance(xd, t.positions.map(|p| p.as_dvec3()));
+            best = best.min(d);
+        }
+        best as f32
+    }
+
     /// The constant albedo `Kd` of a triangle's material (without its texture: see
     /// [`Scene::albedo_at`]).
     pub fn albedo(&self, triangle: u32) -> Vec3 {

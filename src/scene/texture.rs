@@ -39,6 +39,14 @@ pub const MAX_TEXTURE_SIDE: u32 = 16384;
 /// The largest number of texels of a texture (`2^26`: 768 MiB of linear RGB floats).
 pub const MAX_TEXTURE_TEXELS: u64 = 1 << 26;
 
+/// Bytes of one decoded texture texel as the scene holds it (linear RGB, three `f32`).
+pub const TEXTURE_BYTES_PER_TEXEL: u64 = 12;
+
+/// Bytes one texel takes in passing while a texture is decoded, besides
+/// [`TEXTURE_BYTES_PER_TEXEL`]: the decoder's image (up to 8 bytes, 16-bit RGBA) and its
+/// 16-bit RGB conversion (6 bytes).
+pub const TEXTURE_DECODE_BYTES_PER_TEXEL: u64 = 14;
+
 /// The sRGB electro-optical transfer function: an encoded value `c` in `[0, 1]` to linear.
 pub fn srgb_to_linear(c: f64) -> f64 {
     if c <= 0.04045 {
@@ -144,6 +152,16 @@ impl Texture {
     /// or is a palette PNG with a pixel whose index lies beyond its palette (decoders make
     /// such pixels black; the albedo would be silently wrong).
     pub fn load(path: &Path) -> Result<Texture, String> {
+        Texture::load_within(path, u64::MAX)
+    }
+
+    /// [`Texture::load`], refusing before decoding a texture whose decoding would take more
+    /// than `available` bytes: [`TEXTURE_BYTES_PER_TEXEL`] plus
+    /// [`TEXTURE_DECODE_BYTES_PER_TEXEL`] per texel, from the
+    /// image's header. The scene loader gives it what remains of the run's memory limit
+    /// after the textures already loaded, so that many textures, each within its own limit,
+    /// cannot together exhaust the machine.
+    pub fn load_within(path: &Path, available: u64) -> Result<Texture, String> {
         if path.is_dir() {
             return Err("is a directory, not an image file".to_owned());
         }
@@ -163,6 +181,25 @@ impl Texture {
             .map_err(|e| e.to_string())?;
         if reader.format().is_none() {
             return Err("not a PNG or JPEG image (unrecognised content)".to_owned());
+        }
+        let (width, height) = ImageReader::new(std::io::BufReader::new(
+            std::fs::File::open(path).map_err(|e| e.to_string())?,
+        ))
+        .with_guessed_format()
+        .map_err(|e| e.to_string())?
+        .into_dimensions()
+        .map_err(|e| e.to_string())?;
+        let texels = u64::from(width) * u64::from(height);
+        let needed =
+            texels.saturating_mul(TEXTURE_BYTES_PER_TEXEL + TEXTURE_DECODE_BYTES_PER_TEXEL);
+        if needed > available {
+            return Err(format!(
+                "decoding its {width}x{height} texels would need about {}, beyond the {} \
+                 left of the run's memory limit after the textures loaded before it ({})",
+                crate::settings::format_bytes(needed),
+                crate::settings::format_bytes(available),
+                crate::settings::MEMORY_LIMIT_ENV
+            ));
         }
         let mut reader = reader;
         let mut limits = image::Limits::default();

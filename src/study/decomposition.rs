@@ -219,7 +219,7 @@ pub struct LightMetrics {
 }
 
 /// Renders every quantity of the study of `scene` with the run's `settings` (all lights
-/// summed; checked first, [`crate::render::check`]).
+/// summed; checked first, [`crate::render::check_run`]).
 ///
 /// The same as [`references`], then [`RsmStage::render`], [`RsmStage::disc`],
 /// [`RsmStage::sampled`] and [`RsmStage::interpolated`] with `settings`, put
@@ -231,7 +231,7 @@ pub fn render_study(
     study: &StudySettings,
     progress: &Progress,
 ) -> Result<StudyImages> {
-    crate::render::check(scene, s)?;
+    crate::render::check_run(scene, s, crate::render::budget::Run::Study)?;
     let refs = references(scene, study, s.gather.guard, progress)?;
     let rsm = RsmStage::render(scene, &refs.gbuffer, s, progress)?;
     let dr = rsm.disc(&refs.gbuffer, &s.gather, progress)?;

@@ -28,7 +28,7 @@ pub struct ReferenceRun {
 
 /// Renders the references of `scene` with `study.spp` samples per pixel from `study.seed`
 /// (`U` with `settings.gather.guard`), and the shadow-mapped direct light with
-/// `settings`. Checks `scene` and `settings` first ([`crate::render::check`]).
+/// `settings`. Checks `scene` and `settings` first ([`crate::render::check_run`]).
 pub fn reference_run(
     scene: &Scene,
     settings: &Settings,
@@ -47,7 +47,7 @@ pub fn reference_run_tile(
     tile: Option<Tile>,
     progress: &Progress,
 ) -> Result<ReferenceRun> {
-    crate::render::check(scene, settings)?;
+    crate::render::check_run(scene, settings, crate::render::budget::Run::Reference)?;
     let height = scene.camera.height;
     let band = match tile {
         Some(t) => t.check(height, "--tile")?,
@@ -103,6 +103,17 @@ impl ReferenceRun {
             direct: &self.direct,
         }
     }
+}
+
+/// Whether [`write_reference`] writes a file named `name` (`reference.exr`, `T.png`,
+/// `U.png`, `direct_traced.png`): the names an
+/// [`OutputGuard`](crate::image::atomic::OutputGuard) checks in the output directory
+/// before the work.
+pub fn writes_file(name: &str) -> bool {
+    matches!(
+        name,
+        "reference.exr" | "T.png" | "U.png" | "direct_traced.png"
+    )
 }
 
 /// Writes `run` into `dir` (created if needed): `reference.exr` and the previews, at

@@ -597,6 +597,21 @@ pub struct SweepFiles {
     pub plots: Vec<PathBuf>,
 }
 
+/// Whether [`write_study`] may write a file named `name`: `study.exr`, `metrics.json`,
+/// `report.html` and its PNG figures (any `*.png`: the previews and error maps are named
+/// after the terms). The names an [`OutputGuard`](crate::image::atomic::OutputGuard)
+/// checks in the output directory before the work.
+pub fn study_writes_file(name: &str) -> bool {
+    matches!(name, "study.exr" | "metrics.json" | "report.html") || name.ends_with(".png")
+}
+
+/// Whether [`write_sweep`] may write a file named `name`: `sweep.csv`, `report.html` and
+/// its plots (any `*.svg` or `*.png`: they are named after the swept parameters and
+/// terms). See [`study_writes_file`].
+pub fn sweep_writes_file(name: &str) -> bool {
+    matches!(name, "sweep.csv" | "report.html") || name.ends_with(".svg") || name.ends_with(".png")
+}
+
 /// Writes a sweep into `dir`: `sweep.csv`, each plot of [`sweep::plots`] as `NAME.svg` and
 /// `NAME.png`, and a self-contained `report.html` (the scene, the parameters, the last
 /// point's images side by side with one exposure, its metrics table, a table of every

@@ -604,6 +604,9 @@ pub fn run_sweep(
 ) -> Result<SweepResult> {
     scene.camera.validate()?;
     let configs = configurations(base, &scene.lights, &settings.varies)?;
+    for config in &configs {
+        crate::render::budget::check(scene, &config.settings, crate::render::budget::Run::Study)?;
+    }
     let study = &settings.study;
     let refs = references(scene, study, base.gather.guard, progress)?;
     let g = &refs.gbuffer;
