@@ -95,7 +95,7 @@ impl Estimate {
     /// The terms, biggest first (ties in the fixed order).
     pub fn biggest(&self) -> Vec<&Term> {
         let mut v: Vec<&Term> = self.terms.iter().collect();
-        v.sort_by(|a, b| b.bytes.cmp(&a.bytes));
+        v.sort_by_key(|t| std::cmp::Reverse(t.bytes));
         v
     }
 }
@@ -113,12 +113,11 @@ pub fn rsm_texels(lights: &[Light], size: u32) -> u64 {
 /// The texels of `scene`'s distinct textures (a texture shared by several materials counts
 /// once).
 pub fn texture_texels(scene: &Scene) -> u64 {
-    let mut seen: Vec<*const crate::scene::texture::Texture> = Vec::new();
+    let mut seen: std::collections::HashSet<*const crate::scene::texture::Texture> =
+        std::collections::HashSet::new();
     let mut texels = 0u64;
     for t in scene.textures.maps.iter().flatten() {
-        let p = Arc::as_ptr(t);
-        if !seen.contains(&p) {
-            seen.push(p);
+        if seen.insert(Arc::as_ptr(t)) {
             texels += u64::from(t.width()) * u64::from(t.height());
         }
     }
