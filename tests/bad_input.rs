@@ -1168,68 +1168,89 @@ fn listing(root: &Path) -> BTreeSet<PathBuf> {
     out
 }
 
+/// Runs one case in a fresh directory (with `env` set for the program and a FIFO at each
+/// of `fifos`); the problems found, or `None`.
+fn run_case(case: &Case, env: &[(&str, &str)], fifos: &[&str]) -> Option<String> {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let root = dir.path();
+    std::fs::write(root.join("scene.toml"), SCENE).expect("write");
+    std::fs::write(root.join("box.obj"), OBJ).expect("write");
+    std::fs::write(root.join("box.mtl"), MTL).expect("write");
+    for e in &case.entries {
+        match e {
+            Entry::File(name, bytes) => std::fs::write(root.join(name), bytes).expect("write"),
+            Entry::Dir(name) => std::fs::create_dir(root.join(name)).expect("mkdir"),
+        }
+    }
+    for f in fifos {
+        let made = Command::new("mkfifo")
+            .arg(root.join(f))
+            .status()
+            .expect("run mkfifo");
+        assert!(made.success(), "mkfifo {f}");
+    }
+    if case.name == "mesh path is a directory" {
+        std::fs::write(root.join("scene.toml"), SCENE.replace("box.obj", "meshes")).expect("write");
+    }
+    let before = listing(root);
+    let out = Command::new(env!("CARGO_BIN_EXE_rsm"))
+        .args(&case.args)
+        .envs(env.iter().copied())
+        .current_dir(root)
+        .output()
+        .expect("run rsm");
+    let code = out.status.code().unwrap_or(-1);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let after = listing(root);
+    let mut problems = Vec::new();
+    if code != case.code {
+        problems.push(format!("exit code {code}, expected {}", case.code));
+    }
+    for f in &case.expect {
+        if !stderr.contains(f) {
+            problems.push(format!("`{f}` not in the message"));
+        }
+    }
+    if stderr.contains("panicked") || stderr.contains("RUST_BACKTRACE") {
+        problems.push("a panic reached the user".into());
+    }
+    let created: Vec<_> = after.difference(&before).collect();
+    if !created.is_empty() {
+        problems.push(format!("created {created:?}"));
+    }
+    if problems.is_empty() {
+        return None;
+    }
+    Some(format!(
+        "{}: {}\n  args {:?}\n  stderr: {}",
+        case.name,
+        problems.join("; "),
+        case.args,
+        stderr.trim()
+    ))
+}
+
 #[test]
 fn bad_inputs_are_refused_cleanly_and_nothing_is_written() {
     let cases = cases();
+    let extra = extra_cases();
     assert!(cases.len() >= 30, "only {} cases", cases.len());
-    let mut failures = Vec::new();
-    for case in &cases {
-        let dir = tempfile::tempdir().expect("tempdir");
-        let root = dir.path();
-        std::fs::write(root.join("scene.toml"), SCENE).expect("write");
-        std::fs::write(root.join("box.obj"), OBJ).expect("write");
-        std::fs::write(root.join("box.mtl"), MTL).expect("write");
-        for e in &case.entries {
-            match e {
-                Entry::File(name, bytes) => std::fs::write(root.join(name), bytes).expect("write"),
-                Entry::Dir(name) => std::fs::create_dir(root.join(name)).expect("mkdir"),
-            }
-        }
-        if case.name == "mesh path is a directory" {
-            std::fs::write(root.join("scene.toml"), SCENE.replace("box.obj", "meshes"))
-                .expect("write");
-        }
-        let before = listing(root);
-        let out = Command::new(env!("CARGO_BIN_EXE_rsm"))
-            .args(&case.args)
-            .current_dir(root)
-            .output()
-            .expect("run rsm");
-        let code = out.status.code().unwrap_or(-1);
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        let after = listing(root);
-        let mut problems = Vec::new();
-        if code != case.code {
-            problems.push(format!("exit code {code}, expected {}", case.code));
-        }
-        for f in &case.expect {
-            if !stderr.contains(f) {
-                problems.push(format!("`{f}` not in the message"));
-            }
-        }
-        if stderr.contains("panicked") || stderr.contains("RUST_BACKTRACE") {
-            problems.push("a panic reached the user".into());
-        }
-        let created: Vec<_> = after.difference(&before).collect();
-        if !created.is_empty() {
-            problems.push(format!("created {created:?}"));
-        }
-        if !problems.is_empty() {
-            failures.push(format!(
-                "{}: {}\n  args {:?}\n  stderr: {}",
-                case.name,
-                problems.join("; "),
-                case.args,
-                stderr.trim()
-            ));
-        }
-    }
-    eprintln!("{} bad-input cases run", cases.len());
+    let mut failures: Vec<String> = cases
+        .iter()
+        .filter_map(|case| run_case(case, &[], &[]))
+        .collect();
+    failures.extend(
+        extra
+            .iter()
+            .filter_map(|x| run_case(&x.case, &x.env, &x.fifos)),
+    );
+    let total = cases.len() + extra.len();
+    eprintln!("{total} bad-input cases run");
     assert!(
         failures.is_empty(),
         "{} of {} cases failed:\n{}",
         failures.len(),
-        cases.len(),
+        total,
         failures.join("\n")
     );
 }
@@ -1300,4 +1321,381 @@ fn full_stdout_and_stderr_keep_the_exit_status() {
     assert_eq!(run(&["compare", "a.exr", "a.exr"], true), Some(0));
     assert_eq!(run(&["compare", "a.exr", "a.exr", "--json"], true), Some(0));
     assert_eq!(run(&["--help"], true), Some(0));
+}
+
+/// A case that needs the environment or FIFOs.
+struct Extra {
+    case: Case,
+    /// Environment variables set for the program.
+    env: Vec<(&'static str, &'static str)>,
+    /// FIFOs (named pipes) made before the run, relative to the case's directory.
+    fifos: Vec<&'static str>,
+}
+
+fn plain(case: Case) -> Extra {
+    Extra {
+        case,
+        env: vec![],
+        fifos: vec![],
+    }
+}
+
+/// The memory limit the cases that test it run under (GiB), so that the outcome does not
+/// depend on the machine's memory.
+const LIMIT: (&str, &str) = ("RSM_MEMORY_LIMIT", "8");
+
+/// `SCENE` with `n` more lights of `kind` (`spot` or `point`) at the same place.
+fn with_lights(n: usize, kind: &str) -> String {
+    let mut s = SCENE.to_owned();
+    for _ in 0..n {
+        s.push_str(&format!(
+            "\n[[light]]\ntype = \"{kind}\"\nposition = [0.5, 0.9, 0.5]\n{}intensity = [1, 1, 1]\n",
+            if kind == "spot" {
+                "direction = [0.0, -1.0, 0.0]\n"
+            } else {
+                ""
+            }
+        ));
+    }
+    s
+}
+
+/// An MTL of `white` (untextured, the one the faces use) and one material per texture.
+fn textured_mtl(textures: &[&str]) -> String {
+    let mut s = MTL.to_owned();
+    for (k, t) in textures.iter().enumerate() {
+        s.push_str(&format!("newmtl tex{k}\nKd 1 1 1\nmap_Kd {t}\n"));
+    }
+    s
+}
+
+/// `args` as owned strings, then the tiny options the command offers (`rsm reference`
+/// runs no gather: no `--samples`).
+fn tiny(args: &[&str]) -> Vec<String> {
+    let gather = args.first() != Some(&"reference");
+    let options = TINY
+        .chunks(2)
+        .filter(|pair| gather || pair[0] != "--samples")
+        .flatten();
+    args.iter().chain(options).map(|s| s.to_string()).collect()
+}
+
+/// Cases of the run's totals, of outputs that would replace inputs or special files, and
+/// of messages that must name what the user wrote.
+fn extra_cases() -> Vec<Extra> {
+    let s = SCENE;
+    let texture = png_bytes(4, 4);
+    let mut v = vec![
+        // ---- endless and unbounded inputs ----
+        plain(cli_case(
+            "scene file is /dev/urandom (endless random bytes)",
+            &["render", "/dev/urandom", "--out", "o"],
+            &["/dev/urandom", "NUL byte"],
+        )),
+        plain(scene_case(
+            "mesh file is /dev/urandom",
+            with(s, "file = \"box.obj\"", "file = \"/dev/urandom\""),
+            &["/dev/urandom", "NUL byte"],
+        )),
+        plain(obj_case(
+            "material library is /dev/urandom",
+            OBJ.replace("mtllib box.mtl", "mtllib /dev/urandom"),
+            &["box.obj:1", "/dev/urandom", "NUL byte"],
+        )),
+        plain(mtl_case(
+            "texture is /dev/urandom",
+            textured_mtl(&["/dev/urandom"]),
+            &["box.mtl:5", "/dev/urandom", "not a regular file"],
+        )),
+        plain(mtl_case(
+            "texture is /dev/null (a device, not an empty file)",
+            textured_mtl(&["/dev/null"]),
+            &["box.mtl:5", "/dev/null", "not a regular file"],
+        )),
+        // ---- the run's total memory ----
+        Extra {
+            case: Case {
+                name: "512 spot lights at --rsm-size 1024 (48 GiB of maps)",
+                entries: vec![file("scene.toml", with_lights(511, "spot"))],
+                args: render_args(&["--rsm-size", "1024"]),
+                code: 2,
+                expect: vec![
+                    "memory",
+                    "48.",
+                    "RSMs: 512 light(s)",
+                    "8.0 GiB",
+                    "RSM_MEMORY_LIMIT=8",
+                ],
+            },
+            env: vec![LIMIT],
+            fifos: vec![],
+        },
+        Extra {
+            case: Case {
+                name: "64 point lights at --rsm-size 2048 (6 faces each)",
+                entries: vec![file("scene.toml", with_lights(64, "point"))],
+                args: render_args(&["--rsm-size", "2048"]),
+                code: 2,
+                expect: vec!["memory", "64 of them cube maps", "biggest terms"],
+            },
+            env: vec![LIMIT],
+            fifos: vec![],
+        },
+        Extra {
+            case: Case {
+                name: "a study of 8192x8192 pixels (its images, not one of them, are too many)",
+                entries: vec![],
+                args: [
+                    "study",
+                    "scene.toml",
+                    "--out",
+                    "o",
+                    "--spp",
+                    "2",
+                    "--width",
+                    "8192",
+                    "--height",
+                    "8192",
+                ]
+                .map(String::from)
+                .to_vec(),
+                code: 2,
+                expect: vec!["memory", "8192x8192", "RSM_MEMORY_LIMIT=8"],
+            },
+            env: vec![LIMIT],
+            fifos: vec![],
+        },
+        Extra {
+            case: Case {
+                name: "an export of 4 lights at --rsm-size 8192",
+                entries: vec![file("scene.toml", with_lights(3, "spot"))],
+                args: ["export", "scene.toml", "--out", "o", "--rsm-size", "8192"]
+                    .map(String::from)
+                    .to_vec(),
+                code: 2,
+                expect: vec!["memory", "RSMs: 4 light(s)"],
+            },
+            env: vec![LIMIT],
+            fifos: vec![],
+        },
+        Extra {
+            case: Case {
+                name: "textures, each within its limit, beyond the run's limit together",
+                entries: vec![
+                    file("box.mtl", textured_mtl(&["a.png", "b.png", "c.png"])),
+                    file("a.png", png_bytes(512, 512)),
+                    file("b.png", png_bytes(512, 512)),
+                    file("c.png", png_bytes(512, 512)),
+                ],
+                args: render_args(&[]),
+                code: 2,
+                expect: vec!["box.mtl:11", "c.png", "memory limit", "RSM_MEMORY_LIMIT"],
+            },
+            env: vec![("RSM_MEMORY_LIMIT", "0.01")],
+            fifos: vec![],
+        },
+        Extra {
+            case: Case {
+                name: "RSM_MEMORY_LIMIT that is not a number",
+                entries: vec![],
+                args: render_args(&[]),
+                code: 2,
+                expect: vec!["RSM_MEMORY_LIMIT", "lots", "positive number of GiB"],
+            },
+            env: vec![("RSM_MEMORY_LIMIT", "lots")],
+            fifos: vec![],
+        },
+        Extra {
+            case: Case {
+                name: "RSM_MEMORY_LIMIT of zero",
+                entries: vec![],
+                args: tiny(&["study", "scene.toml", "--out", "o", "--spp", "2"]),
+                code: 2,
+                expect: vec!["RSM_MEMORY_LIMIT", "`0`"],
+            },
+            env: vec![("RSM_MEMORY_LIMIT", "0")],
+            fifos: vec![],
+        },
+        // ---- messages that name what the user wrote ----
+        plain(scene_case(
+            "spot light 0.1 micrometre above the floor (on it)",
+            with(
+                s,
+                "position = [0.5, 0.9, 0.5]",
+                "position = [0.5, 0.0000001, 0.5]",
+            ),
+            &["light[0].position", "inside a wall", "within 1.0e-6 m"],
+        )),
+        plain(scene_case(
+            "point light on a floor far from the origin (f32 steps there)",
+            format!(
+                "{}\n[[shape]]\ntype = \"quad\"\nalbedo = [0.5, 0.5, 0.5]\n\
+                 corner = [100000.0, -1.0, 100000.0]\nu = [1.0, 0.0, 0.0]\nv = [0.0, 0.0, 1.0]\n\
+                 [[light]]\ntype = \"point\"\nposition = [100000.5, -0.999, 100000.5]\n\
+                 intensity = [1, 1, 1]\n",
+                s
+            ),
+            &["light[1].position", "inside a wall"],
+        )),
+        plain(cli_case(
+            "--width 0 names the flag",
+            &["render", "scene.toml", "--out", "o", "--width", "0"],
+            &["--width", "0 is out of range"],
+        )),
+        plain(cli_case(
+            "--height too large names the flag",
+            &["render", "scene.toml", "--out", "o", "--height", "100000"],
+            &["--height", "100000"],
+        )),
+        plain(Case {
+            name: "study --width 0 names the flag",
+            entries: vec![],
+            args: ["study", "scene.toml", "--out", "o", "--width", "0"]
+                .map(String::from)
+                .to_vec(),
+            code: 2,
+            expect: vec!["--width"],
+        }),
+        plain(Case {
+            name: "export --rsm-size 0 names the flag",
+            entries: vec![],
+            args: ["export", "scene.toml", "--out", "o", "--rsm-size", "0"]
+                .map(String::from)
+                .to_vec(),
+            code: 2,
+            expect: vec!["--rsm-size"],
+        }),
+        plain(Case {
+            name: "sweep: the scene's own size, not the derived height, is named",
+            entries: vec![file(
+                "scene.toml",
+                with(
+                    &with(s, "width = 16", "width = 1"),
+                    "height = 12",
+                    "height = 16384",
+                ),
+            )],
+            args: ["sweep", "scene.toml", "--out", "o"]
+                .map(String::from)
+                .to_vec(),
+            code: 2,
+            expect: vec!["1 x 16384", "320 x 5242880", "--width"],
+        }),
+        // ---- outputs that would replace an input of the run ----
+        Extra {
+            case: Case {
+                name: "render --out . beside a texture named combined.png",
+                entries: vec![
+                    file("box.mtl", textured_mtl(&["combined.png"])),
+                    file("combined.png", texture.clone()),
+                ],
+                args: tiny(&["render", "scene.toml", "--out", "."]),
+                code: 1,
+                expect: vec!["combined.png", "an input of this run"],
+            },
+            env: vec![],
+            fifos: vec![],
+        },
+        plain(Case {
+            name: "render --out . with a scene file named render.exr",
+            entries: vec![file("render.exr", SCENE)],
+            args: tiny(&["render", "render.exr", "--out", "."]),
+            code: 1,
+            expect: vec!["render.exr", "an input of this run"],
+        }),
+        plain(Case {
+            name: "render --out . with a mesh named rsm.exr",
+            entries: vec![
+                file(
+                    "scene.toml",
+                    with(s, "file = \"box.obj\"", "file = \"rsm.exr\""),
+                ),
+                file("rsm.exr", OBJ),
+            ],
+            args: tiny(&["render", "scene.toml", "--out", "."]),
+            code: 1,
+            expect: vec!["rsm.exr", "an input of this run"],
+        }),
+        plain(Case {
+            name: "export --out . with a material library named params.json",
+            entries: vec![
+                file(
+                    "box.obj",
+                    OBJ.replace("mtllib box.mtl", "mtllib params.json"),
+                ),
+                file("params.json", MTL),
+            ],
+            args: tiny(&["export", "scene.toml", "--out", "."]),
+            code: 1,
+            expect: vec!["params.json", "an input of this run"],
+        }),
+        plain(Case {
+            name: "reference --out . beside a texture named T.png",
+            entries: vec![
+                file("box.mtl", textured_mtl(&["T.png"])),
+                file("T.png", texture.clone()),
+            ],
+            args: tiny(&["reference", "scene.toml", "--out", ".", "--spp", "2"]),
+            code: 1,
+            expect: vec!["T.png", "an input of this run"],
+        }),
+        plain(Case {
+            name: "study --out . beside a texture named S.png",
+            entries: vec![
+                file("box.mtl", textured_mtl(&["S.png"])),
+                file("S.png", texture.clone()),
+            ],
+            args: tiny(&["study", "scene.toml", "--out", ".", "--spp", "2"]),
+            code: 1,
+            expect: vec!["S.png", "an input of this run"],
+        }),
+        plain(Case {
+            name: "sweep --out . with a scene file named sweep.csv",
+            entries: vec![file("sweep.csv", SCENE)],
+            args: tiny(&["sweep", "sweep.csv", "--out", ".", "--spp", "2"]),
+            code: 1,
+            expect: vec!["sweep.csv", "an input of this run"],
+        }),
+        plain(Case {
+            name: "render --out into the scene's folder by another path",
+            entries: vec![
+                Entry::Dir("sub"),
+                file("box.mtl", textured_mtl(&["direct.png"])),
+                file("direct.png", texture.clone()),
+            ],
+            args: tiny(&["render", "scene.toml", "--out", "sub/.."]),
+            code: 1,
+            expect: vec!["direct.png", "an input of this run"],
+        }),
+    ];
+    // ---- outputs that are special files ----
+    for (name, command, fifo) in [
+        ("render: a FIFO as combined.png", "render", "o/combined.png"),
+        ("render: a FIFO as render.exr", "render", "o/render.exr"),
+        ("export: a FIFO as gbuffer.exr", "export", "o/gbuffer.exr"),
+        (
+            "reference: a FIFO as reference.exr",
+            "reference",
+            "o/reference.exr",
+        ),
+        ("study: a FIFO as metrics.json", "study", "o/metrics.json"),
+        ("sweep: a FIFO as sweep.csv", "sweep", "o/sweep.csv"),
+    ] {
+        let mut args = vec![command, "scene.toml", "--out", "o"];
+        if matches!(command, "reference" | "study" | "sweep") {
+            args.extend(["--spp", "2"]);
+        }
+        v.push(Extra {
+            case: Case {
+                name,
+                entries: vec![Entry::Dir("o")],
+                args: tiny(&args),
+                code: 1,
+                expect: vec![fifo, "a FIFO"],
+            },
+            env: vec![],
+            fifos: vec![fifo],
+        });
+    }
+    v
 }

@@ -42,7 +42,13 @@ pub fn run(args: &ExportArgs, progress: &Progress) -> Result<()> {
         Some(&args.gather),
         Some(&args.guard),
     );
-    let (scene, settings) = load(args.scene.file.as_deref(), &overrides, &args.out)?;
+    let (scene, settings, guard) = load(
+        args.scene.file.as_deref(),
+        &overrides,
+        &args.out,
+        &export::writes_file,
+    )?;
+    args.json.check(&guard)?;
     let quiet = args.json.on_stdout();
     let progress = progress.clone().showing(!quiet);
     let exported = pool.install(|| export::export(&scene, &settings, &args.out, &progress))?;

@@ -177,13 +177,27 @@ impl Overrides {
     }
 }
 
+/// The file names a command writes into its output directory, for a scene of so many
+/// lights (`render::output::writes_file`, ...).
+pub type Writes<'a> = &'a dyn Fn(&str, usize) -> bool;
+
 /// Loads the scene `file` (the built-in Cornell box when `None`) with the overrides,
-/// checks the scene and the run's settings ([`pipeline::check`]), and checks that the
-/// output directory `out` can take a file, all before any work.
-pub fn load(file: Option<&Path>, o: &Overrides, out: &Path) -> Result<(Scene, Settings)> {
-    let (mut scene, mut settings) = match file {
-        Some(path) => file::load_scene(path).map_err(|e| command_hint(e, path))?,
-        None => file::builtin_cornell()?,
+/// checks the scene and the run's settings ([`pipeline::check`]), checks that the output
+/// directory `out` can take a file and that none of the files the command writes there
+/// (`writes`) is an input of the run or a special file, all before any work. Returns the
+/// guard of the run's inputs, for its other outputs (`--json=FILE`).
+pub fn load(
+    file: Option<&Path>,
+    o: &Overrides,
+    out: &Path,
+    writes: Writes<'_>,
+) -> Result<(Scene, Settings, OutputGuard)> {
+    let (mut scene, mut settings, inputs) = match file {
+        Some(path) => file::load_scene_with_inputs(path).map_err(|e| command_hint(e, path))?,
+        None => {
+            let (scene, settings) = file::builtin_cornell()?;
+            (scene, settings, Vec::new())
+        }
     };
     if let Some(w) = o.width {
         scene.camera.width = w;
@@ -229,7 +243,10 @@ pub fn load(file: Option<&Path>, o: &Overrides, out: &Path) -> Result<(Scene, Se
     pipeline::check(&scene, &settings).map_err(|e| name_source(e, file, o))?;
     // An output directory that can never be written fails now, not after the work.
     atomic::check_dir(out)?;
-    Ok((scene, settings))
+    let guard = OutputGuard::new(inputs);
+    let lights = scene.lights.len();
+    guard.check_outputs_in(out, &|name| writes(name, lights))?;
+    Ok((scene, settings, guard))
 }
 
 /// The commands' names, for the hint when a scene file that does not exist looks like a
@@ -270,6 +287,10 @@ fn name_source(e: Error, file: Option<&Path>, o: &Overrides) -> Error {
     let Error::Parameter { field, message } = e else {
         return e;
     };
+    // The run's memory and its limit are neither a flag's nor the scene file's.
+    if field == "memory" || field == rsm_reference::settings::MEMORY_LIMIT_ENV {
+        return Error::Parameter { field, message };
+    }
     for (flag, key, set) in o.given() {
         if set && key == field.as_str() {
             return Error::parameter(format!("--{flag} ({field})"), message);

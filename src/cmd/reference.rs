@@ -51,7 +51,13 @@ pub struct ReferenceArgs {
 pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     let pool = thread_pool(args.scene.threads)?;
     let overrides = Overrides::new(&args.scene, Some(&args.map), None, Some(&args.guard));
-    let (scene, run_settings) = load(args.scene.file.as_deref(), &overrides, &args.out)?;
+    let (scene, run_settings, guard) = load(
+        args.scene.file.as_deref(),
+        &overrides,
+        &args.out,
+        &|name, _| reference::writes_file(name),
+    )?;
+    args.json.check(&guard)?;
     let settings = args.truth.settings(args.exposure)?;
     let tile = match &args.tile {
         Some(text) => {

@@ -48,7 +48,13 @@ pub fn run(args: &RenderArgs, progress: &Progress) -> Result<()> {
         Some(&args.gather),
         Some(&args.guard),
     );
-    let (scene, settings) = load(args.scene.file.as_deref(), &overrides, &args.out)?;
+    let (scene, settings, guard) = load(
+        args.scene.file.as_deref(),
+        &overrides,
+        &args.out,
+        &output::writes_file,
+    )?;
+    args.json.check(&guard)?;
     let load_seconds = start.elapsed().as_secs_f64();
     let quiet = args.json.on_stdout();
     let progress = progress.clone().showing(!quiet);

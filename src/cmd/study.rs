@@ -91,7 +91,13 @@ pub fn run(args: &StudyArgs, progress: &Progress) -> Result<()> {
         Some(&args.gather),
         Some(&args.guard),
     );
-    let (scene, run_settings) = load(args.scene.file.as_deref(), &overrides, &args.out)?;
+    let (scene, run_settings, guard) = load(
+        args.scene.file.as_deref(),
+        &overrides,
+        &args.out,
+        &|name, _| report::study_writes_file(name),
+    )?;
+    args.json.check(&guard)?;
     let settings = args.truth.settings(args.exposure)?;
     let threads = pool.current_num_threads();
     let quiet = args.json.on_stdout();

@@ -58,13 +58,18 @@ pub fn run(args: &SweepArgs, progress: &Progress) -> Result<()> {
         Some(&args.gather),
         Some(&args.guard),
     );
-    let (mut scene, base) = load(args.scene.file.as_deref(), &overrides, &args.out)?;
+    let (mut scene, base, guard) = load(
+        args.scene.file.as_deref(),
+        &overrides,
+        &args.out,
+        &|name, _| report::sweep_writes_file(name),
+    )?;
+    args.json.check(&guard)?;
     if args.scene.width.is_none() && args.scene.height.is_none() {
-        let c = &mut scene.camera;
-        let aspect = f64::from(c.height) / f64::from(c.width.max(1));
-        c.width = 320;
-        c.height = ((320.0 * aspect).round() as u32).max(1);
-        c.validate()?;
+        scene.camera = scene.camera.resized_to_width(
+            320,
+            "rsm sweep renders 320 pixels wide unless --width or --height is given",
+        )?;
     }
     let varies = if args.vary.is_empty() {
         vec![Vary::parse("samples=16,64,256,1024")?]
