@@ -1581,6 +1581,56 @@ fn extra_cases() -> Vec<Extra> {
             code: 2,
             expect: vec!["1 x 16384", "320 x 5242880", "--width"],
         }),
+        plain(cli_case(
+            "--width and --height beyond the image's pixels name both flags",
+            &[
+                "render",
+                "scene.toml",
+                "--out",
+                "o",
+                "--width",
+                "16384",
+                "--height",
+                "16384",
+            ],
+            &["--width and --height (camera.width x camera.height)", "GiB"],
+        )),
+        plain(cli_case(
+            "study of the built-in scene: --width and --height beyond the pixels",
+            &[
+                "study", "--out", "o", "--width", "16000", "--height", "5000",
+            ],
+            &["--width and --height", "80000000 pixels"],
+        )),
+        plain(Case {
+            name: "render --json=FILE aimed at the scene's mesh",
+            entries: vec![],
+            args: tiny(&["render", "scene.toml", "--out", "o", "--json=box.obj"]),
+            code: 1,
+            expect: vec!["box.obj", "an input of this run"],
+        }),
+        plain(Case {
+            name: "study --json=FILE aimed at the material library",
+            entries: vec![],
+            args: tiny(&[
+                "study",
+                "scene.toml",
+                "--out",
+                "o",
+                "--spp",
+                "2",
+                "--json=box.mtl",
+            ]),
+            code: 1,
+            expect: vec!["box.mtl", "an input of this run"],
+        }),
+        plain(Case {
+            name: "export --json=FILE aimed at the scene file",
+            entries: vec![],
+            args: tiny(&["export", "scene.toml", "--out", "o", "--json=scene.toml"]),
+            code: 1,
+            expect: vec!["scene.toml", "an input of this run"],
+        }),
         // ---- outputs that would replace an input of the run ----
         Extra {
             case: Case {

@@ -291,10 +291,16 @@ fn name_source(e: Error, file: Option<&Path>, o: &Overrides) -> Error {
     if field == "memory" || field == rsm_reference::settings::MEMORY_LIMIT_ENV {
         return Error::Parameter { field, message };
     }
-    for (flag, key, set) in o.given() {
-        if set && key == field.as_str() {
-            return Error::parameter(format!("--{flag} ({field})"), message);
-        }
+    // The flags behind the field: one key, or a product of keys (`camera.width x
+    // camera.height`, the image's pixel count).
+    let flags: Vec<String> = o
+        .given()
+        .iter()
+        .filter(|(_, key, set)| *set && field.split(" x ").any(|k| k == *key))
+        .map(|(flag, _, _)| format!("--{flag}"))
+        .collect();
+    if !flags.is_empty() {
+        return Error::parameter(format!("{} ({field})", flags.join(" and ")), message);
     }
     match file {
         Some(path) => Error::Scene {
