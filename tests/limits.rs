@@ -181,3 +181,20 @@ fn a_resized_camera_names_the_size_the_user_wrote() {
         assert!(e.contains(part), "`{part}` not in: {e}");
     }
 }
+
+/// The shipped scenes keep their near planes (1e-4 of the diagonal, for the camera and
+/// every spot or point light): each viewpoint is at least twice that from every surface,
+/// so the near planes' local limit changes none of their results.
+#[test]
+fn shipped_viewpoints_keep_their_near_planes() {
+    for path in scenes() {
+        let (scene, _) = load_scene(&path).expect("shipped scene");
+        let (lo, hi) = scene.bounds();
+        let within = 2e-4 * (hi - lo).length().max(1e-3);
+        let viewpoints = std::iter::once(scene.camera.eye)
+            .chain(scene.lights.iter().filter_map(|l| l.position()));
+        for x in viewpoints {
+            assert_eq!(scene.clearance(x, within), within, "{}: {x}", path.display());
+        }
+    }
+}
