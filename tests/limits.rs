@@ -194,7 +194,12 @@ fn shipped_viewpoints_keep_their_near_planes() {
         let viewpoints = std::iter::once(scene.camera.eye)
             .chain(scene.lights.iter().filter_map(|l| l.position()));
         for x in viewpoints {
-            assert_eq!(scene.clearance(x, within), within, "{}: {x}", path.display());
+            assert_eq!(
+                scene.clearance(x, within),
+                within,
+                "{}: {x}",
+                path.display()
+            );
         }
     }
 }

@@ -195,7 +195,8 @@ impl Texture {
         if needed > available {
             return Err(format!(
                 "decoding its {width}x{height} texels would need about {}, beyond the {} \
-                 left of the run's memory limit after the textures loaded before it ({})",
+                 left of the run's memory limit after the textures loaded before it (set {} \
+                 in GiB to change the limit)",
                 crate::settings::format_bytes(needed),
                 crate::settings::format_bytes(available),
                 crate::settings::MEMORY_LIMIT_ENV
