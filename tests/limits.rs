@@ -203,3 +203,77 @@ fn shipped_viewpoints_keep_their_near_planes() {
         }
     }
 }
+
+/// Every file each writing command writes is among the names its output guard checks
+/// (`writes_file` and its kin): run each command and compare its output directory with
+/// the predicate.
+#[test]
+fn the_guards_know_every_file_a_command_writes() {
+    use rsm_reference::study::{reference, report};
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let tiny = ["--width", "16", "--height", "12", "--rsm-size", "16"];
+    type Writes = Box<dyn Fn(&str) -> bool>;
+    let lights = 1;
+    let commands: [(&str, Vec<&str>, Writes); 5] = [
+        (
+            "render",
+            vec!["--samples", "4"],
+            Box::new(move |n| rsm_reference::render::output::writes_file(n, lights)),
+        ),
+        (
+            "export",
+            vec!["--samples", "4"],
+            Box::new(move |n| rsm_reference::export::writes_file(n, lights)),
+        ),
+        (
+            "reference",
+            vec!["--spp", "2"],
+            Box::new(reference::writes_file),
+        ),
+        (
+            "study",
+            vec!["--spp", "2", "--samples", "4"],
+            Box::new(report::study_writes_file),
+        ),
+        (
+            "sweep",
+            vec![
+                "--spp",
+                "2",
+                "--vary",
+                "samples=2,4",
+                "--vary",
+                "r-max=0.1,0.2",
+            ],
+            Box::new(report::sweep_writes_file),
+        ),
+    ];
+    for (command, extra, writes) in commands {
+        let out = tmp.path().join(command);
+        let status = std::process::Command::new(env!("CARGO_BIN_EXE_rsm"))
+            .arg(command)
+            .args(tiny)
+            .args(&extra)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("run rsm");
+        assert!(
+            status.status.success(),
+            "{command}: {}",
+            String::from_utf8_lossy(&status.stderr)
+        );
+        let names: Vec<String> = std::fs::read_dir(&out)
+            .expect("output directory")
+            .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+            .collect();
+        assert!(names.len() >= 4, "{command}: {names:?}");
+        for name in &names {
+            assert!(
+                writes(name),
+                "{command} wrote {name}, which its guard does not check"
+            );
+        }
+        assert!(!writes("wood.png") && !writes("scene.toml"), "{command}");
+    }
+}

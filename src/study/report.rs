@@ -597,19 +597,28 @@ pub struct SweepFiles {
     pub plots: Vec<PathBuf>,
 }
 
+/// The previews [`write_study`] writes, `NAME.png` (see [`figures`]).
+const STUDY_PREVIEWS: [&str; 8] = ["direct", "direct_traced", "T", "U", "D", "Dr", "S", "I"];
+
 /// Whether [`write_study`] may write a file named `name`: `study.exr`, `metrics.json`,
-/// `report.html` and its PNG figures (any `*.png`: the previews and error maps are named
-/// after the terms). The names an [`OutputGuard`](crate::image::atomic::OutputGuard)
-/// checks in the output directory before the work.
+/// `report.html`, the previews (`S.png`, ...) and the error maps (`error_TERM.png`).
+/// The names an [`OutputGuard`](crate::image::atomic::OutputGuard) checks in the output
+/// directory before the work.
 pub fn study_writes_file(name: &str) -> bool {
-    matches!(name, "study.exr" | "metrics.json" | "report.html") || name.ends_with(".png")
+    matches!(name, "study.exr" | "metrics.json" | "report.html")
+        || name
+            .strip_suffix(".png")
+            .is_some_and(|stem| STUDY_PREVIEWS.contains(&stem) || stem.starts_with("error_"))
 }
 
 /// Whether [`write_sweep`] may write a file named `name`: `sweep.csv`, `report.html` and
-/// its plots (any `*.svg` or `*.png`: they are named after the swept parameters and
-/// terms). See [`study_writes_file`].
+/// its plots (`cost` and `TERM_vs_PARAMETER`, each as `.svg` and `.png`). See
+/// [`study_writes_file`].
 pub fn sweep_writes_file(name: &str) -> bool {
-    matches!(name, "sweep.csv" | "report.html") || name.ends_with(".svg") || name.ends_with(".png")
+    let plot = |stem: &str| stem == "cost" || stem.contains("_vs_");
+    matches!(name, "sweep.csv" | "report.html")
+        || name.strip_suffix(".svg").is_some_and(plot)
+        || name.strip_suffix(".png").is_some_and(plot)
 }
 
 /// Writes a sweep into `dir`: `sweep.csv`, each plot of [`sweep::plots`] as `NAME.svg` and
