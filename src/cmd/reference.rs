@@ -55,7 +55,7 @@ pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
         args.scene.file.as_deref(),
         &overrides,
         &args.out,
-        &|name, _| reference::writes_file(name),
+        &|name, _| reference::writes_file(name) || name == rsm_reference::study::merge::MANIFEST,
     )?;
     args.json.check(&guard)?;
     let settings = args.truth.settings(args.exposure)?;
