@@ -12,8 +12,12 @@
 //!
 //! The limit is [`crate::settings::memory_limit`]: 3/4 of the machine's memory, or what the
 //! environment variable `RSM_MEMORY_LIMIT` (GiB) says. The sizes per item are upper estimates of this crate's
-//! buffers (measured peaks sit below them), so the check refuses runs that would exhaust
-//! the machine, not runs that fit it.
+//! buffers, so the check refuses runs that would exhaust the machine, not runs that fit
+//! it. Measured (`/usr/bin/time -v`, peak resident memory): `rsm render` of the Cornell box
+//! at 1280x720 with RSM 512, 129 MiB against an estimate of 146 MiB; of `scenes/large`
+//! (1M triangles), 205 MiB against 219 MiB. The study's image counts are generous: the
+//! default study's estimate, about 298 MiB, is 1.7 times the 181 MB peak the README
+//! reports for it.
 
 use std::sync::Arc;
 
@@ -21,6 +25,10 @@ use crate::error::{Error, Result};
 use crate::scene::texture::TEXTURE_BYTES_PER_TEXEL;
 use crate::scene::{Light, Scene, Triangle};
 use crate::settings::{MemoryLimit, RSM_BYTES_PER_TEXEL, Settings, format_bytes, memory_limit};
+
+/// Bytes of the program itself, whatever the run: code, thread stacks, the allocator's
+/// reserve (measured: 17 MiB peak for a whole 16x12 render), rounded up.
+pub const PROGRAM_BYTES: u64 = 24 << 20;
 
 /// Bytes of one RGB image pixel (three `f32`).
 pub const IMAGE_BYTES_PER_PIXEL: u64 = 12;
@@ -80,7 +88,7 @@ pub struct Term {
 /// A run's estimated peak memory, term by term.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct Estimate {
-    /// The terms, in a fixed order (scene, textures, G-buffer, RSMs, images, BVH).
+    /// The terms, in a fixed order (program, scene, textures, G-buffer, RSMs, images, BVH).
     pub terms: Vec<Term>,
 }
 
@@ -137,6 +145,10 @@ pub fn estimate(scene: &Scene, settings: &Settings, run: Run) -> Estimate {
         .filter(|l| matches!(l, Light::Point(_)))
         .count();
     let mut terms = vec![
+        Term {
+            what: "the program (code, stacks, allocator)".to_owned(),
+            bytes: PROGRAM_BYTES,
+        },
         Term {
             what: format!("scene: {n} triangles"),
             bytes: n * std::mem::size_of::<Triangle>() as u64
@@ -231,7 +243,7 @@ mod tests {
         let (mut scene, mut settings) = cornell();
         scene.camera.width = 100;
         scene.camera.height = 50;
-        settings.rsm.size = 64;
+        settings.rsm.size = 256;
         // One spot (the Cornell box's) and two point lights.
         for _ in 0..2 {
             scene.lights.push(Light::Point(PointLight {
@@ -247,11 +259,11 @@ mod tests {
         let n = scene.triangles.len() as u64;
         let pixels = 100 * 50;
         let scene_bytes = n * std::mem::size_of::<Triangle>() as u64 + n * 24;
-        let rsm = (1 + 2 * 6) * 64 * 64 * RSM_BYTES_PER_TEXEL;
-        let fixed = scene_bytes + 16 * 12 + pixels * GBUFFER_BYTES_PER_PIXEL;
+        let rsm = (1 + 2 * 6) * 256 * 256 * RSM_BYTES_PER_TEXEL;
+        let fixed = (24 << 20) + scene_bytes + 16 * 12 + pixels * GBUFFER_BYTES_PER_PIXEL;
 
         let render = estimate(&scene, &settings, Run::Render);
-        assert_eq!(render.terms.len(), 5);
+        assert_eq!(render.terms.len(), 6);
         assert_eq!(render.total(), fixed + rsm + 5 * pixels * 12);
         assert_eq!(
             estimate(&scene, &settings, Run::Export).total(),
