@@ -72,13 +72,15 @@ pub fn run(args: &ExportArgs, progress: &Progress) -> Result<()> {
         args.json.emit(&r.report)?;
         if !quiet {
             say!("rsm export --recompute: {}", dir.display());
-            for (name, image) in [("S", &r.sampled), ("Dr", &r.disc), ("D", &r.map)] {
-                let m = image.mean();
+            for name in ["S", "Dr", "D"] {
+                let m = &r.report["written"][name]["mean"];
+                let c = |k: usize| m[k].as_f64().unwrap_or(f64::NAN);
                 say!(
-                    "  {name:<2} mean over all pixels (W/m^2/sr): ({:.6}, {:.6}, {:.6})",
-                    m.x,
-                    m.y,
-                    m.z
+                    "  {name:<2} mean over the pixels that see a surface (W/m^2/sr): \
+                     ({:.6}, {:.6}, {:.6})",
+                    c(0),
+                    c(1),
+                    c(2)
                 );
             }
             say!("wrote:");
@@ -88,7 +90,13 @@ pub fn run(args: &ExportArgs, progress: &Progress) -> Result<()> {
         }
         return Ok(());
     }
-    let (scene, settings) = load(args.scene.file.as_deref(), &overrides, &out)?;
+    let (scene, settings, guard) = load(
+        args.scene.file.as_deref(),
+        &overrides,
+        &out,
+        &export::writes_file,
+    )?;
+    args.json.check(&guard)?;
     let quiet = args.json.on_stdout();
     let progress = progress.clone().showing(!quiet);
     let exported = pool.install(|| export::export(&scene, &settings, &out, &progress))?;

@@ -180,6 +180,9 @@ pub fn recompute(dir: &Path, out: Option<&Path>, progress: &Progress) -> Result<
         .chain(pattern.is_some().then(|| dir.join("pattern.bin")))
         .map(|p| p.display().to_string())
         .collect();
+    // Means over the pixels that see a surface, as every command reports them.
+    let covered = imported.gbuffer.covered();
+    let mean = |image: &Image| crate::study::metrics::mean(image, Some(&covered));
     let report = json!({
         "format": "rsm-export recompute",
         "version": super::FORMAT_VERSION,
@@ -189,10 +192,12 @@ pub fn recompute(dir: &Path, out: Option<&Path>, progress: &Progress) -> Result<
         "radius_texels": imported.gather.radius_texels,
         "min_distance": imported.gather.min_distance,
         "written": {
-            "S": {"file": "indirect.exr", "layer": "", "mean": sampled.mean().to_array()},
-            "Dr": {"file": "exhaustive.exr", "layer": "Dr", "mean": disc.mean().to_array()},
-            "D": {"file": "exhaustive.exr", "layer": "D", "mean": map.mean().to_array()},
+            "S": {"file": "indirect.exr", "layer": "", "mean": mean(&sampled)?},
+            "Dr": {"file": "exhaustive.exr", "layer": "Dr", "mean": mean(&disc)?},
+            "D": {"file": "exhaustive.exr", "layer": "D", "mean": mean(&map)?},
         },
+        "mean_over": "the pixels that see a surface (coverage.Z)",
+        "covered_pixels": covered.iter().filter(|&&c| c).count(),
         "units": "indirect outgoing radiance, W/m^2/sr, linear RGB, summed over the lights",
     });
     let report_file = out.join("recompute.json");
