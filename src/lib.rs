@@ -51,13 +51,15 @@
 //!
 //! # Features
 //!
-//! * `cli` (default): the `rsm` program; implies `trace` and `progress-bars`.
+//! * `cli` (default): the `rsm` program; implies `trace`, `progress-bars` and `tev`.
 //! * `trace`: the path tracer ([`trace`]) and the error study (`study::decomposition`,
 //!   `reference`, `sweep`, `report`, `plot`).
 //! * `progress-bars`: bars on stderr ([`Progress::showing`]).
+//! * `tev`: the live view, each quantity streamed to a running tev as it is computed
+//!   (`image::tev`, attached with [`Progress::with_viewer`]).
 //!
 //! Without them (`default-features = false`) the crate loads scenes, renders, exports and
-//! compares, and compiles neither clap, indicatif nor the path tracer.
+//! compares, and compiles neither clap, indicatif, tev_client nor the path tracer.
 
 #![warn(missing_docs)]
 

@@ -5,6 +5,8 @@ pub mod atomic;
 pub mod exr;
 pub mod legend;
 pub mod png;
+#[cfg(feature = "tev")]
+pub mod tev;
 
 use glam::Vec3;
 

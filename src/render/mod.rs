@@ -17,14 +17,11 @@ use crate::scene::Scene;
 use crate::settings::Settings;
 use crate::shading::direct;
 
-/// Seconds spent in one named stage.
-#[derive(Clone, Debug, PartialEq)]
-pub struct StageTime {
-    /// The stage's name (`gbuffer`, `rsm`, `direct`, `gather`).
-    pub stage: String,
-    /// Wall-clock seconds.
-    pub seconds: f64,
-}
+pub use crate::progress::StageTime;
+
+/// The stages of [`render`], in the order they run (the last three once per light), as
+/// [`Frame::timings`] and the progress's stage log ([`Progress::with_stages`]) name them.
+pub const STAGES: [&str; 4] = ["gbuffer", "rsm", "direct", "gather"];
 
 /// The result of rendering one frame.
 pub struct Frame {
@@ -114,12 +111,15 @@ pub fn check(scene: &Scene, settings: &Settings) -> Result<()> {
 }
 
 /// Renders one frame of `scene` with `settings` (checked first, [`check`]); bars on
-/// stderr when `progress` [`shows`](Progress::shows) them.
+/// stderr when `progress` [`shows`](Progress::shows) them, the seconds of each of
+/// [`STAGES`] into its stage log, and `direct`, `indirect` (the sums so far, after each
+/// light) and `combined` to its viewer ([`Progress::show`]).
 pub fn render(scene: &Scene, settings: &Settings, progress: &Progress) -> Result<Frame> {
     check(scene, settings)?;
     let mut timings = Vec::new();
     let mut time = |stage: &str, since: Instant| {
         let seconds = since.elapsed().as_secs_f64();
+        progress.record(stage, seconds);
         match timings
             .iter_mut()
             .find(|t: &&mut StageTime| t.stage == stage)
@@ -161,10 +161,13 @@ pub fn render(scene: &Scene, settings: &Settings, progress: &Progress) -> Result
 
         add_into(&mut direct, &d);
         add_into(&mut indirect, &ind);
+        progress.show("direct", w, h, &direct.pixels);
+        progress.show("indirect", w, h, &indirect.pixels);
         rsms.push(rsm);
     }
     let mut combined = direct.clone();
     add_into(&mut combined, &indirect);
+    progress.show("combined", w, h, &combined.pixels);
     Ok(Frame {
         gbuffer,
         rsms,

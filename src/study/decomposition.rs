@@ -219,7 +219,10 @@ pub struct LightMetrics {
 }
 
 /// Renders every quantity of the study of `scene` with the run's `settings` (all lights
-/// summed; checked first, [`crate::render::check`]).
+/// summed; checked first, [`crate::render::check`]). Records the seconds of each of
+/// [`STAGES`] into the stage log of `progress`, and hands each quantity to its viewer as
+/// it is computed (the sums over the lights so far), then the error terms
+/// ([`StudyImages::show_errors`]).
 ///
 /// The same as [`references`], then [`RsmStage::render`], [`RsmStage::disc`],
 /// [`RsmStage::sampled`] and [`RsmStage::interpolated`] with `settings`, put
@@ -238,14 +241,30 @@ pub fn render_study(
     let sampled = rsm.sampled(&refs.gbuffer, &s.gather, progress)?;
     let interpolated =
         rsm.interpolated(scene, &refs.gbuffer, &s.gather, &s.interpolation, progress)?;
-    Ok(StudyImages::assemble(
-        &refs,
-        &rsm,
-        dr,
-        sampled,
-        interpolated,
-    ))
+    let images = StudyImages::assemble(&refs, &rsm, dr, sampled, interpolated);
+    if progress.has_viewer() {
+        images.show_errors(progress);
+    }
+    Ok(images)
 }
+
+/// The stages of a study ([`render_study`]) in the order they run, as the progress's
+/// stage log names them ([`Progress::with_stages`]): the references' (`gbuffer`,
+/// `direct-rt`, `U`, `T`, each of the last three once per light), then per light the RSM,
+/// the shadow-mapped direct light and `D`, then `Dr`, `S` and `I`. The metrics
+/// ([`StudyImages::metrics`]) and the files are the caller's stages.
+pub const STAGES: [&str; 10] = [
+    "gbuffer",
+    "direct-rt",
+    "U",
+    "T",
+    "rsm",
+    "direct",
+    "D",
+    "Dr",
+    "S",
+    "I",
+];
 
 /// The ground truth of a study: everything that depends on the scene, its camera, its
 /// lights and the singularity guard, but on no gather, RSM or interpolation parameter.
@@ -288,7 +307,7 @@ pub fn references(
     guard: SingularityGuard,
     progress: &Progress,
 ) -> Result<References> {
-    let gbuffer = camera_gbuffer(scene);
+    let gbuffer = progress.timed("gbuffer", || camera_gbuffer(scene));
     let (w, h) = (gbuffer.width, gbuffer.height);
     let bvh = SceneBvh::new(&scene.triangles);
     let rows = u64::from(h);
@@ -308,7 +327,9 @@ pub fn references(
         let direct_traced = trace::direct_traced(scene, &bvh, g, light, &bar);
         bar.finish();
         let direct_traced = direct_traced?;
-        refs.seconds[0] += clock.elapsed().as_secs_f64();
+        let seconds = clock.elapsed().as_secs_f64();
+        refs.seconds[0] += seconds;
+        progress.record("direct-rt", seconds);
         let seed = light_seed(settings.seed, index);
         let clock = Instant::now();
         let u = stage(progress, "U", rows, |p| {
@@ -323,15 +344,22 @@ pub fn references(
                 p,
             )
         })?;
-        refs.seconds[1] += clock.elapsed().as_secs_f64();
+        let seconds = clock.elapsed().as_secs_f64();
+        refs.seconds[1] += seconds;
+        progress.record("U", seconds);
         let clock = Instant::now();
         let t = stage(progress, "T", rows, |p| {
             trace::true_one_bounce(scene, &bvh, g, light, settings.spp, seed, p)
         })?;
-        refs.seconds[2] += clock.elapsed().as_secs_f64();
+        let seconds = clock.elapsed().as_secs_f64();
+        refs.seconds[2] += seconds;
+        progress.record("T", seconds);
         add(&mut refs.direct_traced, &direct_traced);
         add_estimate(&mut refs.u, &u);
         add_estimate(&mut refs.t, &t);
+        progress.show("direct_traced", w, h, &refs.direct_traced.pixels);
+        progress.show("U", w, h, &refs.u.mean.pixels);
+        progress.show("T", w, h, &refs.t.mean.pixels);
         if several {
             refs.lights.push(LightReferences {
                 kind: light.kind(),
@@ -396,19 +424,27 @@ impl RsmStage {
             progress.check()?;
             let clock = Instant::now();
             let rsm = Rsm::render(scene, light, settings.rsm.size);
-            out.seconds[0] += clock.elapsed().as_secs_f64();
+            let seconds = clock.elapsed().as_secs_f64();
+            out.seconds[0] += seconds;
+            progress.record("rsm", seconds);
             let clock = Instant::now();
             let direct =
                 crate::shading::direct::direct_image(gbuffer, light, &rsm, &settings.shadow);
-            out.seconds[1] += clock.elapsed().as_secs_f64();
+            let seconds = clock.elapsed().as_secs_f64();
+            out.seconds[1] += seconds;
+            progress.record("direct", seconds);
             let clock = Instant::now();
             let mut map = settings.gather.clone();
             map.estimator = Estimator::ExhaustiveMap;
             let gather_d = Gatherer::new(&rsm, &map);
             let d = stage(progress, "D", rows, |p| gather_d.radiance_image(gbuffer, p))?;
-            out.seconds[2] += clock.elapsed().as_secs_f64();
+            let seconds = clock.elapsed().as_secs_f64();
+            out.seconds[2] += seconds;
+            progress.record("D", seconds);
             add(&mut out.direct, &direct);
             add(&mut out.d, &d);
+            progress.show("direct", w, h, &out.direct.pixels);
+            progress.show("D", w, h, &out.d.pixels);
             if scene.lights.len() > 1 {
                 out.d_lights.push(d);
             }
@@ -470,14 +506,17 @@ impl RsmStage {
             if self.rsms.len() > 1 {
                 lights.push(interpolated.image);
             }
+            progress.show("I", image.width, image.height, &image.pixels);
         }
+        let seconds = clock.elapsed().as_secs_f64();
+        progress.record("I", seconds);
         Ok(Timed {
             value: InterpolatedSum {
                 image,
                 lights,
                 recomputed,
             },
-            seconds: clock.elapsed().as_secs_f64(),
+            seconds,
         })
     }
 
@@ -503,10 +542,14 @@ impl RsmStage {
             if self.rsms.len() > 1 {
                 sum.lights.push(image);
             }
+            let t = &sum.total;
+            progress.show(name, t.width, t.height, &t.pixels);
         }
+        let seconds = clock.elapsed().as_secs_f64();
+        progress.record(name, seconds);
         Ok(Timed {
             value: sum,
-            seconds: clock.elapsed().as_secs_f64(),
+            seconds,
         })
     }
 }
@@ -645,6 +688,20 @@ impl StudyImages {
             &self.u.mean,
             &self.t.mean,
         )
+    }
+
+    /// Hands each error term's per-pixel difference `a - b` to the viewer of `progress`,
+    /// named `error NAME (EXPRESSION)`, e.g. `error sampling (S - Dr)`.
+    pub fn show_errors(&self, progress: &Progress) {
+        for (name, expression, a, b) in self.terms() {
+            let diff = StudyImages::difference(a, b);
+            progress.show(
+                &format!("error {name} ({expression})"),
+                diff.width,
+                diff.height,
+                &diff.pixels,
+            );
+        }
     }
 
     /// The per-pixel difference `a - b` of a term.

@@ -24,9 +24,16 @@ pub struct ReferenceRun {
     pub direct: Image,
 }
 
+/// The stages of [`reference_run`] in the order they run, as the progress's stage log
+/// names them ([`Progress::with_stages`]): the references' (`gbuffer`, `direct-rt`, `U`,
+/// `T`), then per light its RSM and the shadow-mapped direct light.
+pub const STAGES: [&str; 6] = ["gbuffer", "direct-rt", "U", "T", "rsm", "direct"];
+
 /// Renders the references of `scene` with `study.spp` samples per pixel from `study.seed`
 /// (`U` with `settings.gather.guard`), and the shadow-mapped direct light with
-/// `settings`. Checks `scene` and `settings` first ([`crate::render::check`]).
+/// `settings`. Checks `scene` and `settings` first ([`crate::render::check`]). Records
+/// the seconds of each of [`STAGES`] into the stage log of `progress` and hands each
+/// image to its viewer as it is computed.
 pub fn reference_run(
     scene: &Scene,
     settings: &Settings,
@@ -39,11 +46,12 @@ pub fn reference_run(
     let mut direct = Image::new(g.width, g.height);
     for light in &scene.lights {
         progress.check()?;
-        let rsm = Rsm::render(scene, light, settings.rsm.size);
-        let d = direct_image(g, light, &rsm, &settings.shadow);
+        let rsm = progress.timed("rsm", || Rsm::render(scene, light, settings.rsm.size));
+        let d = progress.timed("direct", || direct_image(g, light, &rsm, &settings.shadow));
         for (a, b) in direct.pixels.iter_mut().zip(&d.pixels) {
             *a += *b;
         }
+        progress.show("direct", g.width, g.height, &direct.pixels);
     }
     Ok(ReferenceRun {
         references: refs,

@@ -591,11 +591,30 @@ pub fn noise_floors(images: &StudyImages, eps: f64) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// The stages of a sweep ([`run_sweep`]) in the order they first run, as the progress's
+/// stage log names them ([`Progress::with_stages`]): those of a study
+/// ([`crate::study::decomposition::STAGES`], each run again only for the points that
+/// change its inputs), then the metrics of every point.
+pub const STAGES: [&str; 11] = [
+    "gbuffer",
+    "direct-rt",
+    "U",
+    "T",
+    "rsm",
+    "direct",
+    "D",
+    "Dr",
+    "S",
+    "I",
+    "metrics",
+];
+
 /// Runs the sweep of `scene`; `base` is the run's settings, which every point changes.
 ///
 /// Shows a bar over the points (and the references' bars) when `progress`
-/// [`shows`](Progress::shows) them; stops with [`Error::Interrupted`] when `progress` is
-/// cancelled.
+/// [`shows`](Progress::shows) them; records the seconds of each of [`STAGES`] into its
+/// stage log and hands each quantity and error term to its viewer as it is computed;
+/// stops with [`Error::Interrupted`] when `progress` is cancelled.
 pub fn run_sweep(
     scene: &Scene,
     base: &Settings,
@@ -660,6 +679,10 @@ pub fn run_sweep(
         let clock = Instant::now();
         let metrics = images.metrics(study)?;
         let metrics_seconds = clock.elapsed().as_secs_f64();
+        bar.record("metrics", metrics_seconds);
+        if bar.has_viewer() {
+            images.show_errors(&bar);
+        }
         let floors = floors.get_or_insert_with(|| noise_floors(&images, study.relative_eps));
         let seconds = StageSeconds {
             direct_traced: refs.seconds[0],

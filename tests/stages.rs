@@ -1,0 +1,130 @@
+//! Per-stage timings: the pipeline functions report every stage of their plan to the
+//! progress's stage log, once per stage name and in the plan's order, with non-negative
+//! seconds that add up to no more than the run's total; the program's `--json` gives
+//! them per command.
+
+use rsm_reference::progress::{StageTime, Stages};
+use rsm_reference::{Progress, builtin_cornell, render};
+
+fn small() -> (rsm_reference::Scene, rsm_reference::Settings) {
+    let (mut scene, mut settings) = builtin_cornell().expect("cornell");
+    scene.camera.width = 24;
+    scene.camera.height = 18;
+    settings.rsm.size = 16;
+    settings.gather.samples = 8;
+    (scene, settings)
+}
+
+/// The names in order, each seconds non-negative and finite, and their sum within `total`.
+fn check(timings: &[StageTime], plan: &[&str], total: f64) {
+    let names: Vec<&str> = timings.iter().map(|t| t.stage.as_str()).collect();
+    assert_eq!(names, plan);
+    for t in timings {
+        assert!(t.seconds.is_finite() && t.seconds >= 0.0, "{t:?}");
+    }
+    let sum: f64 = timings.iter().map(|t| t.seconds).sum();
+    assert!(sum <= total, "stages {sum} s > total {total} s");
+}
+
+#[test]
+fn render_reports_each_stage_once_in_order() {
+    let (scene, settings) = small();
+    let stages = Stages::new(&rsm_reference::render::STAGES);
+    let frame = render(
+        &scene,
+        &settings,
+        &Progress::none().with_stages(stages.clone()),
+    )
+    .expect("render");
+    let total = stages.elapsed();
+    let timings = stages.timings();
+    check(&timings, &rsm_reference::render::STAGES, total);
+    // The frame's own timings are the same numbers.
+    assert_eq!(frame.timings, timings);
+}
+
+#[cfg(feature = "trace")]
+#[test]
+fn the_study_reports_each_stage_once_in_order() {
+    use rsm_reference::study::decomposition::STAGES;
+    use rsm_reference::{StudySettings, render_study};
+    let (scene, settings) = small();
+    let study = StudySettings {
+        spp: 4,
+        ..StudySettings::default()
+    };
+    let stages = Stages::new(&STAGES);
+    render_study(
+        &scene,
+        &settings,
+        &study,
+        &Progress::none().with_stages(stages.clone()),
+    )
+    .expect("study");
+    check(&stages.timings(), &STAGES, stages.elapsed());
+}
+
+#[cfg(feature = "trace")]
+#[test]
+fn the_reference_reports_each_stage_once_in_order() {
+    use rsm_reference::StudySettings;
+    use rsm_reference::study::reference::{STAGES, reference_run};
+    let (scene, settings) = small();
+    let study = StudySettings {
+        spp: 4,
+        ..StudySettings::default()
+    };
+    let stages = Stages::new(&STAGES);
+    reference_run(
+        &scene,
+        &settings,
+        &study,
+        &Progress::none().with_stages(stages.clone()),
+    )
+    .expect("reference");
+    check(&stages.timings(), &STAGES, stages.elapsed());
+}
+
+#[cfg(feature = "trace")]
+#[test]
+fn a_sweep_reports_each_stage_once_in_order() {
+    use rsm_reference::StudySettings;
+    use rsm_reference::study::sweep::{STAGES, SweepSettings, Vary, run_sweep};
+    let (scene, settings) = small();
+    let sweep = SweepSettings {
+        study: StudySettings {
+            spp: 4,
+            ..StudySettings::default()
+        },
+        varies: vec![Vary::parse("samples=4,8").expect("vary")],
+    };
+    let stages = Stages::new(&STAGES);
+    run_sweep(
+        &scene,
+        &settings,
+        &sweep,
+        &Progress::none().with_stages(stages.clone()),
+    )
+    .expect("sweep");
+    check(&stages.timings(), &STAGES, stages.elapsed());
+}
+
+#[test]
+fn several_lights_add_up_under_one_name() {
+    let (mut scene, settings) = small();
+    let light = scene.lights[0].clone();
+    scene.lights.push(light);
+    let stages = Stages::new(&rsm_reference::render::STAGES);
+    let frame = render(
+        &scene,
+        &settings,
+        &Progress::none().with_stages(stages.clone()),
+    )
+    .expect("render");
+    check(
+        &stages.timings(),
+        &rsm_reference::render::STAGES,
+        stages.elapsed(),
+    );
+    assert_eq!(frame.timings, stages.timings());
+}
