@@ -296,9 +296,12 @@ fn a_tev_that_goes_away_stops_the_view_quietly() {
     assert!(failure.contains(&address), "{failure}");
 }
 
+/// An image as a viewer is shown it: name, width, height, pixels.
+type Shown = (String, u32, u32, Vec<Vec3>);
+
 /// A viewer that keeps what it is shown.
 #[derive(Default)]
-struct Collect(Mutex<Vec<(String, u32, u32, Vec<Vec3>)>>);
+struct Collect(Mutex<Vec<Shown>>);
 
 impl Viewer for Collect {
     fn show(&self, name: &str, width: u32, height: u32, pixels: &[Vec3]) {
