@@ -84,8 +84,9 @@ pub struct Exported {
 
 /// Renders `scene` with `settings` as `rsm render` does and writes the files of the
 /// [module documentation](self) into `dir` (created if needed). Shows progress bars when
-/// `progress` [`shows`](Progress::shows) them; stops when `progress` is cancelled (files
-/// already written stay, each complete).
+/// `progress` [`shows`](Progress::shows) them; records the seconds of
+/// [`render::STAGES`] and of `write` (every file) into its stage log; stops when `progress`
+/// is cancelled (files already written stay, each complete).
 ///
 /// # Errors
 ///
@@ -98,6 +99,7 @@ pub fn export(
     progress: &Progress,
 ) -> Result<Exported> {
     let frame = render::render(scene, settings, progress)?;
+    let writing = std::time::Instant::now();
     let pattern = match frame.rsms.first() {
         Some(rsm) => Gatherer::new(rsm, &settings.gather).pattern().clone(),
         None => SamplePattern::new(
@@ -186,6 +188,7 @@ pub fn export(
     let params_path = dir.join("params.json");
     let params = params_document(scene, settings, &frame, &pattern);
     write_json(&params_path, &params)?;
+    progress.record("write", writing.elapsed().as_secs_f64());
 
     Ok(Exported {
         files: ExportedFiles {

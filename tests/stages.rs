@@ -128,3 +128,22 @@ fn several_lights_add_up_under_one_name() {
     );
     assert_eq!(frame.timings, stages.timings());
 }
+
+#[test]
+fn export_reports_the_render_stages_then_its_files() {
+    let (scene, settings) = small();
+    let dir = tempfile::tempdir().expect("tempdir");
+    let stages = Stages::new(&["gbuffer", "rsm", "direct", "gather", "write"]);
+    rsm_reference::export(
+        &scene,
+        &settings,
+        dir.path(),
+        &Progress::none().with_stages(stages.clone()),
+    )
+    .expect("export");
+    check(
+        &stages.timings(),
+        &["gbuffer", "rsm", "direct", "gather", "write"],
+        stages.elapsed(),
+    );
+}
