@@ -6,6 +6,8 @@
 use rsm_reference::progress::{StageTime, Stages};
 use rsm_reference::{Progress, builtin_cornell, render};
 
+mod common;
+
 fn small() -> (rsm_reference::Scene, rsm_reference::Settings) {
     let (mut scene, mut settings) = builtin_cornell().expect("cornell");
     scene.camera.width = 24;
@@ -145,5 +147,75 @@ fn export_reports_the_render_stages_then_its_files() {
         &stages.timings(),
         &["gbuffer", "rsm", "direct", "gather", "write"],
         stages.elapsed(),
+    );
+}
+
+/// Runs `rsm ARGS --json` on the built-in Cornell box at 32x24 in a temporary directory
+/// and checks its `"stages"` (the names, in order) and `"seconds"` (each stage's, and the
+/// total they add up to no more than).
+#[cfg(feature = "cli")]
+fn check_command(args: &[&str], plan: &[&str]) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut all: Vec<&str> = args.to_vec();
+    all.extend(["--width", "32", "--height", "24", "--rsm-size", "16"]);
+    all.extend(["--json", "--threads", "2", "--out", "o"]);
+    let (code, stdout, stderr) = common::rsm(&all, dir.path());
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(stdout.trim()).expect("one JSON document");
+    let names: Vec<&str> = v["stages"]
+        .as_array()
+        .expect("stages")
+        .iter()
+        .map(|n| n.as_str().expect("a name"))
+        .collect();
+    assert_eq!(names, plan, "{}", args[0]);
+    let seconds = v["seconds"].as_object().expect("seconds");
+    assert_eq!(seconds.len(), plan.len() + 1, "each stage and the total");
+    let total = seconds["total"].as_f64().expect("total");
+    let timings: Vec<StageTime> = plan
+        .iter()
+        .map(|p| StageTime {
+            stage: p.to_string(),
+            seconds: seconds[*p].as_f64().expect("seconds of a stage"),
+        })
+        .collect();
+    check(&timings, plan, total);
+}
+
+#[cfg(feature = "cli")]
+#[test]
+fn every_long_command_gives_its_stages_in_json() {
+    let truth = ["gbuffer", "direct-rt", "U", "T"];
+    let study = ["rsm", "direct", "D", "Dr", "S", "I"];
+    let with = |head: &[&str], tail: &[&str]| -> Vec<String> {
+        let mut v = vec!["load".to_string()];
+        v.extend(head.iter().chain(tail).map(|s| s.to_string()));
+        v
+    };
+    let run = |args: &[&str], plan: Vec<String>| {
+        let plan: Vec<&str> = plan.iter().map(String::as_str).collect();
+        check_command(args, &plan);
+    };
+    run(
+        &["render", "--samples", "8"],
+        with(&rsm_reference::render::STAGES, &["write"]),
+    );
+    run(
+        &["export", "--samples", "8"],
+        with(&rsm_reference::render::STAGES, &["write"]),
+    );
+    run(
+        &["reference", "--spp", "2"],
+        with(&truth, &["rsm", "direct", "write"]),
+    );
+    let mut full = truth.to_vec();
+    full.extend(study);
+    run(
+        &["study", "--samples", "8", "--spp", "2"],
+        with(&full, &["metrics", "write"]),
+    );
+    run(
+        &["sweep", "--vary", "samples=4,8", "--spp", "2"],
+        with(&full, &["metrics", "write"]),
     );
 }

@@ -12,7 +12,8 @@ use rsm_reference::progress::Progress;
 use rsm_reference::study::metrics;
 
 use super::{
-    GatherArgs, GuardArgs, JsonArgs, MapArgs, Overrides, SceneArgs, load, path_str, thread_pool,
+    GatherArgs, GuardArgs, JsonArgs, MapArgs, Overrides, SceneArgs, load, path_str, stage_log,
+    stages_json, thread_pool,
 };
 
 /// Options of `rsm export`. Each option given overrides the scene file.
@@ -36,21 +37,27 @@ pub struct ExportArgs {
 /// Runs `rsm export`.
 pub fn run(args: &ExportArgs, progress: &Progress) -> Result<()> {
     let pool = thread_pool(args.scene.threads)?;
+    let stages = stage_log(&rsm_reference::render::STAGES, &["write"]);
     let overrides = Overrides::new(
         &args.scene,
         Some(&args.map),
         Some(&args.gather),
         Some(&args.guard),
     );
-    let (scene, settings) = load(args.scene.file.as_deref(), &overrides, &args.out)?;
+    let (scene, settings) = stages.time("load", || {
+        load(args.scene.file.as_deref(), &overrides, &args.out)
+    })?;
     let quiet = args.json.on_stdout();
-    let progress = progress.clone().showing(!quiet);
+    let progress = progress.clone().showing(!quiet).with_stages(stages.clone());
     let exported = pool.install(|| export::export(&scene, &settings, &args.out, &progress))?;
     let files: Vec<String> = exported.files.all().iter().map(|p| path_str(p)).collect();
     let mask = exported.frame.gbuffer.covered();
     let mean = metrics::mean(&exported.frame.indirect, Some(&mask))?;
+    let (seconds, stage_names) = stages_json(&stages);
     args.json.emit(&json!({
         "scene": scene.source,
+        "seconds": seconds,
+        "stages": stage_names,
         "out": path_str(&args.out),
         "files": files,
         "expected_mean": mean,

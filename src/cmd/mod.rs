@@ -12,12 +12,15 @@ pub mod study;
 pub mod sweep;
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use clap::Args;
 use serde_json::{Value, json};
 
 use rsm_reference::error::{Error, Result};
 use rsm_reference::image::atomic::{self, OutputGuard};
+use rsm_reference::image::tev::{self, Tev};
+use rsm_reference::progress::{Progress, Stages};
 use rsm_reference::render as pipeline;
 use rsm_reference::scene::{Light, Scene, file};
 use rsm_reference::settings::{Estimator, Parameter, Settings, SingularityGuard};
@@ -114,6 +117,75 @@ impl JsonArgs {
         }
         Ok(())
     }
+}
+
+/// `--tev[=HOST:PORT]`, the live view: on the long commands (`render`, `reference`,
+/// `study`, `sweep`).
+#[derive(Args, Debug, Default, Clone)]
+pub struct TevArgs {
+    /// Stream each quantity to a running tev image viewer as it is computed (tev's IPC over
+    /// TCP). `--tev` alone connects to tev's default 127.0.0.1:14158, `--tev=HOST:PORT`
+    /// elsewhere. When no tev listens: one line on stderr, and the run goes on unchanged.
+    #[arg(
+        long,
+        value_name = "HOST:PORT",
+        num_args = 0..=1,
+        require_equals = true,
+        default_missing_value = tev::DEFAULT_ADDRESS
+    )]
+    pub tev: Option<String>,
+}
+
+impl TevArgs {
+    /// `progress` with the live view attached, when `--tev` is given and a tev accepts the
+    /// connection (otherwise one line on stderr, and `progress` as it was); the view, for
+    /// [`TevArgs::finish`].
+    pub fn attach(&self, progress: Progress) -> (Progress, Option<Arc<Tev>>) {
+        let Some(address) = &self.tev else {
+            return (progress, None);
+        };
+        match Tev::connect(address) {
+            Ok(view) => {
+                let view = Arc::new(view);
+                (progress.with_viewer(view.clone()), Some(view))
+            }
+            Err(e) => {
+                complain!("note: --tev: no tev at {address} ({e}); going on without the live view");
+                (progress, None)
+            }
+        }
+    }
+
+    /// One line on stderr if the live view stopped during the run (tev was closed).
+    pub fn finish(view: Option<Arc<Tev>>) {
+        if let Some(failure) = view.and_then(|v| v.failure()) {
+            complain!("note: --tev: the live view stopped: {failure}");
+        }
+    }
+}
+
+/// The stage log of a command's run: `load`, then the library's `stages`, then `after`
+/// (the command's own stages, e.g. `metrics`, `write`). The run's clock starts now.
+pub fn stage_log(stages: &[&str], after: &[&str]) -> Stages {
+    let plan: Vec<&str> = std::iter::once("load")
+        .chain(stages.iter().copied())
+        .chain(after.iter().copied())
+        .collect();
+    Stages::new(&plan)
+}
+
+/// The `--json` fields of a run's stages: `"seconds"`, each stage's wall-clock seconds by
+/// name and `"total"`, the whole run so far (the stages add up to no more); `"stages"`,
+/// the names of the stages that ran, in the plan's order.
+pub fn stages_json(stages: &Stages) -> (Value, Value) {
+    let timings = stages.timings();
+    let mut seconds: serde_json::Map<String, Value> = timings
+        .iter()
+        .map(|t| (t.stage.clone(), json!(t.seconds)))
+        .collect();
+    seconds.insert("total".into(), json!(stages.elapsed()));
+    let names: Vec<&str> = timings.iter().map(|t| t.stage.as_str()).collect();
+    (Value::Object(seconds), json!(names))
 }
 
 /// The help of the flag `--FLAG` that overrides a setting: from its declaration

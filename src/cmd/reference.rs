@@ -12,8 +12,8 @@ use rsm_reference::study::{metrics, reference};
 
 use super::study::TruthArgs;
 use super::{
-    GuardArgs, JsonArgs, MapArgs, Overrides, SceneArgs, Uses, load, parameters_json, path_str,
-    print_parameters, thread_pool,
+    GuardArgs, JsonArgs, MapArgs, Overrides, SceneArgs, TevArgs, Uses, load, parameters_json,
+    path_str, print_parameters, stage_log, stages_json, thread_pool,
 };
 
 /// Options of `rsm reference`. The gather's options are not offered: the ground truth does
@@ -37,17 +37,24 @@ pub struct ReferenceArgs {
     pub exposure: Option<f32>,
     #[command(flatten)]
     pub json: JsonArgs,
+    #[command(flatten)]
+    pub tev: TevArgs,
 }
 
 /// Runs `rsm reference`.
 pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     let pool = thread_pool(args.scene.threads)?;
+    let stages = stage_log(&reference::STAGES, &["write"]);
     let overrides = Overrides::new(&args.scene, Some(&args.map), None, Some(&args.guard));
-    let (scene, run_settings) = load(args.scene.file.as_deref(), &overrides, &args.out)?;
+    let (scene, run_settings) = stages.time("load", || {
+        load(args.scene.file.as_deref(), &overrides, &args.out)
+    })?;
     let settings = args.truth.settings(args.exposure)?;
     let threads = pool.current_num_threads();
     let quiet = args.json.on_stdout();
-    let progress = progress.clone().showing(!quiet);
+    let (progress, view) = args
+        .tev
+        .attach(progress.clone().showing(!quiet).with_stages(stages.clone()));
     if !quiet {
         print_parameters(
             "reference",
@@ -66,7 +73,10 @@ pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     let run =
         pool.install(|| reference::reference_run(&scene, &run_settings, &settings, &progress))?;
     let seconds = start.elapsed().as_secs_f64();
-    let files = reference::write_reference(&run, settings.exposure, &args.out)?;
+    TevArgs::finish(view);
+    let files = stages.time("write", || {
+        reference::write_reference(&run, settings.exposure, &args.out)
+    })?;
     let refs = &run.references;
     // Means over the pixels that see a surface, as `study` reports them.
     let mask = refs.gbuffer.covered();
@@ -78,10 +88,12 @@ pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     let direct = metrics::mean(&run.direct, Some(&mask))?;
     let mut parameters = parameters_json(&scene, &run_settings, threads, Uses::MapsAndGuard);
     parameters["reference"] = json!({ "spp": settings.spp, "seed": settings.seed });
+    let (stage_seconds, stage_names) = stages_json(&stages);
     args.json.emit(&json!({
         "scene": scene.source,
         "parameters": parameters,
-        "seconds": seconds,
+        "seconds": stage_seconds,
+        "stages": stage_names,
         "spp": settings.spp,
         "covered_pixels": covered,
         "mean": {

@@ -1,7 +1,6 @@
 //! `rsm render`: direct light, the RSM gather `S`, and the RSM.
 
 use std::path::PathBuf;
-use std::time::Instant;
 
 use clap::Args;
 use serde_json::json;
@@ -12,8 +11,8 @@ use rsm_reference::render::{self, output};
 use rsm_reference::study::metrics;
 
 use super::{
-    GatherArgs, GuardArgs, JsonArgs, MapArgs, Overrides, SceneArgs, Uses, check_exposure, load,
-    parameters_json, path_str, print_parameters, thread_pool,
+    GatherArgs, GuardArgs, JsonArgs, MapArgs, Overrides, SceneArgs, TevArgs, Uses, check_exposure,
+    load, parameters_json, path_str, print_parameters, stage_log, stages_json, thread_pool,
 };
 
 /// Options of `rsm render`.
@@ -35,34 +34,38 @@ pub struct RenderArgs {
     pub exposure: f32,
     #[command(flatten)]
     pub json: JsonArgs,
+    #[command(flatten)]
+    pub tev: TevArgs,
 }
 
 /// Runs `rsm render`.
 pub fn run(args: &RenderArgs, progress: &Progress) -> Result<()> {
     check_exposure(Some(args.exposure))?;
     let pool = thread_pool(args.scene.threads)?;
-    let start = Instant::now();
+    let stages = stage_log(&render::STAGES, &["write"]);
     let overrides = Overrides::new(
         &args.scene,
         Some(&args.map),
         Some(&args.gather),
         Some(&args.guard),
     );
-    let (scene, settings) = load(args.scene.file.as_deref(), &overrides, &args.out)?;
-    let load_seconds = start.elapsed().as_secs_f64();
+    let (scene, settings) = stages.time("load", || {
+        load(args.scene.file.as_deref(), &overrides, &args.out)
+    })?;
     let quiet = args.json.on_stdout();
-    let progress = progress.clone().showing(!quiet);
+    let (progress, view) = args
+        .tev
+        .attach(progress.clone().showing(!quiet).with_stages(stages.clone()));
     let threads = pool.current_num_threads();
     if !quiet {
         print_parameters("render", &scene, &settings, threads, Uses::Gather);
     }
     let frame = pool.install(|| render::render(&scene, &settings, &progress))?;
-    let t = Instant::now();
-    let files = output::write_frame(&frame, &args.out, args.exposure)?;
-    let write_seconds = t.elapsed().as_secs_f64();
-    let mut timings: Vec<(String, f64)> = vec![("load".into(), load_seconds)];
-    timings.extend(frame.timings.iter().map(|t| (t.stage.clone(), t.seconds)));
-    timings.push(("write".into(), write_seconds));
+    TevArgs::finish(view);
+    let files = stages.time("write", || {
+        output::write_frame(&frame, &args.out, args.exposure)
+    })?;
+    let (seconds, stage_names) = stages_json(&stages);
     let mask = frame.gbuffer.covered();
     let covered = mask.iter().filter(|&&c| c).count();
     let means = [
@@ -73,7 +76,8 @@ pub fn run(args: &RenderArgs, progress: &Progress) -> Result<()> {
     args.json.emit(&json!({
         "scene": scene.source,
         "parameters": parameters_json(&scene, &settings, threads, Uses::Gather),
-        "seconds": timings.iter().map(|(k, v)| (k.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
+        "seconds": seconds,
+        "stages": stage_names,
         "outputs": {
             "render_exr": path_str(&files.render_exr),
             "previews": files.previews.iter().map(|(k, p)| (k.clone(), json!(path_str(p)))).collect::<serde_json::Map<_, _>>(),
@@ -87,8 +91,8 @@ pub fn run(args: &RenderArgs, progress: &Progress) -> Result<()> {
         return Ok(());
     }
     say!("stages:");
-    for (stage, seconds) in &timings {
-        say!("  {stage:<10} {seconds:>9.3} s");
+    for t in stages.timings() {
+        say!("  {:<10} {:>9.3} s", t.stage, t.seconds);
     }
     say!("mean radiance over the {covered} pixels that see a surface (W/m^2/sr, linear RGB):");
     for (name, m) in means {

@@ -14,8 +14,9 @@ use rsm_reference::study::report;
 use rsm_reference::trace::estimate::MAX_SPP;
 
 use super::{
-    GatherArgs, GuardArgs, JsonArgs, MapArgs, Overrides, SceneArgs, Uses, check_exposure, load,
-    parameters_json, path_str, print_parameters, thread_pool, without_threads,
+    GatherArgs, GuardArgs, JsonArgs, MapArgs, Overrides, SceneArgs, TevArgs, Uses, check_exposure,
+    load, parameters_json, path_str, print_parameters, stage_log, stages_json, thread_pool,
+    without_threads,
 };
 
 /// The path-traced ground truth's options (`reference`, `study`).
@@ -80,22 +81,29 @@ pub struct StudyArgs {
     pub exposure: Option<f32>,
     #[command(flatten)]
     pub json: JsonArgs,
+    #[command(flatten)]
+    pub tev: TevArgs,
 }
 
 /// Runs `rsm study`.
 pub fn run(args: &StudyArgs, progress: &Progress) -> Result<()> {
     let pool = thread_pool(args.scene.threads)?;
+    let stages = stage_log(&decomposition::STAGES, &["metrics", "write"]);
     let overrides = Overrides::new(
         &args.scene,
         Some(&args.map),
         Some(&args.gather),
         Some(&args.guard),
     );
-    let (scene, run_settings) = load(args.scene.file.as_deref(), &overrides, &args.out)?;
+    let (scene, run_settings) = stages.time("load", || {
+        load(args.scene.file.as_deref(), &overrides, &args.out)
+    })?;
     let settings = args.truth.settings(args.exposure)?;
     let threads = pool.current_num_threads();
     let quiet = args.json.on_stdout();
-    let progress = progress.clone().showing(!quiet);
+    let (progress, view) = args
+        .tev
+        .attach(progress.clone().showing(!quiet).with_stages(stages.clone()));
     if !quiet {
         print_parameters("study", &scene, &run_settings, threads, Uses::Gather);
         say!(
@@ -107,22 +115,27 @@ pub fn run(args: &StudyArgs, progress: &Progress) -> Result<()> {
     let start = Instant::now();
     let images =
         pool.install(|| decomposition::render_study(&scene, &run_settings, &settings, &progress))?;
-    let metrics = pool.install(|| images.metrics(&settings))?;
+    TevArgs::finish(view);
+    let metrics = stages.time("metrics", || pool.install(|| images.metrics(&settings)))?;
     let seconds = start.elapsed().as_secs_f64();
     let mut parameters = parameters_json(&scene, &run_settings, threads, Uses::Gather);
     parameters["reference"] = json!({ "spp": settings.spp, "seed": settings.seed });
-    let files = report::write_study(
-        &images,
-        &metrics,
-        &settings,
-        &scene.source,
-        &without_threads(&parameters),
-        &args.out,
-    )?;
+    let files = stages.time("write", || {
+        report::write_study(
+            &images,
+            &metrics,
+            &settings,
+            &scene.source,
+            &without_threads(&parameters),
+            &args.out,
+        )
+    })?;
+    let (stage_seconds, stage_names) = stages_json(&stages);
     args.json.emit(&json!({
         "scene": scene.source,
         "parameters": parameters,
-        "seconds": seconds,
+        "seconds": stage_seconds,
+        "stages": stage_names,
         "metrics": metrics,
         "outputs": {
             "exr": path_str(&files.exr),

@@ -13,8 +13,9 @@ use rsm_reference::study::sweep::{self, SweepSettings, Vary};
 
 use super::study::TruthArgs;
 use super::{
-    GatherArgs, GuardArgs, JsonArgs, MapArgs, Overrides, SceneArgs, Uses, load, parameters_json,
-    path_str, print_parameters, thread_pool, without_threads,
+    GatherArgs, GuardArgs, JsonArgs, MapArgs, Overrides, SceneArgs, TevArgs, Uses, load,
+    parameters_json, path_str, print_parameters, stage_log, stages_json, thread_pool,
+    without_threads,
 };
 
 /// Options of `rsm sweep`. The scene's and the gather's options fix what no `--vary`
@@ -47,18 +48,23 @@ pub struct SweepArgs {
     pub reference_seed: u64,
     #[command(flatten)]
     pub json: JsonArgs,
+    #[command(flatten)]
+    pub tev: TevArgs,
 }
 
 /// Runs `rsm sweep`.
 pub fn run(args: &SweepArgs, progress: &Progress) -> Result<()> {
     let pool = thread_pool(args.scene.threads)?;
+    let stages = stage_log(&sweep::STAGES, &["write"]);
     let overrides = Overrides::new(
         &args.scene,
         Some(&args.map),
         Some(&args.gather),
         Some(&args.guard),
     );
-    let (mut scene, base) = load(args.scene.file.as_deref(), &overrides, &args.out)?;
+    let (mut scene, base) = stages.time("load", || {
+        load(args.scene.file.as_deref(), &overrides, &args.out)
+    })?;
     if args.scene.width.is_none() && args.scene.height.is_none() {
         let c = &mut scene.camera;
         let aspect = f64::from(c.height) / f64::from(c.width.max(1));
@@ -99,7 +105,9 @@ pub fn run(args: &SweepArgs, progress: &Progress) -> Result<()> {
     let points = sweep::configurations(&base, &scene.lights, &varies)?.len();
     let threads = pool.current_num_threads();
     let quiet = args.json.on_stdout();
-    let progress = progress.clone().showing(!quiet);
+    let (progress, view) = args
+        .tev
+        .attach(progress.clone().showing(!quiet).with_stages(stages.clone()));
     if !quiet {
         print_parameters("sweep", &scene, &base, threads, Uses::Gather);
         say!(
@@ -121,6 +129,7 @@ pub fn run(args: &SweepArgs, progress: &Progress) -> Result<()> {
     let start = Instant::now();
     let result = pool.install(|| sweep::run_sweep(&scene, &base, &settings, &progress))?;
     let seconds = start.elapsed().as_secs_f64();
+    TevArgs::finish(view);
     let mut parameters = parameters_json(&scene, &base, threads, Uses::Gather);
     parameters["reference"] = json!({ "spp": settings.study.spp, "seed": settings.study.seed });
     parameters["vary"] = json!(
@@ -133,17 +142,21 @@ pub fn run(args: &SweepArgs, progress: &Progress) -> Result<()> {
             ))
             .collect::<serde_json::Map<_, _>>()
     );
-    let files = report::write_sweep(
-        &result,
-        &scene.source,
-        &without_threads(&parameters),
-        &args.out,
-    )?;
+    let files = stages.time("write", || {
+        report::write_sweep(
+            &result,
+            &scene.source,
+            &without_threads(&parameters),
+            &args.out,
+        )
+    })?;
+    let (stage_seconds, stage_names) = stages_json(&stages);
     args.json.emit(&json!({
         "scene": scene.source,
         "parameters": parameters,
         "points": result.rows.len(),
-        "seconds": seconds,
+        "seconds": stage_seconds,
+        "stages": stage_names,
         "outputs": {
             "csv": path_str(&files.csv),
             "report": path_str(&files.report),
