@@ -13,6 +13,9 @@ use rsm_reference::image::tev::{BAND_PIXELS, Tev};
 use rsm_reference::progress::Viewer;
 use rsm_reference::{Progress, builtin_cornell, render};
 
+#[cfg(feature = "cli")]
+mod common;
+
 /// One packet as tev reads it.
 #[derive(Debug)]
 enum Packet {
@@ -383,4 +386,144 @@ fn the_study_shows_every_quantity_then_the_error_terms() {
         .map(|(x, y)| *x - *y)
         .collect();
     assert_eq!(viewer.last("error sampling (S - Dr)"), diff);
+}
+
+/// The names of the images created, in order.
+fn created(packets: &[Packet]) -> Vec<String> {
+    packets
+        .iter()
+        .filter_map(|p| match p {
+            Packet::Create { name, .. } => Some(name.clone()),
+            _ => None,
+        })
+        .collect()
+}
+
+#[cfg(feature = "cli")]
+mod program {
+    use super::*;
+
+    use super::common;
+
+    const SMALL: [&str; 8] = [
+        "--width",
+        "32",
+        "--height",
+        "24",
+        "--rsm-size",
+        "16",
+        "--threads",
+        "2",
+    ];
+
+    /// Runs `rsm ARGS SMALL --out OUT` in `dir`; its exit status and stderr.
+    fn run(args: &[&str], out: &str, dir: &std::path::Path) -> (i32, String) {
+        let mut all: Vec<&str> = args.to_vec();
+        all.extend(SMALL);
+        all.extend(["--out", out]);
+        let (code, _, stderr) = common::rsm(&all, dir);
+        (code, stderr)
+    }
+
+    fn bytes(path: std::path::PathBuf) -> Vec<u8> {
+        std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    }
+
+    #[test]
+    fn render_streams_its_images_and_writes_the_same_files() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let (address, reader) = listen();
+        let flag = format!("--tev={address}");
+        let (code, stderr) = run(&["render", &flag], "live", dir.path());
+        assert_eq!(code, 0, "{stderr}");
+        assert!(stderr.is_empty(), "{stderr}");
+        let packets = parse(&reader.join().expect("reader"));
+        assert_eq!(created(&packets), ["direct", "indirect", "combined"]);
+        let (code, stderr) = run(&["render"], "plain", dir.path());
+        assert_eq!(code, 0, "{stderr}");
+        for f in ["render.exr", "combined.png", "rsm.exr"] {
+            assert!(
+                bytes(dir.path().join("live").join(f)) == bytes(dir.path().join("plain").join(f)),
+                "{f} differs with --tev"
+            );
+        }
+        // The streamed combined image is the file's.
+        let layers = rsm_reference::image::exr::read_channels(&dir.path().join("plain/render.exr"))
+            .expect("exr");
+        let r = layers.get("combined.R").expect("combined.R");
+        let sent = assembled(&packets, "combined", 32, 24);
+        let sent_r: Vec<f32> = sent.iter().map(|p| p.x).collect();
+        assert_eq!(&sent_r[..], r);
+    }
+
+    #[test]
+    fn no_tev_listening_is_one_line_and_the_same_files() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let listener = TcpListener::bind("127.0.0.1:0").expect("bind");
+        let address = listener.local_addr().expect("address").to_string();
+        drop(listener);
+        let flag = format!("--tev={address}");
+        let args = ["study", "--samples", "8", "--spp", "2"];
+        let mut with: Vec<&str> = args.to_vec();
+        with.push(&flag);
+        let (code, stderr) = run(&with, "live", dir.path());
+        assert_eq!(code, 0, "{stderr}");
+        assert_eq!(stderr.lines().count(), 1, "{stderr}");
+        assert!(
+            stderr.contains("--tev") && stderr.contains(&address),
+            "{stderr}"
+        );
+        let (code, stderr) = run(&args, "plain", dir.path());
+        assert_eq!(code, 0, "{stderr}");
+        for f in ["study.exr", "metrics.json", "S.png"] {
+            assert!(
+                bytes(dir.path().join("live").join(f)) == bytes(dir.path().join("plain").join(f)),
+                "{f} differs with --tev"
+            );
+        }
+    }
+
+    #[test]
+    fn an_address_that_is_not_host_port_is_refused() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        for bad in ["--tev=localhost", "--tev=127.0.0.1:99999", "--tev="] {
+            let (code, stderr) = run(&["render", bad], "o", dir.path());
+            assert_eq!(code, 2, "{bad}: {stderr}");
+            assert!(
+                stderr.contains("--tev") && stderr.contains("HOST:PORT"),
+                "{stderr}"
+            );
+            assert!(!dir.path().join("o/render.exr").exists());
+        }
+    }
+
+    #[test]
+    fn the_study_streams_every_quantity_and_error_term() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let (address, reader) = listen();
+        let flag = format!("--tev={address}");
+        let (code, stderr) = run(
+            &["study", "--samples", "8", "--spp", "2", &flag, "--json"],
+            "o",
+            dir.path(),
+        );
+        assert_eq!(code, 0, "{stderr}");
+        let names = created(&parse(&reader.join().expect("reader")));
+        let mut expected: Vec<String> = ["direct_traced", "U", "T", "direct", "D", "Dr", "S", "I"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        for (n, e) in [
+            ("interpolation", "I - S"),
+            ("sampling", "S - Dr"),
+            ("truncation", "Dr - D"),
+            ("discretization", "D - U"),
+            ("visibility", "U - T"),
+            ("total_sampled", "S - T"),
+            ("total", "I - T"),
+        ] {
+            expected.push(format!("error {n} ({e})"));
+        }
+        assert_eq!(names, expected);
+    }
 }

@@ -139,12 +139,23 @@ pub struct TevArgs {
 impl TevArgs {
     /// `progress` with the live view attached, when `--tev` is given and a tev accepts the
     /// connection (otherwise one line on stderr, and `progress` as it was); the view, for
-    /// [`TevArgs::finish`].
-    pub fn attach(&self, progress: Progress) -> (Progress, Option<Arc<Tev>>) {
+    /// [`TevArgs::finish`]. An address that is not `HOST:PORT` (a port 0 to 65535) is an
+    /// error.
+    pub fn attach(&self, progress: Progress) -> Result<(Progress, Option<Arc<Tev>>)> {
         let Some(address) = &self.tev else {
-            return (progress, None);
+            return Ok((progress, None));
         };
-        match Tev::connect(address) {
+        let port = address.rsplit_once(':').map(|(_, p)| p.parse::<u16>());
+        if !matches!(port, Some(Ok(_))) {
+            return Err(Error::parameter(
+                "--tev",
+                format!(
+                    "`{address}` is not HOST:PORT (e.g. {})",
+                    tev::DEFAULT_ADDRESS
+                ),
+            ));
+        }
+        Ok(match Tev::connect(address) {
             Ok(view) => {
                 let view = Arc::new(view);
                 (progress.with_viewer(view.clone()), Some(view))
@@ -153,7 +164,7 @@ impl TevArgs {
                 complain!("note: --tev: no tev at {address} ({e}); going on without the live view");
                 (progress, None)
             }
-        }
+        })
     }
 
     /// One line on stderr if the live view stopped during the run (tev was closed).

@@ -54,7 +54,7 @@ pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     let quiet = args.json.on_stdout();
     let (progress, view) = args
         .tev
-        .attach(progress.clone().showing(!quiet).with_stages(stages.clone()));
+        .attach(progress.clone().showing(!quiet).with_stages(stages.clone()))?;
     if !quiet {
         print_parameters(
             "reference",

@@ -55,7 +55,7 @@ pub fn run(args: &RenderArgs, progress: &Progress) -> Result<()> {
     let quiet = args.json.on_stdout();
     let (progress, view) = args
         .tev
-        .attach(progress.clone().showing(!quiet).with_stages(stages.clone()));
+        .attach(progress.clone().showing(!quiet).with_stages(stages.clone()))?;
     let threads = pool.current_num_threads();
     if !quiet {
         print_parameters("render", &scene, &settings, threads, Uses::Gather);

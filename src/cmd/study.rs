@@ -103,7 +103,7 @@ pub fn run(args: &StudyArgs, progress: &Progress) -> Result<()> {
     let quiet = args.json.on_stdout();
     let (progress, view) = args
         .tev
-        .attach(progress.clone().showing(!quiet).with_stages(stages.clone()));
+        .attach(progress.clone().showing(!quiet).with_stages(stages.clone()))?;
     if !quiet {
         print_parameters("study", &scene, &run_settings, threads, Uses::Gather);
         say!(

@@ -107,7 +107,7 @@ pub fn run(args: &SweepArgs, progress: &Progress) -> Result<()> {
     let quiet = args.json.on_stdout();
     let (progress, view) = args
         .tev
-        .attach(progress.clone().showing(!quiet).with_stages(stages.clone()));
+        .attach(progress.clone().showing(!quiet).with_stages(stages.clone()))?;
     if !quiet {
         print_parameters("sweep", &scene, &base, threads, Uses::Gather);
         say!(
