@@ -185,7 +185,7 @@ fn check_command(args: &[&str], plan: &[&str]) {
 #[cfg(feature = "cli")]
 #[test]
 fn every_long_command_gives_its_stages_in_json() {
-    let truth = ["gbuffer", "direct-rt", "U", "T"];
+    let truth = ["gbuffer", "bvh", "direct-rt", "U", "T"];
     let study = ["rsm", "direct", "D", "Dr", "S", "I"];
     let with = |head: &[&str], tail: &[&str]| -> Vec<String> {
         let mut v = vec!["load".to_string()];

@@ -249,12 +249,13 @@ pub fn render_study(
 }
 
 /// The stages of a study ([`render_study`]) in the order they run, as the progress's
-/// stage log names them ([`Progress::with_stages`]): the references' (`gbuffer`,
+/// stage log names them ([`Progress::with_stages`]): the references' (`gbuffer`, `bvh`,
 /// `direct-rt`, `U`, `T`, each of the last three once per light), then per light the RSM,
 /// the shadow-mapped direct light and `D`, then `Dr`, `S` and `I`. The metrics
 /// ([`StudyImages::metrics`]) and the files are the caller's stages.
-pub const STAGES: [&str; 10] = [
+pub const STAGES: [&str; 11] = [
     "gbuffer",
+    "bvh",
     "direct-rt",
     "U",
     "T",
@@ -309,7 +310,7 @@ pub fn references(
 ) -> Result<References> {
     let gbuffer = progress.timed("gbuffer", || camera_gbuffer(scene));
     let (w, h) = (gbuffer.width, gbuffer.height);
-    let bvh = SceneBvh::new(&scene.triangles);
+    let bvh = progress.timed("bvh", || SceneBvh::new(&scene.triangles));
     let rows = u64::from(h);
     let mut refs = References {
         direct_traced: Image::new(w, h),

@@ -25,9 +25,9 @@ pub struct ReferenceRun {
 }
 
 /// The stages of [`reference_run`] in the order they run, as the progress's stage log
-/// names them ([`Progress::with_stages`]): the references' (`gbuffer`, `direct-rt`, `U`,
-/// `T`), then per light its RSM and the shadow-mapped direct light.
-pub const STAGES: [&str; 6] = ["gbuffer", "direct-rt", "U", "T", "rsm", "direct"];
+/// names them ([`Progress::with_stages`]): the references' (`gbuffer`, `bvh`,
+/// `direct-rt`, `U`, `T`), then per light its RSM and the shadow-mapped direct light.
+pub const STAGES: [&str; 7] = ["gbuffer", "bvh", "direct-rt", "U", "T", "rsm", "direct"];
 
 /// Renders the references of `scene` with `study.spp` samples per pixel from `study.seed`
 /// (`U` with `settings.gather.guard`), and the shadow-mapped direct light with

@@ -595,8 +595,9 @@ pub fn noise_floors(images: &StudyImages, eps: f64) -> Vec<(f64, f64)> {
 /// stage log names them ([`Progress::with_stages`]): those of a study
 /// ([`crate::study::decomposition::STAGES`], each run again only for the points that
 /// change its inputs), then the metrics of every point.
-pub const STAGES: [&str; 11] = [
+pub const STAGES: [&str; 12] = [
     "gbuffer",
+    "bvh",
     "direct-rt",
     "U",
     "T",
