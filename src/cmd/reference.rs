@@ -7,7 +7,7 @@ use clap::Args;
 use serde_json::json;
 
 use rsm_reference::error::Result;
-use rsm_reference::progress::Progress;
+use rsm_reference::progress::{Progress, Stages};
 use rsm_reference::render::tile::Tile;
 use rsm_reference::scene::Scene;
 use rsm_reference::study::merge::TileManifest;
@@ -15,8 +15,8 @@ use rsm_reference::study::{metrics, reference};
 
 use super::study::TruthArgs;
 use super::{
-    GuardArgs, JsonArgs, MapArgs, Overrides, SceneArgs, Uses, load, parameters_json, path_str,
-    print_parameters, thread_pool, without_threads,
+    GuardArgs, JsonArgs, MapArgs, Overrides, SceneArgs, TevArgs, Uses, load, parameters_json,
+    path_str, print_parameters, stage_log, stages_json, thread_pool, without_threads,
 };
 
 /// Options of `rsm reference`. The gather's options are not offered: the ground truth does
@@ -45,18 +45,25 @@ pub struct ReferenceArgs {
     pub tile: Option<String>,
     #[command(flatten)]
     pub json: JsonArgs,
+    #[command(flatten)]
+    pub tev: TevArgs,
 }
 
 /// Runs `rsm reference`.
 pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     let pool = thread_pool(args.scene.threads)?;
+    let stages = stage_log(&reference::STAGES, &["write"]);
     let overrides = Overrides::new(&args.scene, Some(&args.map), None, Some(&args.guard));
-    let (scene, run_settings, guard) = load(
-        args.scene.file.as_deref(),
-        &overrides,
-        &args.out,
-        &|name, _| reference::writes_file(name) || name == rsm_reference::study::merge::MANIFEST,
-    )?;
+    let (scene, run_settings, guard) = stages.time("load", || {
+        load(
+            args.scene.file.as_deref(),
+            &overrides,
+            &args.out,
+            &|name, _| {
+                reference::writes_file(name) || name == rsm_reference::study::merge::MANIFEST
+            },
+        )
+    })?;
     args.json.check(&guard)?;
     let settings = args.truth.settings(args.exposure)?;
     let tile = match &args.tile {
@@ -66,7 +73,9 @@ pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     };
     let threads = pool.current_num_threads();
     let quiet = args.json.on_stdout();
-    let progress = progress.clone().showing(!quiet);
+    let (progress, view) = args
+        .tev
+        .attach(progress.clone().showing(!quiet).with_stages(stages.clone()))?;
     if !quiet {
         print_parameters(
             "reference",
@@ -88,10 +97,13 @@ pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
         reference::reference_run_tile(&scene, &run_settings, &settings, tile, &progress)
     })?;
     let seconds = start.elapsed().as_secs_f64();
+    TevArgs::finish(view);
     if let Some(tile) = tile {
-        return write_tile(args, tile, &scene, &run, settings.spp, &parameters, seconds);
+        return write_tile(args, tile, &scene, &run, settings.spp, &parameters, &stages);
     }
-    let files = reference::write_reference(&run, settings.exposure, &args.out)?;
+    let files = stages.time("write", || {
+        reference::write_reference(&run, settings.exposure, &args.out)
+    })?;
     let refs = &run.references;
     // Means over the pixels that see a surface, as `study` reports them.
     let mask = refs.gbuffer.covered();
@@ -101,10 +113,12 @@ pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     let (ts, us) = (refs.t.region(seen), refs.u.region(seen));
     let traced = metrics::mean(&refs.direct_traced, Some(&mask))?;
     let direct = metrics::mean(&run.direct, Some(&mask))?;
+    let (stage_seconds, stage_names) = stages_json(&stages);
     args.json.emit(&json!({
         "scene": scene.source,
         "parameters": parameters,
-        "seconds": seconds,
+        "seconds": stage_seconds,
+        "stages": stage_names,
         "spp": settings.spp,
         "covered_pixels": covered,
         "mean": {
@@ -150,10 +164,12 @@ fn write_tile(
     run: &reference::ReferenceRun,
     spp: u32,
     parameters: &serde_json::Value,
-    seconds: f64,
+    stages: &Stages,
 ) -> Result<()> {
     let rows = tile.rows(scene.camera.height);
-    let exr = reference::write_reference_exr(run.images(), &args.out)?;
+    let exr = stages.time("write", || {
+        reference::write_reference_exr(run.images(), &args.out)
+    })?;
     let manifest = TileManifest {
         tile,
         frame: [scene.camera.width, scene.camera.height],
@@ -168,11 +184,14 @@ fn write_tile(
             p
         },
     };
-    let path = manifest.write(&args.out)?;
+    let path = stages.time("write", || manifest.write(&args.out))?;
+    let (stage_seconds, stage_names) = stages_json(stages);
+    let seconds = stages.elapsed();
     args.json.emit(&json!({
         "scene": scene.source,
         "parameters": parameters,
-        "seconds": seconds,
+        "seconds": stage_seconds,
+        "stages": stage_names,
         "tile": manifest.to_json(),
         "outputs": { "exr": path_str(&exr), "manifest": path_str(&path) },
     }))?;
