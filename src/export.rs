@@ -318,7 +318,7 @@ fn params_document(scene: &Scene, s: &Settings, frame: &Frame, pattern: &SampleP
         })
         .collect();
     let mean = frame.indirect.mean();
-    json!({
+    let mut doc = json!({
         "format": "rsm-export",
         "version": FORMAT_VERSION,
         "scene": scene.source,
@@ -353,18 +353,6 @@ fn params_document(scene: &Scene, s: &Settings, frame: &Frame, pattern: &SampleP
             "projection": mat(&m.projection),
             "view_projection": mat(&m.view_projection),
         },
-        "rsm": { "size": s.rsm.size },
-        "gather": {
-            "estimator": s.gather.estimator.name(),
-            "samples": s.gather.samples,
-            "r_max": s.gather.r_max,
-            "radius_texels": pattern.radius_texels,
-            "seed": s.gather.seed,
-            "guard": s.gather.guard.name(),
-            "min_distance": s.gather.guard.min_distance(),
-            "coincident_distance": COINCIDENT_DISTANCE,
-            "pattern_used": s.gather.estimator.is_sampled(),
-        },
         "lights": lights,
         "files": {
             "params": "params.json",
@@ -382,7 +370,17 @@ fn params_document(scene: &Scene, s: &Settings, frame: &Frame, pattern: &SampleP
             "height": frame.indirect.height,
             "mean_over_all_pixels": mean.to_array(),
         },
-    })
+    });
+    // The settings as declared (`settings::PARAMETERS`), and what the gather derives.
+    let settings = s.json(|p| matches!(p.table(), "rsm" | "gather"));
+    doc["rsm"] = settings["rsm"].clone();
+    let mut gather = settings["gather"].clone();
+    gather["radius_texels"] = json!(pattern.radius_texels);
+    gather["guard"] = json!(s.gather.guard.name());
+    gather["coincident_distance"] = json!(COINCIDENT_DISTANCE);
+    gather["pattern_used"] = json!(s.gather.estimator.is_sampled());
+    doc["gather"] = gather;
+    doc
 }
 
 /// Reads an exported `indirect.exr` (`S`) back.

@@ -2,6 +2,11 @@
 //!
 //! A scene file sets them (see `scene::file`), and command-line options override the file.
 //! [`Settings::validate`] refuses values that cannot work before any work starts.
+//!
+//! Each parameter is declared once, in [`PARAMETERS`]: its scene-file key, command-line
+//! name, unit, default, typed range ([`Kind`]) and doc, with the field of [`Settings`] it
+//! reads and writes. The scene file's reading, the range checks and their messages, the
+//! flags' help, the sweep's names and the outputs' JSON are all derived from it.
 
 use crate::error::{Error, Result};
 
@@ -15,140 +20,412 @@ pub const RSM_BYTES_PER_TEXEL: u64 = 96;
 /// The largest number of gather samples per pixel accepted.
 pub const MAX_SAMPLES: u32 = 1 << 20;
 
-/// One parameter of a run, declared once: the scene file's key, the command-line flag that
-/// overrides it, its unit, default, range and meaning. Range errors name the key
-/// ([`Settings::validate`]); the program names the flag instead when the value came from
-/// it ([`Parameter::flag`]); `rsm --help` and the scene-file documentation quote the rest.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// A parameter's value, of the type its [`Kind`] declares.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Value {
+    /// An integer ([`Kind::Int`]).
+    Int(u64),
+    /// A real number ([`Kind::Real`], [`Kind::OptionalReal`]).
+    Real(f32),
+    /// An estimator ([`Kind::Estimator`]).
+    Estimator(Estimator),
+    /// No value: an optional parameter left out ([`Kind::OptionalReal`]).
+    Absent,
+}
+
+impl std::fmt::Display for Value {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Value::Int(v) => write!(f, "{v}"),
+            Value::Real(v) => write!(f, "{v}"),
+            Value::Estimator(e) => f.write_str(e.name()),
+            Value::Absent => f.write_str("none"),
+        }
+    }
+}
+
+impl Value {
+    /// The value as a number (for plots' axes); `None` for an estimator or no value.
+    pub fn as_f64(self) -> Option<f64> {
+        match self {
+            Value::Int(v) => Some(v as f64),
+            Value::Real(v) => Some(f64::from(v)),
+            Value::Estimator(_) | Value::Absent => None,
+        }
+    }
+
+    /// The value in JSON outputs: a number, an estimator's name, or 0 for no value (the
+    /// guard's `min_distance` is 0 without a guard).
+    pub fn json(self) -> serde_json::Value {
+        match self {
+            Value::Int(v) => serde_json::json!(v),
+            Value::Real(v) => serde_json::json!(v),
+            Value::Estimator(e) => serde_json::json!(e.name()),
+            Value::Absent => serde_json::json!(0.0f32),
+        }
+    }
+}
+
+/// An interval of the real line; values outside it, and non-finite values, are refused.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Interval {
+    /// The lower bound.
+    pub min: f32,
+    /// Whether `min` itself is excluded.
+    pub min_open: bool,
+    /// The upper bound (`f32::INFINITY`: none).
+    pub max: f32,
+    /// Whether `max` itself is excluded (always, for an infinite `max`).
+    pub max_open: bool,
+}
+
+impl Interval {
+    /// Whether `v` is finite and lies in the interval.
+    pub fn contains(&self, v: f32) -> bool {
+        v.is_finite()
+            && (if self.min_open {
+                v > self.min
+            } else {
+                v >= self.min
+            })
+            && (if self.max_open {
+                v < self.max
+            } else {
+                v <= self.max
+            })
+    }
+}
+
+impl std::fmt::Display for Interval {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let open = if self.min_open { '(' } else { '[' };
+        let close = if self.max_open { ')' } else { ']' };
+        if self.max == f32::INFINITY {
+            write!(f, "{open}{}, infinity{close}", self.min)
+        } else {
+            write!(f, "{open}{}, {}{close}", self.min, self.max)
+        }
+    }
+}
+
+/// The type of a parameter and the values it accepts: its range.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Kind {
+    /// An integer in `min..=max`.
+    Int {
+        /// The smallest value accepted.
+        min: u64,
+        /// The largest value accepted.
+        max: u64,
+    },
+    /// A finite real number in the interval.
+    Real(Interval),
+    /// A finite real number in the interval, or no value ([`Value::Absent`]).
+    OptionalReal(Interval),
+    /// An estimator's name ([`Estimator::from_name`]).
+    Estimator,
+}
+
+impl std::fmt::Display for Kind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            // A TOML integer's largest value, as the documentation writes it.
+            Kind::Int { min, max } if *max == i64::MAX as u64 => write!(f, "{min}..=2^63-1"),
+            Kind::Int { min, max } => write!(f, "{min}..={max}"),
+            Kind::Real(i) | Kind::OptionalReal(i) => i.fmt(f),
+            Kind::Estimator => {
+                let names: Vec<&str> = Estimator::ALL.iter().map(|e| e.name()).collect();
+                f.write_str(&names.join(", "))
+            }
+        }
+    }
+}
+
+/// One parameter of a run, declared once: the scene file's key, the command-line name, its
+/// unit, default, range and meaning, and where it lives in [`Settings`]. Everything else is
+/// derived from the declaration: the scene file's reading (`scene::file`), the range checks
+/// and their messages ([`Parameter::check`], [`Settings::validate`]), the flags' help
+/// ([`Parameter::help`]), the sweep's names (`study::sweep`) and the JSON of the outputs
+/// ([`Settings::json`]).
+#[derive(Clone, Copy, Debug)]
 pub struct Parameter {
-    /// The scene file's key, `TABLE.NAME` (`gather.r_max`).
+    /// The scene file's key, `TABLE.NAME` (`gather.r_max`): what range errors name.
     pub key: &'static str,
-    /// The command-line flag that overrides the key, without its dashes (`r-max` for
-    /// `--r-max`); `None` when only the scene file sets it.
-    pub flag: Option<&'static str>,
-    /// The unit (`texels`, `metres`, ...; `1` for a pure number).
+    /// The name on the command line (`r-max`): the flag `--r-max` where a command offers
+    /// it, and `rsm sweep --vary r-max=...`.
+    pub name: &'static str,
+    /// Whether the commands offer the flag `--NAME` (else only the scene file, and the
+    /// sweep where it can vary it, set it).
+    pub flag: bool,
+    /// The unit (`texels`, `metres`, ...; `1` for a pure number, `name` for a name).
     pub unit: &'static str,
-    /// The default, as written in a scene file.
-    pub default: &'static str,
-    /// The accepted range.
-    pub range: &'static str,
+    /// The default.
+    pub default: Value,
+    /// The type and the accepted range.
+    pub kind: Kind,
     /// What it does, in a few words.
     pub doc: &'static str,
+    /// Its value in the settings.
+    get: fn(&Settings) -> Value,
+    /// Stores a value of its kind, already checked by [`Parameter::check`].
+    put: fn(&mut Settings, Value),
+    /// The words an out-of-range error adds in place of the unit, if any.
+    explain: Option<fn(Value) -> Option<String>>,
+}
+
+/// The interval `[min, infinity)`.
+const fn at_least(min: f32) -> Interval {
+    Interval {
+        min,
+        min_open: false,
+        max: f32::INFINITY,
+        max_open: true,
+    }
+}
+
+/// The integer of a checked value of a `u32` parameter (its declared range lies in `u32`).
+fn as_u32(v: Value) -> u32 {
+    match v {
+        Value::Int(n) => u32::try_from(n).unwrap_or(u32::MAX),
+        _ => 0,
+    }
+}
+
+/// The real number of a checked value.
+fn as_f32(v: Value) -> f32 {
+    match v {
+        Value::Real(x) => x,
+        _ => 0.0,
+    }
+}
+
+/// The memory an out-of-range RSM side would need.
+fn rsm_memory(v: Value) -> Option<String> {
+    match v {
+        Value::Int(size) if size > u64::from(MAX_RSM_SIZE) => {
+            let bytes = (size as f64) * (size as f64) * RSM_BYTES_PER_TEXEL as f64;
+            Some(format!(
+                "a {size}x{size} RSM would need {:.1} GiB",
+                bytes / (1u64 << 30) as f64
+            ))
+        }
+        _ => None,
+    }
 }
 
 /// Every parameter of [`Settings`], in the scene file's order.
 pub const PARAMETERS: [Parameter; 14] = [
     Parameter {
         key: "rsm.size",
-        flag: Some("rsm-size"),
+        name: "rsm-size",
+        flag: true,
         unit: "texels",
-        default: "256",
-        range: "1..=8192 (a point light's cube map: 1..=3344 per face)",
-        doc: "side of the square RSM, of each cube face for a point light",
+        default: Value::Int(256),
+        kind: Kind::Int {
+            min: 1,
+            max: MAX_RSM_SIZE as u64,
+        },
+        doc: "side of the square RSM, of each cube face for a point light (a point light's \
+              cube map: at most 3344 per face)",
+        get: |s| Value::Int(u64::from(s.rsm.size)),
+        put: |s, v| s.rsm.size = as_u32(v),
+        explain: Some(rsm_memory),
     },
     Parameter {
         key: "gather.samples",
-        flag: Some("samples"),
+        name: "samples",
+        flag: true,
         unit: "1",
-        default: "400",
-        range: "1..=1048576",
+        default: Value::Int(400),
+        kind: Kind::Int {
+            min: 1,
+            max: MAX_SAMPLES as u64,
+        },
         doc: "gather samples per receiver of the sampled estimators",
+        get: |s| Value::Int(u64::from(s.gather.samples)),
+        put: |s, v| s.gather.samples = as_u32(v),
+        explain: None,
     },
     Parameter {
         key: "gather.r_max",
-        flag: Some("r-max"),
+        name: "r-max",
+        flag: true,
         unit: "a fraction of the map's side",
-        default: "0.1",
-        range: "(0, 2]",
+        default: Value::Real(0.1),
+        kind: Kind::Real(Interval {
+            min: 0.0,
+            min_open: true,
+            max: 2.0,
+            max_open: false,
+        }),
         doc: "radius of the sampling disc",
+        get: |s| Value::Real(s.gather.r_max),
+        put: |s, v| s.gather.r_max = as_f32(v),
+        explain: None,
     },
     Parameter {
         key: "gather.estimator",
-        flag: Some("estimator"),
+        name: "estimator",
+        flag: true,
         unit: "name",
-        default: "unbiased",
-        range: "paper, unbiased, exhaustive-disc, exhaustive-map",
+        default: Value::Estimator(Estimator::Unbiased),
+        kind: Kind::Estimator,
         doc: "how the gather weights the texels",
+        get: |s| Value::Estimator(s.gather.estimator),
+        put: |s, v| {
+            if let Value::Estimator(e) = v {
+                s.gather.estimator = e;
+            }
+        },
+        explain: None,
     },
     Parameter {
         key: "gather.seed",
-        flag: Some("seed"),
+        name: "seed",
+        flag: true,
         unit: "1",
-        default: "0",
-        range: "0..=2^63-1",
+        default: Value::Int(0),
+        kind: Kind::Int {
+            min: 0,
+            max: i64::MAX as u64,
+        },
         doc: "seed of the sample pattern",
+        get: |s| Value::Int(s.gather.seed),
+        put: |s, v| {
+            if let Value::Int(n) = v {
+                s.gather.seed = n;
+            }
+        },
+        explain: None,
     },
     Parameter {
         key: "gather.min_distance",
-        flag: Some("min-distance"),
+        name: "min-distance",
+        flag: true,
         unit: "metres",
-        default: "none",
-        range: "(0, infinity)",
+        default: Value::Absent,
+        kind: Kind::OptionalReal(Interval {
+            min: 0.0,
+            min_open: true,
+            max: f32::INFINITY,
+            max_open: true,
+        }),
         doc: "singularity guard: the distance below which |x - x_p|^2 is clamped",
+        get: |s| match s.gather.guard {
+            SingularityGuard::None => Value::Absent,
+            SingularityGuard::MinDistance(d) => Value::Real(d),
+        },
+        put: |s, v| {
+            s.gather.guard = match v {
+                Value::Real(d) => SingularityGuard::MinDistance(d),
+                _ => SingularityGuard::None,
+            }
+        },
+        explain: None,
     },
     Parameter {
         key: "shadow.constant_bias",
-        flag: None,
+        name: "constant-bias",
+        flag: false,
         unit: "texel widths",
-        default: "1.0",
-        range: "[0, infinity)",
+        default: Value::Real(1.0),
+        kind: Kind::Real(at_least(0.0)),
         doc: "constant part of the shadow map's depth bias",
+        get: |s| Value::Real(s.shadow.constant_bias),
+        put: |s, v| s.shadow.constant_bias = as_f32(v),
+        explain: None,
     },
     Parameter {
         key: "shadow.slope_bias",
-        flag: None,
+        name: "slope-bias",
+        flag: false,
         unit: "texel widths per unit of tan(theta)",
-        default: "1.0",
-        range: "[0, infinity)",
+        default: Value::Real(1.0),
+        kind: Kind::Real(at_least(0.0)),
         doc: "slope-scaled part of the depth bias",
+        get: |s| Value::Real(s.shadow.slope_bias),
+        put: |s, v| s.shadow.slope_bias = as_f32(v),
+        explain: None,
     },
     Parameter {
         key: "shadow.normal_offset",
-        flag: None,
+        name: "normal-offset",
+        flag: false,
         unit: "texel widths",
-        default: "1.0",
-        range: "[0, infinity)",
+        default: Value::Real(1.0),
+        kind: Kind::Real(at_least(0.0)),
         doc: "offset of the shadow lookup along the receiver's normal",
+        get: |s| Value::Real(s.shadow.normal_offset),
+        put: |s, v| s.shadow.normal_offset = as_f32(v),
+        explain: None,
     },
     Parameter {
         key: "shadow.pcf_radius",
-        flag: None,
+        name: "pcf-radius",
+        flag: false,
         unit: "texels",
-        default: "0",
-        range: "0..=16",
+        default: Value::Int(0),
+        kind: Kind::Int { min: 0, max: 16 },
         doc: "percentage-closer filtering radius",
+        get: |s| Value::Int(u64::from(s.shadow.pcf_radius)),
+        put: |s, v| s.shadow.pcf_radius = as_u32(v),
+        explain: None,
     },
     Parameter {
         key: "interpolation.factor",
-        flag: None,
+        name: "interp-factor",
+        flag: false,
         unit: "pixels",
-        default: "4",
-        range: "1..=1024",
+        default: Value::Int(4),
+        kind: Kind::Int {
+            min: 1,
+            max: MAX_INTERPOLATION_FACTOR as u64,
+        },
         doc: "one low-resolution gather sample per factor x factor pixels",
+        get: |s| Value::Int(u64::from(s.interpolation.factor)),
+        put: |s, v| s.interpolation.factor = as_u32(v),
+        explain: None,
     },
     Parameter {
         key: "interpolation.normal_threshold",
-        flag: None,
+        name: "interp-normal",
+        flag: false,
         unit: "degrees",
-        default: "25",
-        range: "[0, 180]",
+        default: Value::Real(25.0),
+        kind: Kind::Real(Interval {
+            min: 0.0,
+            min_open: false,
+            max: 180.0,
+            max_open: false,
+        }),
         doc: "largest angle between a pixel's and a sample's normals",
+        get: |s| Value::Real(s.interpolation.normal_threshold_degrees),
+        put: |s, v| s.interpolation.normal_threshold_degrees = as_f32(v),
+        explain: None,
     },
     Parameter {
         key: "interpolation.distance_threshold",
-        flag: None,
+        name: "interp-distance",
+        flag: false,
         unit: "a fraction of the scene's bounding-box diagonal",
-        default: "0.05",
-        range: "[0, infinity)",
+        default: Value::Real(0.05),
+        kind: Kind::Real(at_least(0.0)),
         doc: "largest distance between a pixel's and a sample's positions",
+        get: |s| Value::Real(s.interpolation.distance_threshold),
+        put: |s, v| s.interpolation.distance_threshold = as_f32(v),
+        explain: None,
     },
     Parameter {
         key: "interpolation.min_suitable",
-        flag: None,
+        name: "interp-min",
+        flag: false,
         unit: "samples",
-        default: "3",
-        range: "1..=4",
+        default: Value::Int(3),
+        kind: Kind::Int { min: 1, max: 4 },
         doc: "how many of the four surrounding samples must be suitable to interpolate",
+        get: |s| Value::Int(u64::from(s.interpolation.min_suitable)),
+        put: |s, v| s.interpolation.min_suitable = as_u32(v),
+        explain: None,
     },
 ];
 
@@ -158,25 +435,138 @@ impl Parameter {
         PARAMETERS.iter().find(|p| p.key == key)
     }
 
-    /// The parameter a command-line flag (`rsm-size`, without dashes) overrides.
-    pub fn by_flag(flag: &str) -> Option<&'static Parameter> {
-        PARAMETERS.iter().find(|p| p.flag == Some(flag))
+    /// The parameter of command-line name `name` (`rsm-size`, without dashes).
+    pub fn by_name(name: &str) -> Option<&'static Parameter> {
+        PARAMETERS.iter().find(|p| p.name == name)
     }
 
-    /// The text of the command-line help of its flag: the meaning, the unit, and the key
-    /// and default it overrides.
+    /// The parameter the command-line flag `--FLAG` (`rsm-size`, without dashes)
+    /// overrides; `None` when no command offers that flag.
+    pub fn by_flag(flag: &str) -> Option<&'static Parameter> {
+        Parameter::by_name(flag).filter(|p| p.flag)
+    }
+
+    /// The scene file's table (`gather` of `gather.r_max`).
+    pub fn table(&self) -> &'static str {
+        self.key.split_once('.').map_or(self.key, |(t, _)| t)
+    }
+
+    /// The key within its table (`r_max` of `gather.r_max`).
+    pub fn field(&self) -> &'static str {
+        self.key.split_once('.').map_or(self.key, |(_, f)| f)
+    }
+
+    /// Its value in `settings`.
+    pub fn get(&self, settings: &Settings) -> Value {
+        (self.get)(settings)
+    }
+
+    /// Sets it in `settings` after checking `value` ([`Parameter::check`]).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Parameter`] naming the key, when the value is out of range or of the wrong
+    /// type.
+    pub fn set(&self, settings: &mut Settings, value: Value) -> Result<()> {
+        self.check(value)?;
+        (self.put)(settings, value);
+        Ok(())
+    }
+
+    /// Checks a value's type and range; the error names the key and quotes the range:
+    /// `0 is out of range 1..=8192 (texels)`.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Parameter`] naming the key.
+    pub fn check(&self, value: Value) -> Result<()> {
+        let ok = match (self.kind, value) {
+            (Kind::Int { min, max }, Value::Int(n)) => (min..=max).contains(&n),
+            (Kind::Real(i) | Kind::OptionalReal(i), Value::Real(x)) => i.contains(x),
+            (Kind::OptionalReal(_), Value::Absent) => true,
+            (Kind::Estimator, Value::Estimator(_)) => true,
+            (_, other) => {
+                return Err(Error::parameter(
+                    self.key,
+                    format!("`{other}` is not {}", self.kind_words()),
+                ));
+            }
+        };
+        if ok {
+            return Ok(());
+        }
+        let why = self
+            .explain
+            .and_then(|f| f(value))
+            .or_else(|| self.unit_words().map(str::to_owned));
+        let why = why.map(|w| format!(" ({w})")).unwrap_or_default();
+        Err(Error::parameter(
+            self.key,
+            format!("{value} is out of range {}{why}", self.kind),
+        ))
+    }
+
+    /// Parses a value written as text (a command-line value); the range is not checked
+    /// here ([`Parameter::check`]). The error is the message alone, for the caller to
+    /// name the flag.
+    ///
+    /// # Errors
+    ///
+    /// The message, when the text is not a value of the parameter's type.
+    pub fn parse(&self, text: &str) -> std::result::Result<Value, String> {
+        let text = text.trim();
+        match self.kind {
+            Kind::Int { .. } => text
+                .parse::<u64>()
+                .map(Value::Int)
+                .map_err(|_| format!("`{text}` is not a non-negative integer")),
+            Kind::Real(_) | Kind::OptionalReal(_) => match text.parse::<f32>() {
+                Ok(v) if v.is_finite() => Ok(Value::Real(v)),
+                _ => Err(format!("`{text}` is not a finite number")),
+            },
+            Kind::Estimator => Estimator::from_name(text)
+                .map(Value::Estimator)
+                .ok_or_else(|| {
+                    format!(
+                        "unknown estimator `{text}`; expected one of {} (exhaustive = \
+                         exhaustive-map)",
+                        self.kind
+                    )
+                }),
+        }
+    }
+
+    /// `an integer`, `a number`, `an estimator's name`: the type, for messages.
+    pub fn kind_words(&self) -> &'static str {
+        match self.kind {
+            Kind::Int { .. } => "an integer",
+            Kind::Real(_) | Kind::OptionalReal(_) => "a number",
+            Kind::Estimator => "an estimator's name",
+        }
+    }
+
+    /// The unit as messages quote it; `None` for a pure number or a name.
+    fn unit_words(&self) -> Option<&'static str> {
+        match self.unit {
+            "1" | "name" => None,
+            unit => Some(unit),
+        }
+    }
+
+    /// The text of the command-line help of its flag: the meaning, the unit, and the key,
+    /// default and range it overrides.
     pub fn help(&self) -> String {
         let mut doc = self.doc.to_string();
         if let Some(first) = doc.get(..1).map(str::to_ascii_uppercase) {
             doc.replace_range(..1, &first);
         }
-        let unit = match self.unit {
-            "1" | "name" => String::new(),
-            unit => format!(" ({unit})"),
-        };
+        let unit = self
+            .unit_words()
+            .map(|u| format!(" ({u})"))
+            .unwrap_or_default();
         format!(
             "{doc}{unit}. Overrides {}; default {}; range {}",
-            self.key, self.default, self.range
+            self.key, self.default, self.kind
         )
     }
 }
@@ -277,43 +667,38 @@ impl SingularityGuard {
 #[derive(Clone, Debug, PartialEq)]
 pub struct RsmSettings {
     /// Side of the square RSM in texels (of each of the six faces of a point light's cube
-    /// map). Default 256. Range 1..=[`MAX_RSM_SIZE`]; with a point light at most
-    /// [`crate::rsm::cube::MAX_CUBE_FACE_SIZE`].
+    /// map; with a point light at most [`crate::rsm::cube::MAX_CUBE_FACE_SIZE`]).
+    /// Declared as `rsm.size` in [`PARAMETERS`] (default, range).
     pub size: u32,
 }
 
 impl Default for RsmSettings {
     fn default() -> Self {
-        RsmSettings { size: 256 }
+        Settings::declared().rsm
     }
 }
 
 /// Parameters of the gather pass (pass 2).
 #[derive(Clone, Debug, PartialEq)]
 pub struct GatherSettings {
-    /// Samples per receiver for the sampled estimators. Default 400 (the paper's).
-    /// Range 1..=[`MAX_SAMPLES`].
+    /// Samples per receiver for the sampled estimators. Declared as `gather.samples`
+    /// (the default is the paper's).
     pub samples: u32,
     /// Radius of the sampling disc as a fraction of the map's side (texture coordinates).
-    /// Default 0.1. Range (0, 2].
+    /// Declared as `gather.r_max`.
     pub r_max: f32,
-    /// The estimator. Default [`Estimator::Unbiased`].
+    /// The estimator. Declared as `gather.estimator`.
     pub estimator: Estimator,
-    /// Seed of the sample pattern. Default 0. The pattern is a pure function of it.
+    /// Seed of the sample pattern; the pattern is a pure function of it. Declared as
+    /// `gather.seed`.
     pub seed: u64,
-    /// The singularity guard. Default [`SingularityGuard::None`].
+    /// The singularity guard. Declared as `gather.min_distance` (absent: no guard).
     pub guard: SingularityGuard,
 }
 
 impl Default for GatherSettings {
     fn default() -> Self {
-        GatherSettings {
-            samples: 400,
-            r_max: 0.1,
-            estimator: Estimator::Unbiased,
-            seed: 0,
-            guard: SingularityGuard::None,
-        }
+        Settings::declared().gather
     }
 }
 
@@ -326,31 +711,31 @@ impl Default for GatherSettings {
 /// `w` the world-space width of one texel at the receiver (`tan(theta)` is capped at 100).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ShadowSettings {
-    /// Constant part of the depth bias, in texel widths. Default 1.0.
+    /// Constant part of the depth bias, in texel widths. Declared as
+    /// `shadow.constant_bias`.
     pub constant_bias: f32,
     /// Slope-scaled part of the depth bias, in texel widths per unit of `tan(theta)`.
-    /// Default 1.0.
+    /// Declared as `shadow.slope_bias`.
     pub slope_bias: f32,
-    /// Offset of the lookup point along the receiver's normal, in texel widths. Default 1.0.
+    /// Offset of the lookup point along the receiver's normal, in texel widths. Declared
+    /// as `shadow.normal_offset`.
     pub normal_offset: f32,
     /// Percentage-closer filtering radius in texels: the visibility is the mean over the
-    /// `(2 r + 1)^2` texels around the receiver's. Default 0 (a single lookup).
+    /// `(2 r + 1)^2` texels around the receiver's (0: a single lookup). Declared as
+    /// `shadow.pcf_radius`.
     pub pcf_radius: u32,
 }
 
 impl Default for ShadowSettings {
     fn default() -> Self {
-        ShadowSettings {
-            constant_bias: 1.0,
-            slope_bias: 1.0,
-            normal_offset: 1.0,
-            pcf_radius: 0,
-        }
+        Settings::declared().shadow
     }
 }
 
 /// All pipeline parameters that are not part of the scene's geometry, camera or lights.
-#[derive(Clone, Debug, Default, PartialEq)]
+/// Each field is declared (key, unit, default, range, doc) in [`PARAMETERS`], and its
+/// `Default` is the declared defaults.
+#[derive(Clone, Debug, PartialEq)]
 pub struct Settings {
     /// The RSM pass.
     pub rsm: RsmSettings,
@@ -363,70 +748,63 @@ pub struct Settings {
 }
 
 impl Settings {
-    /// Checks every parameter's range; the error names the field.
+    /// Checks every parameter's range ([`Parameter::check`], in the order of
+    /// [`PARAMETERS`]); the error names the key (`gather.r_max`).
     pub fn validate(&self) -> Result<()> {
-        let size = self.rsm.size;
-        if size == 0 {
-            return Err(Error::parameter(
-                "rsm.size",
-                format!("0 is out of range 1..={MAX_RSM_SIZE} (texels per side)"),
-            ));
-        }
-        if size > MAX_RSM_SIZE {
-            let bytes = u64::from(size) * u64::from(size) * RSM_BYTES_PER_TEXEL;
-            return Err(Error::parameter(
-                "rsm.size",
-                format!(
-                    "{size} is out of range 1..={MAX_RSM_SIZE} (a {size}x{size} RSM would need {:.1} GiB)",
-                    bytes as f64 / (1u64 << 30) as f64
-                ),
-            ));
-        }
-        let g = &self.gather;
-        if g.samples == 0 || g.samples > MAX_SAMPLES {
-            return Err(Error::parameter(
-                "gather.samples",
-                format!("{} is out of range 1..={MAX_SAMPLES}", g.samples),
-            ));
-        }
-        if !(g.r_max.is_finite() && g.r_max > 0.0 && g.r_max <= 2.0) {
-            return Err(Error::parameter(
-                "gather.r_max",
-                format!(
-                    "{} is out of range (0, 2] (a fraction of the map's side)",
-                    g.r_max
-                ),
-            ));
-        }
-        if let SingularityGuard::MinDistance(d) = g.guard
-            && !(d.is_finite() && d > 0.0)
-        {
-            return Err(Error::parameter(
-                "gather.min_distance",
-                format!("{d} must be a positive, finite distance in metres"),
-            ));
-        }
-        let s = &self.shadow;
-        for (name, v) in [
-            ("shadow.constant_bias", s.constant_bias),
-            ("shadow.slope_bias", s.slope_bias),
-            ("shadow.normal_offset", s.normal_offset),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::parameter(
-                    name,
-                    format!("{v} must be finite and >= 0"),
-                ));
+        PARAMETERS.iter().try_for_each(|p| p.check(p.get(self)))
+    }
+
+    /// The parameters that `include` accepts as JSON, one object per table keyed by the
+    /// key's field (`{"gather": {"r_max": 0.1, ...}}`; values as [`Value::json`]): the
+    /// form every output quotes them in.
+    pub fn json(&self, include: impl Fn(&Parameter) -> bool) -> serde_json::Value {
+        let mut out = serde_json::Map::new();
+        for p in PARAMETERS.iter().filter(|p| include(p)) {
+            let table = out
+                .entry(p.table())
+                .or_insert_with(|| serde_json::Value::Object(serde_json::Map::new()));
+            if let Some(t) = table.as_object_mut() {
+                t.insert(p.field().to_owned(), p.get(self).json());
             }
         }
-        if s.pcf_radius > 16 {
-            return Err(Error::parameter(
-                "shadow.pcf_radius",
-                format!("{} is out of range 0..=16", s.pcf_radius),
-            ));
+        serde_json::Value::Object(out)
+    }
+
+    /// The declared defaults ([`Parameter::default`]), from which every `Default` of the
+    /// settings' types is taken.
+    fn declared() -> Settings {
+        let mut s = Settings {
+            rsm: RsmSettings { size: 0 },
+            gather: GatherSettings {
+                samples: 0,
+                r_max: 0.0,
+                estimator: Estimator::Unbiased,
+                seed: 0,
+                guard: SingularityGuard::None,
+            },
+            shadow: ShadowSettings {
+                constant_bias: 0.0,
+                slope_bias: 0.0,
+                normal_offset: 0.0,
+                pcf_radius: 0,
+            },
+            interpolation: InterpolationSettings {
+                factor: 0,
+                normal_threshold_degrees: 0.0,
+                distance_threshold: 0.0,
+                min_suitable: 0,
+            },
+        };
+        for p in &PARAMETERS {
+            (p.put)(&mut s, p.default);
         }
-        self.interpolation.validate()?;
-        Ok(())
+        s
+    }
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings::declared()
     }
 }
 
@@ -444,16 +822,17 @@ pub const MAX_INTERPOLATION_FACTOR: u32 = 1024;
 #[derive(Clone, Debug, PartialEq)]
 pub struct InterpolationSettings {
     /// The low-resolution factor `k`, in pixels: the samples are the pixels `(k a, k b)`
-    /// (plus the last column and row). Default 4 (1/16 of the pixels are samples). `1` makes
-    /// every pixel a sample, so the interpolated image equals the full gather exactly.
-    /// Range 1..=[`MAX_INTERPOLATION_FACTOR`].
+    /// (plus the last column and row); 4 makes 1/16 of the pixels samples, `1` every
+    /// pixel, so that the interpolated image equals the full gather exactly. Declared as
+    /// `interpolation.factor`.
     pub factor: u32,
     /// A sample is suitable for a pixel when the angle between their normals is at most
-    /// this, in degrees. Default 25. Range [0, 180].
+    /// this, in degrees. Declared as `interpolation.normal_threshold`.
     pub normal_threshold_degrees: f32,
     /// A sample is suitable for a pixel when their world positions are at most
     /// `distance_threshold * d` apart, where `d` is the diagonal of the scene's bounding
-    /// box (a fraction, no unit). Default 0.05: for the Cornell box (d = 0.96 m) 4.8 cm,
+    /// box (a fraction, no unit). Declared as `interpolation.distance_threshold`. The
+    /// default, 0.05: for the Cornell box (d = 0.96 m) 4.8 cm,
     /// more than the world footprint of a 4x4-pixel cell even on the walls the camera sees
     /// at grazing angles, at 640x360 and above, and well below the depth steps at the
     /// blocks' silhouettes (tens of centimetres; where faces meet at an angle the normal
@@ -461,59 +840,33 @@ pub struct InterpolationSettings {
     /// recomputes 39% of the pixels at 640x360 (the grazing floor, ceiling and side walls)
     /// and 7.1% at 1280x720; 0.05 recomputes 9.5% and 3.8% (essentially the silhouettes and
     /// the room's edges), with the error against the full gather within 2% of 0.02's at
-    /// 1280x720. Range [0, infinity).
+    /// 1280x720.
     pub distance_threshold: f32,
     /// How many of the four surrounding samples must be suitable for a pixel to be
     /// interpolated (from the suitable ones, with renormalised bilinear weights); with fewer
-    /// it is gathered fully. Default 3 (the paper's). Range 1..=4.
+    /// it is gathered fully. Declared as `interpolation.min_suitable` (the default is
+    /// the paper's).
     pub min_suitable: u32,
 }
 
 impl Default for InterpolationSettings {
     fn default() -> Self {
-        InterpolationSettings {
-            factor: 4,
-            normal_threshold_degrees: 25.0,
-            distance_threshold: 0.05,
-            min_suitable: 3,
-        }
+        Settings::declared().interpolation
     }
 }
 
 impl InterpolationSettings {
-    /// Checks every parameter's range; the error names the field (`interpolation.factor`,
-    /// ...).
+    /// Checks every parameter's range, as [`Settings::validate`] does; the error names
+    /// the key (`interpolation.factor`, ...).
     pub fn validate(&self) -> Result<()> {
-        if self.factor == 0 || self.factor > MAX_INTERPOLATION_FACTOR {
-            return Err(Error::parameter(
-                "interpolation.factor",
-                format!(
-                    "{} is out of range 1..={MAX_INTERPOLATION_FACTOR} (pixels per low-resolution sample, per side)",
-                    self.factor
-                ),
-            ));
-        }
-        let a = self.normal_threshold_degrees;
-        if !(a.is_finite() && (0.0..=180.0).contains(&a)) {
-            return Err(Error::parameter(
-                "interpolation.normal_threshold",
-                format!("{a} is out of range [0, 180] (degrees)"),
-            ));
-        }
-        let d = self.distance_threshold;
-        if !(d.is_finite() && d >= 0.0) {
-            return Err(Error::parameter(
-                "interpolation.distance_threshold",
-                format!("{d} must be finite and >= 0 (a fraction of the scene's diagonal)"),
-            ));
-        }
-        if !(1..=4).contains(&self.min_suitable) {
-            return Err(Error::parameter(
-                "interpolation.min_suitable",
-                format!("{} is out of range 1..=4", self.min_suitable),
-            ));
-        }
-        Ok(())
+        let s = Settings {
+            interpolation: self.clone(),
+            ..Settings::default()
+        };
+        PARAMETERS
+            .iter()
+            .filter(|p| p.table() == "interpolation")
+            .try_for_each(|p| p.check(p.get(&s)))
     }
 }
 
@@ -521,107 +874,232 @@ impl InterpolationSettings {
 mod tests {
     use super::*;
 
-    /// Every range error of [`Settings::validate`] names a key of [`PARAMETERS`], and every
-    /// key of the table has such an error: one bad value per parameter.
+    /// The values just inside and just outside each bound of a parameter's range.
+    fn probes(kind: Kind) -> (Vec<Value>, Vec<Value>) {
+        match kind {
+            Kind::Int { min, max } => {
+                let mut outside = vec![Value::Int(max + 1)];
+                if min > 0 {
+                    outside.push(Value::Int(min - 1));
+                }
+                (vec![Value::Int(min), Value::Int(max)], outside)
+            }
+            Kind::Real(i) | Kind::OptionalReal(i) => {
+                let (inside_min, outside_min) = if i.min_open {
+                    (i.min.next_up(), i.min)
+                } else {
+                    (i.min, i.min.next_down())
+                };
+                let (inside_max, outside_max) = if i.max == f32::INFINITY {
+                    (f32::MAX, f32::INFINITY)
+                } else if i.max_open {
+                    (i.max.next_down(), i.max)
+                } else {
+                    (i.max, i.max.next_up())
+                };
+                let mut inside = vec![Value::Real(inside_min), Value::Real(inside_max)];
+                if matches!(kind, Kind::OptionalReal(_)) {
+                    inside.push(Value::Absent);
+                }
+                let outside = [outside_min, outside_max, f32::NAN, f32::NEG_INFINITY]
+                    .map(Value::Real)
+                    .to_vec();
+                (inside, outside)
+            }
+            Kind::Estimator => (Estimator::ALL.map(Value::Estimator).to_vec(), vec![]),
+        }
+    }
+
+    /// The declared range is exactly the range [`Settings::validate`] enforces: just
+    /// inside each bound passes, just outside fails naming the key, for every parameter.
     #[test]
-    fn every_range_error_names_a_declared_key() {
-        /// Puts one parameter out of range.
-        type Breaker = fn(&mut Settings);
-        let bad: [(&str, Breaker); 13] = [
-            ("rsm.size", |s| s.rsm.size = 0),
-            ("gather.samples", |s| s.gather.samples = 0),
-            ("gather.r_max", |s| s.gather.r_max = 0.0),
-            ("gather.min_distance", |s| {
-                s.gather.guard = SingularityGuard::MinDistance(-1.0)
-            }),
-            ("shadow.constant_bias", |s| s.shadow.constant_bias = -1.0),
-            ("shadow.slope_bias", |s| s.shadow.slope_bias = f32::NAN),
-            ("shadow.normal_offset", |s| s.shadow.normal_offset = -1.0),
-            ("shadow.pcf_radius", |s| s.shadow.pcf_radius = 17),
-            ("interpolation.factor", |s| s.interpolation.factor = 0),
-            ("interpolation.normal_threshold", |s| {
-                s.interpolation.normal_threshold_degrees = 181.0
-            }),
-            ("interpolation.distance_threshold", |s| {
-                s.interpolation.distance_threshold = -1.0
-            }),
-            ("interpolation.min_suitable", |s| {
-                s.interpolation.min_suitable = 5
-            }),
-            ("rsm.size", |s| s.rsm.size = MAX_RSM_SIZE + 1),
-        ];
+    fn validate_enforces_exactly_the_declared_ranges() {
         assert!(Settings::default().validate().is_ok());
-        for (key, break_it) in bad {
+        for p in &PARAMETERS {
+            let (inside, outside) = probes(p.kind);
+            for v in inside {
+                let mut s = Settings::default();
+                (p.put)(&mut s, v);
+                assert!(s.validate().is_ok(), "{} = {v}", p.key);
+                assert!(p.set(&mut Settings::default(), v).is_ok());
+            }
+            for v in outside {
+                let mut s = Settings::default();
+                (p.put)(&mut s, v);
+                match s.validate() {
+                    Err(Error::Parameter { field, message }) => {
+                        assert_eq!(field, p.key, "{v}");
+                        assert!(message.contains(&p.kind.to_string()), "{message}");
+                    }
+                    other => panic!("{} = {v}: {other:?}", p.key),
+                }
+                let mut s = Settings::default();
+                assert!(p.set(&mut s, v).is_err(), "{} = {v}", p.key);
+                assert_eq!(s, Settings::default(), "a refused value is not stored");
+            }
+            // A value of another type is refused, naming the key.
             let mut s = Settings::default();
-            break_it(&mut s);
-            match s.validate() {
-                Err(Error::Parameter { field, .. }) => {
-                    assert_eq!(field, key);
-                    assert!(Parameter::by_key(&field).is_some(), "{field}");
-                }
-                other => panic!("{key}: {other:?}"),
-            }
-        }
-        // The two without a range (estimator names and seeds are all valid) are parsed,
-        // not range-checked.
-        let checked = bad.map(|(k, _)| k);
-        for p in &PARAMETERS {
-            assert!(
-                checked.contains(&p.key) || ["gather.estimator", "gather.seed"].contains(&p.key),
-                "{} has no range error",
-                p.key
-            );
+            let wrong = match p.kind {
+                Kind::Estimator => Value::Int(1),
+                _ => Value::Estimator(Estimator::Paper),
+            };
+            assert!(matches!(
+                p.set(&mut s, wrong),
+                Err(Error::Parameter { field, .. }) if field == p.key
+            ));
         }
     }
 
-    /// The declared defaults are [`Settings::default`]'s.
+    /// Each parameter's getter reads the field its setter writes, and no other: a value
+    /// inside the range set on one parameter is read back from it alone.
     #[test]
-    fn declared_defaults_are_the_defaults() {
+    fn each_parameter_reads_and_writes_its_own_field() {
+        for p in &PARAMETERS {
+            let (inside, _) = probes(p.kind);
+            let v = inside
+                .into_iter()
+                .find(|v| *v != p.default)
+                .expect("a value other than the default");
+            let mut s = Settings::default();
+            p.set(&mut s, v).expect("inside the range");
+            assert_eq!(p.get(&s), v, "{}", p.key);
+            for q in PARAMETERS.iter().filter(|q| q.key != p.key) {
+                assert_eq!(q.get(&s), q.default, "{} moved {}", p.key, q.key);
+            }
+        }
+    }
+
+    /// The defaults, written out once more by hand (the brute-force twin of the table).
+    #[test]
+    fn declared_defaults_are_the_documented_ones() {
         let d = Settings::default();
-        let actual = |key: &str| -> String {
-            match key {
-                "rsm.size" => d.rsm.size.to_string(),
-                "gather.samples" => d.gather.samples.to_string(),
-                "gather.r_max" => d.gather.r_max.to_string(),
-                "gather.estimator" => d.gather.estimator.name().to_string(),
-                "gather.seed" => d.gather.seed.to_string(),
-                "gather.min_distance" => d.gather.guard.name().to_string(),
-                "shadow.constant_bias" => format!("{:?}", d.shadow.constant_bias),
-                "shadow.slope_bias" => format!("{:?}", d.shadow.slope_bias),
-                "shadow.normal_offset" => format!("{:?}", d.shadow.normal_offset),
-                "shadow.pcf_radius" => d.shadow.pcf_radius.to_string(),
-                "interpolation.factor" => d.interpolation.factor.to_string(),
-                "interpolation.normal_threshold" => {
-                    d.interpolation.normal_threshold_degrees.to_string()
-                }
-                "interpolation.distance_threshold" => {
-                    d.interpolation.distance_threshold.to_string()
-                }
-                "interpolation.min_suitable" => d.interpolation.min_suitable.to_string(),
-                other => panic!("{other} is not a parameter"),
-            }
-        };
+        assert_eq!(d.rsm.size, 256);
+        assert_eq!(d.gather.samples, 400);
+        assert_eq!(d.gather.r_max, 0.1);
+        assert_eq!(d.gather.estimator, Estimator::Unbiased);
+        assert_eq!(d.gather.seed, 0);
+        assert_eq!(d.gather.guard, SingularityGuard::None);
+        assert_eq!(
+            (
+                d.shadow.constant_bias,
+                d.shadow.slope_bias,
+                d.shadow.normal_offset
+            ),
+            (1.0, 1.0, 1.0)
+        );
+        assert_eq!(d.shadow.pcf_radius, 0);
+        let i = &d.interpolation;
+        assert_eq!(
+            (
+                i.factor,
+                i.normal_threshold_degrees,
+                i.distance_threshold,
+                i.min_suitable
+            ),
+            (4, 25.0, 0.05, 3)
+        );
+        assert_eq!(RsmSettings::default(), d.rsm);
+        assert_eq!(GatherSettings::default(), d.gather);
+        assert_eq!(ShadowSettings::default(), d.shadow);
+        assert_eq!(InterpolationSettings::default(), d.interpolation);
         for p in &PARAMETERS {
-            assert_eq!(p.default, actual(p.key), "{}", p.key);
+            assert!(p.check(p.default).is_ok(), "{}", p.key);
         }
     }
 
-    /// The flags are unique and name their keys.
+    /// The ranges the rest of the program relies on are the declared ones, and every
+    /// integer range fits the field's type.
     #[test]
-    fn flags_find_their_parameters() {
+    fn declared_ranges_are_the_limits() {
+        let int = |key| match Parameter::by_key(key).map(|p| p.kind) {
+            Some(Kind::Int { min, max }) => (min, max),
+            other => panic!("{key}: {other:?}"),
+        };
+        assert_eq!(int("rsm.size"), (1, u64::from(MAX_RSM_SIZE)));
+        assert_eq!(int("gather.samples"), (1, u64::from(MAX_SAMPLES)));
+        assert_eq!(int("gather.seed"), (0, i64::MAX as u64));
+        assert_eq!(int("shadow.pcf_radius"), (0, 16));
         assert_eq!(
-            Parameter::by_flag("rsm-size").map(|p| p.key),
-            Some("rsm.size")
+            int("interpolation.factor"),
+            (1, u64::from(MAX_INTERPOLATION_FACTOR))
         );
+        assert_eq!(int("interpolation.min_suitable"), (1, 4));
+        for p in PARAMETERS.iter().filter(|p| p.key != "gather.seed") {
+            if let Kind::Int { max, .. } = p.kind {
+                assert!(max < u64::from(u32::MAX), "{}", p.key);
+            }
+        }
+    }
+
+    /// Keys, names and flags are unique; flags find their parameters; the help quotes
+    /// the key, the default and the range.
+    #[test]
+    fn names_are_unique_and_flags_find_their_parameters() {
+        for (i, p) in PARAMETERS.iter().enumerate() {
+            for q in &PARAMETERS[..i] {
+                assert_ne!(p.key, q.key);
+                assert_ne!(p.name, q.name);
+            }
+            assert_eq!(Parameter::by_key(p.key).map(|q| q.key), Some(p.key));
+            assert_eq!(Parameter::by_name(p.name).map(|q| q.key), Some(p.key));
+            assert_eq!(
+                Parameter::by_flag(p.name).map(|q| q.key),
+                p.flag.then_some(p.key)
+            );
+            assert_eq!(format!("{}.{}", p.table(), p.field()), p.key);
+            let help = p.help();
+            assert!(help.contains(p.key), "{help}");
+            assert!(help.contains(&p.kind.to_string()), "{help}");
+        }
         assert_eq!(
             Parameter::by_flag("r-max").map(|p| p.key),
             Some("gather.r_max")
         );
-        for p in &PARAMETERS {
-            if let Some(f) = p.flag {
-                assert_eq!(Parameter::by_flag(f), Some(p));
-            }
-            assert!(p.help().contains(p.key));
-        }
+        assert_eq!(Parameter::by_flag("interp-factor").map(|p| p.key), None);
+    }
+
+    /// The range errors' wording: the value, the range, and the unit or the memory.
+    #[test]
+    fn range_errors_quote_the_value_the_range_and_the_unit() {
+        let message = |key: &str, v: Value| match Parameter::by_key(key).map(|p| p.check(v)) {
+            Some(Err(Error::Parameter { message, .. })) => message,
+            other => panic!("{key}: {other:?}"),
+        };
+        assert_eq!(
+            message("rsm.size", Value::Int(0)),
+            "0 is out of range 1..=8192 (texels)"
+        );
+        assert_eq!(
+            message("rsm.size", Value::Int(100_000)),
+            "100000 is out of range 1..=8192 (a 100000x100000 RSM would need 894.1 GiB)"
+        );
+        assert_eq!(
+            message("gather.r_max", Value::Real(0.0)),
+            "0 is out of range (0, 2] (a fraction of the map's side)"
+        );
+        assert_eq!(
+            message("gather.seed", Value::Int(u64::MAX)),
+            "18446744073709551615 is out of range 0..=2^63-1"
+        );
+        assert_eq!(
+            message("shadow.slope_bias", Value::Real(f32::NAN)),
+            "NaN is out of range [0, infinity) (texel widths per unit of tan(theta))"
+        );
+    }
+
+    /// The JSON of the settings: every declared key of the tables asked for, with its value.
+    #[test]
+    fn json_holds_each_key_of_the_tables_asked_for() {
+        let mut s = Settings::default();
+        s.gather.guard = SingularityGuard::MinDistance(0.25);
+        let j = s.json(|p| ["rsm", "gather"].contains(&p.table()));
+        assert_eq!(j["rsm"]["size"], 256);
+        assert_eq!(j["gather"]["r_max"], serde_json::json!(0.1f32));
+        assert_eq!(j["gather"]["estimator"], "unbiased");
+        assert_eq!(j["gather"]["min_distance"], 0.25);
+        assert!(j.get("shadow").is_none());
+        let j = Settings::default().json(|p| p.table() == "gather");
+        assert_eq!(j["gather"]["min_distance"], 0.0);
+        assert_eq!(j["gather"].as_object().map(|o| o.len()), Some(5));
     }
 }

@@ -6,7 +6,9 @@ use glam::Vec3;
 use rsm_reference::Error;
 use rsm_reference::scene::file::{self, BUILTIN_CORNELL_SOURCE};
 use rsm_reference::scene::{Camera, Light, Scene, SpotLight};
-use rsm_reference::settings::{Estimator, Settings, SingularityGuard};
+use rsm_reference::settings::{
+    Estimator, Kind, PARAMETERS, Parameter, Settings, SingularityGuard, Value,
+};
 
 /// Triangles in scenes/cornell/cornell.obj: 15 quads.
 const CORNELL_TRIANGLES: usize = 30;
@@ -712,4 +714,88 @@ fn the_point_light_scene_loads_and_point_lights_are_parsed() {
     );
     let e = d.error();
     assert!(e.contains("light[0].position"), "{e}");
+}
+
+/// A value of parameter `p` inside its range and not its default, and how a scene file
+/// writes it.
+fn other_value(p: &Parameter) -> (Value, String) {
+    let v = match p.kind {
+        Kind::Int { min, max } => {
+            let n = if p.default == Value::Int(min) {
+                max.min(min + 1)
+            } else {
+                min
+            };
+            Value::Int(n)
+        }
+        Kind::Real(i) | Kind::OptionalReal(i) => {
+            let x = if i.max.is_finite() {
+                0.5 * (i.min + i.max)
+            } else {
+                i.min + 0.75
+            };
+            Value::Real(x)
+        }
+        Kind::Estimator => Value::Estimator(Estimator::Paper),
+    };
+    let written = match v {
+        Value::Real(x) => format!("{x:?}"),
+        Value::Estimator(e) => format!("\"{}\"", e.name()),
+        other => other.to_string(),
+    };
+    assert_ne!(v, p.default, "{}", p.key);
+    (v, written)
+}
+
+/// Every declared parameter is read from the scene file at its key: a file that sets each
+/// to a value other than its default loads with exactly those values.
+#[test]
+fn every_declared_parameter_is_read_at_its_key() {
+    let mut extra = String::new();
+    let mut table = "";
+    for p in &PARAMETERS {
+        if p.table() != table {
+            table = p.table();
+            extra.push_str(&format!("[{table}]\n"));
+        }
+        extra.push_str(&format!("{} = {}\n", p.field(), other_value(p).1));
+    }
+    let d = Dir::new(&scene_with(&extra), OBJ, MTL);
+    let s = load_scene(&d.path("scene.toml")).expect(&extra).settings;
+    for p in &PARAMETERS {
+        assert_eq!(p.get(&s), other_value(p).0, "{}", p.key);
+    }
+}
+
+/// A key that is not declared, a value of the wrong type, and a negative integer in a
+/// settings table are errors naming the key and its line.
+#[test]
+fn bad_keys_and_types_in_settings_tables_name_the_key_and_line() {
+    // The scene's lines before `extra`.
+    let line = scene_with("").lines().count() + 2;
+    let cases = [
+        ("[gather]\nradius = 0.1\n", vec!["gather.radius", "r_max"]),
+        (
+            "[gather]\nsamples = \"4\"\n",
+            vec!["gather.samples", "integer"],
+        ),
+        ("[gather]\nr_max = true\n", vec!["gather.r_max", "number"]),
+        ("[gather]\nestimator = 3\n", vec!["gather.estimator"]),
+        (
+            "[shadow]\npcf_radius = -1\n",
+            vec!["shadow.pcf_radius", "0..=16"],
+        ),
+        ("[rsm]\nsize = 1.5\n", vec!["rsm.size", "integer"]),
+    ];
+    for (extra, parts) in cases {
+        let e = scene_error(&scene_with(extra));
+        contains(&e, &parts);
+        contains(&e, &["scene.toml", &format!("line {line}")]);
+    }
+    // An integer is a real number where one is declared.
+    let d = Dir::new(&scene_with("[gather]\nr_max = 1\n"), OBJ, MTL);
+    let s = load_scene(&d.path("scene.toml"))
+        .expect("r_max = 1")
+        .settings;
+    assert_eq!(s.gather.r_max, 1.0);
 }

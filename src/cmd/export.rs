@@ -41,7 +41,7 @@ pub fn run(args: &ExportArgs, progress: &Progress) -> Result<()> {
         Some(&args.map),
         Some(&args.gather),
         Some(&args.guard),
-    );
+    )?;
     let (scene, settings) = load(args.scene.file.as_deref(), &overrides, &args.out)?;
     let quiet = args.json.on_stdout();
     let progress = progress.clone().showing(!quiet);

@@ -21,7 +21,7 @@ use rsm_reference::error::{Error, Result};
 use rsm_reference::image::atomic::{self, OutputGuard};
 use rsm_reference::render as pipeline;
 use rsm_reference::scene::{Light, Scene, file};
-use rsm_reference::settings::{Estimator, Parameter, Settings, SingularityGuard};
+use rsm_reference::settings::{Parameter, Settings, SingularityGuard, Value as Setting};
 
 /// The scene file and the camera's size: every command that renders takes them.
 #[derive(Args, Debug, Default, Clone)]
@@ -123,58 +123,70 @@ fn flag_help(flag: &str) -> String {
     Parameter::by_flag(flag).map_or_else(String::new, Parameter::help)
 }
 
-/// What the command line overrides in a scene file; `None`: the file's value (or the
-/// default). Built from the option groups a command offers.
+/// What the command line overrides in a scene file; what is not here keeps the file's
+/// value (or the default). Built from the option groups a command offers.
 #[derive(Debug, Default, Clone)]
 pub struct Overrides {
+    /// `--width` (camera.width).
     pub width: Option<u32>,
+    /// `--height` (camera.height).
     pub height: Option<u32>,
-    pub rsm_size: Option<u32>,
-    pub samples: Option<u32>,
-    pub r_max: Option<f32>,
-    pub estimator: Option<String>,
-    pub seed: Option<u64>,
-    pub min_distance: Option<f32>,
+    /// The settings' flags given, each with its declaration and value.
+    pub settings: Vec<(&'static Parameter, Setting)>,
 }
 
 impl Overrides {
     /// The overrides of the option groups given (`None`: the command does not offer it).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Parameter`] naming the flag, for a value its parameter cannot take the
+    /// type of (an unknown estimator).
     pub fn new(
         scene: &SceneArgs,
         map: Option<&MapArgs>,
         gather: Option<&GatherArgs>,
         guard: Option<&GuardArgs>,
-    ) -> Overrides {
-        Overrides {
+    ) -> Result<Overrides> {
+        let int = |n: Option<u32>| n.map(|n| Setting::Int(n.into()));
+        let real = |x: Option<f32>| x.map(Setting::Real);
+        let mut given = vec![
+            ("rsm-size", int(map.and_then(|m| m.rsm_size))),
+            ("samples", int(gather.and_then(|g| g.samples))),
+            ("r-max", real(gather.and_then(|g| g.r_max))),
+            ("seed", gather.and_then(|g| g.seed).map(Setting::Int)),
+            ("min-distance", real(guard.and_then(|g| g.min_distance))),
+        ];
+        let mut settings = Vec::new();
+        if let Some(name) = gather.and_then(|g| g.estimator.as_deref()) {
+            let p = declared("estimator")?;
+            let v = p
+                .parse(name)
+                .map_err(|m| Error::parameter("--estimator", m))?;
+            given.push(("estimator", Some(v)));
+        }
+        for (flag, value) in given {
+            if let Some(v) = value {
+                settings.push((declared(flag)?, v));
+            }
+        }
+        Ok(Overrides {
             width: scene.width,
             height: scene.height,
-            rsm_size: map.and_then(|m| m.rsm_size),
-            samples: gather.and_then(|g| g.samples),
-            r_max: gather.and_then(|g| g.r_max),
-            estimator: gather.and_then(|g| g.estimator.clone()),
-            seed: gather.and_then(|g| g.seed),
-            min_distance: guard.and_then(|g| g.min_distance),
-        }
+            settings,
+        })
     }
 
-    /// The flags given, each with the scene-file key it overrides.
-    pub fn given(&self) -> [(&'static str, &'static str, bool); 8] {
-        let key = |flag| Parameter::by_flag(flag).map_or("", |p| p.key);
-        [
-            ("width", "camera.width", self.width.is_some()),
-            ("height", "camera.height", self.height.is_some()),
-            ("rsm-size", key("rsm-size"), self.rsm_size.is_some()),
-            ("samples", key("samples"), self.samples.is_some()),
-            ("r-max", key("r-max"), self.r_max.is_some()),
-            ("estimator", key("estimator"), self.estimator.is_some()),
-            ("seed", key("seed"), self.seed.is_some()),
-            (
-                "min-distance",
-                key("min-distance"),
-                self.min_distance.is_some(),
-            ),
-        ]
+    /// Whether the flag `--NAME` (a parameter's command-line name) was given.
+    pub fn sets(&self, name: &str) -> bool {
+        self.settings.iter().any(|(p, _)| p.name == name)
     }
+}
+
+/// The declaration of the parameter the flag `--FLAG` sets.
+fn declared(flag: &str) -> Result<&'static Parameter> {
+    Parameter::by_flag(flag)
+        .ok_or_else(|| Error::parameter(format!("--{flag}"), "is not a declared parameter"))
 }
 
 /// Loads the scene `file` (the built-in Cornell box when `None`) with the overrides,
@@ -191,40 +203,9 @@ pub fn load(file: Option<&Path>, o: &Overrides, out: &Path) -> Result<(Scene, Se
     if let Some(h) = o.height {
         scene.camera.height = h;
     }
-    let s = &mut settings;
-    if let Some(n) = o.rsm_size {
-        s.rsm.size = n;
-    }
-    if let Some(n) = o.samples {
-        s.gather.samples = n;
-    }
-    if let Some(r) = o.r_max {
-        s.gather.r_max = r;
-    }
-    if let Some(name) = &o.estimator {
-        s.gather.estimator = Estimator::from_name(name).ok_or_else(|| {
-            let names: Vec<&str> = Estimator::ALL.iter().map(|e| e.name()).collect();
-            Error::parameter(
-                "--estimator",
-                format!(
-                    "unknown estimator `{name}`; expected one of {}",
-                    names.join(", ")
-                ),
-            )
-        })?;
-    }
-    if let Some(seed) = o.seed {
-        // The scene file's `gather.seed` range (a TOML integer): the same for the flag.
-        if i64::try_from(seed).is_err() {
-            return Err(Error::parameter(
-                "--seed",
-                format!("{seed} is out of range 0..=2^63-1 ({})", i64::MAX),
-            ));
-        }
-        s.gather.seed = seed;
-    }
-    if let Some(d) = o.min_distance {
-        s.gather.guard = SingularityGuard::MinDistance(d);
+    for &(p, v) in &o.settings {
+        p.set(&mut settings, v)
+            .map_err(|e| name_source(e, file, o))?;
     }
     pipeline::check(&scene, &settings).map_err(|e| name_source(e, file, o))?;
     // An output directory that can never be written fails now, not after the work.
@@ -270,7 +251,12 @@ fn name_source(e: Error, file: Option<&Path>, o: &Overrides) -> Error {
     let Error::Parameter { field, message } = e else {
         return e;
     };
-    for (flag, key, set) in o.given() {
+    let camera = [
+        ("width", "camera.width", o.width.is_some()),
+        ("height", "camera.height", o.height.is_some()),
+    ];
+    let flags = o.settings.iter().map(|(p, _)| (p.name, p.key, true));
+    for (flag, key, set) in camera.into_iter().chain(flags) {
         if set && key == field.as_str() {
             return Error::parameter(format!("--{flag} ({field})"), message);
         }
@@ -335,31 +321,21 @@ pub enum Uses {
 /// The run's parameters as JSON (those the command uses).
 pub fn parameters_json(scene: &Scene, s: &Settings, threads: usize, uses: Uses) -> Value {
     let c = &scene.camera;
-    let mut p = json!({
-        "camera": {
-            "eye": c.eye.to_array(), "target": c.target.to_array(), "up": c.up.to_array(),
-            "fov": c.fov_y_degrees, "width": c.width, "height": c.height,
-        },
-        "lights": scene.lights.iter().map(|l| l.kind()).collect::<Vec<_>>(),
-        "triangles": scene.triangles.len(),
-        "rsm": { "size": s.rsm.size },
-        "gather": {
-            "samples": s.gather.samples, "r_max": s.gather.r_max,
-            "estimator": s.gather.estimator.name(), "seed": s.gather.seed,
-            "guard": s.gather.guard.name(), "min_distance": s.gather.guard.min_distance(),
-        },
-        "shadow": {
-            "constant_bias": s.shadow.constant_bias, "slope_bias": s.shadow.slope_bias,
-            "normal_offset": s.shadow.normal_offset,
-            "pcf_radius": s.shadow.pcf_radius,
-        },
-        "threads": threads,
+    // The settings as declared; the reference `U` uses only the maps and the guard.
+    let mut p = s.json(|p| match uses {
+        Uses::Gather => matches!(p.table(), "rsm" | "gather" | "shadow"),
+        Uses::MapsAndGuard => {
+            matches!(p.key, "rsm.size" | "gather.min_distance") || p.table() == "shadow"
+        }
     });
-    if uses == Uses::MapsAndGuard {
-        p["gather"] = json!({
-            "guard": s.gather.guard.name(), "min_distance": s.gather.guard.min_distance(),
-        });
-    }
+    p["gather"]["guard"] = json!(s.gather.guard.name());
+    p["camera"] = json!({
+        "eye": c.eye.to_array(), "target": c.target.to_array(), "up": c.up.to_array(),
+        "fov": c.fov_y_degrees, "width": c.width, "height": c.height,
+    });
+    p["lights"] = json!(scene.lights.iter().map(|l| l.kind()).collect::<Vec<_>>());
+    p["triangles"] = json!(scene.triangles.len());
+    p["threads"] = json!(threads);
     p
 }
 
@@ -413,4 +389,69 @@ pub fn print_parameters(command: &str, scene: &Scene, s: &Settings, threads: usi
         Uses::MapsAndGuard => say!("  guard      {guard} (of U)"),
     }
     say!("  threads    {threads}");
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Command;
+    use rsm_reference::settings::PARAMETERS;
+
+    /// The settings' flags the option groups define are exactly the declared flags, each
+    /// with its declared help, and `Overrides` carries each one given to its parameter.
+    #[test]
+    fn the_option_groups_define_exactly_the_declared_flags() {
+        let mut cmd = Command::new("t");
+        cmd = <MapArgs as Args>::augment_args(cmd);
+        cmd = <GatherArgs as Args>::augment_args(cmd);
+        cmd = <GuardArgs as Args>::augment_args(cmd);
+        let mut defined: Vec<(String, String)> = cmd
+            .get_arguments()
+            .filter_map(|a| {
+                let help = a.get_help().map(|h| h.to_string()).unwrap_or_default();
+                a.get_long().map(|l| (l.to_owned(), help))
+            })
+            .collect();
+        defined.sort();
+        let mut declared: Vec<(String, String)> = PARAMETERS
+            .iter()
+            .filter(|p| p.flag)
+            .map(|p| (p.name.to_owned(), p.help()))
+            .collect();
+        declared.sort();
+        assert_eq!(defined, declared);
+
+        let map = MapArgs { rsm_size: Some(64) };
+        let gather = GatherArgs {
+            samples: Some(8),
+            r_max: Some(0.25),
+            estimator: Some("paper".into()),
+            seed: Some(3),
+        };
+        let guard = GuardArgs {
+            min_distance: Some(0.5),
+        };
+        let o = Overrides::new(
+            &SceneArgs::default(),
+            Some(&map),
+            Some(&gather),
+            Some(&guard),
+        )
+        .expect("valid flags");
+        let mut set: Vec<&str> = o.settings.iter().map(|(p, _)| p.name).collect();
+        set.sort_unstable();
+        let mut flags: Vec<&str> = declared.iter().map(|(n, _)| n.as_str()).collect();
+        flags.sort_unstable();
+        assert_eq!(set, flags);
+        let mut s = Settings::default();
+        for &(p, v) in &o.settings {
+            p.set(&mut s, v).expect("in range");
+        }
+        assert_eq!(
+            (s.rsm.size, s.gather.samples, s.gather.r_max, s.gather.seed),
+            (64, 8, 0.25, 3)
+        );
+        assert_eq!(s.gather.estimator.name(), "paper");
+        assert_eq!(s.gather.guard, SingularityGuard::MinDistance(0.5));
+    }
 }

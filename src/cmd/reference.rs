@@ -50,7 +50,7 @@ pub struct ReferenceArgs {
 /// Runs `rsm reference`.
 pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     let pool = thread_pool(args.scene.threads)?;
-    let overrides = Overrides::new(&args.scene, Some(&args.map), None, Some(&args.guard));
+    let overrides = Overrides::new(&args.scene, Some(&args.map), None, Some(&args.guard))?;
     let (scene, run_settings) = load(args.scene.file.as_deref(), &overrides, &args.out)?;
     let settings = args.truth.settings(args.exposure)?;
     let tile = match &args.tile {

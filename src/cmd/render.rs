@@ -47,7 +47,7 @@ pub fn run(args: &RenderArgs, progress: &Progress) -> Result<()> {
         Some(&args.map),
         Some(&args.gather),
         Some(&args.guard),
-    );
+    )?;
     let (scene, settings) = load(args.scene.file.as_deref(), &overrides, &args.out)?;
     let load_seconds = start.elapsed().as_secs_f64();
     let quiet = args.json.on_stdout();

@@ -90,7 +90,7 @@ pub fn run(args: &StudyArgs, progress: &Progress) -> Result<()> {
         Some(&args.map),
         Some(&args.gather),
         Some(&args.guard),
-    );
+    )?;
     let (scene, run_settings) = load(args.scene.file.as_deref(), &overrides, &args.out)?;
     let settings = args.truth.settings(args.exposure)?;
     let threads = pool.current_num_threads();

@@ -57,7 +57,7 @@ pub fn run(args: &SweepArgs, progress: &Progress) -> Result<()> {
         Some(&args.map),
         Some(&args.gather),
         Some(&args.guard),
-    );
+    )?;
     let (mut scene, base) = load(args.scene.file.as_deref(), &overrides, &args.out)?;
     if args.scene.width.is_none() && args.scene.height.is_none() {
         let c = &mut scene.camera;
@@ -77,11 +77,7 @@ pub fn run(args: &SweepArgs, progress: &Progress) -> Result<()> {
     // A flag for a parameter that is also varied would do nothing.
     for v in &varies {
         let name = v.parameter.name();
-        let given = overrides
-            .given()
-            .iter()
-            .any(|&(flag, _, set)| set && flag == name);
-        if given {
+        if overrides.sets(name) {
             return Err(Error::parameter(
                 format!("--{name}"),
                 format!(

@@ -74,18 +74,20 @@
 //! [gather]                 # optional
 //! samples = 400            # samples per receiver, 1..=1048576; default 400
 //! r_max = 0.1              # radius of the sampling disc, fraction of the map's side,
-//!                          # in (0, 2]; default 0.1
-//! estimator = "unbiased"   # paper | unbiased | exhaustive-disc | exhaustive-map
-//!                          # (exhaustive = exhaustive-map); default unbiased
+//!                          # (0, 2]; default 0.1
+//! estimator = "unbiased"   # how the gather weights the texels (exhaustive =
+//!                          # exhaustive-map): paper, unbiased, exhaustive-disc,
+//!                          # exhaustive-map; default unbiased
 //! seed = 0                 # seed of the sample pattern, 0..=2^63-1; default 0
 //! min_distance = 0.01      # optional: the singularity guard's minimum distance, metres,
-//!                          # > 0; absent = no guard (the default)
+//!                          # (0, infinity); default none (absent: no guard)
 //!
 //! [shadow]                 # optional
-//! constant_bias = 1.0      # depth bias, texel widths, >= 0; default 1
-//! slope_bias = 1.0         # slope-scaled depth bias, texel widths, >= 0; default 1
-//! normal_offset = 1.0      # the lookup point moves along the normal, texel widths, >= 0;
+//! constant_bias = 1.0      # depth bias, texel widths, [0, infinity); default 1
+//! slope_bias = 1.0         # slope-scaled depth bias, texel widths, [0, infinity);
 //!                          # default 1
+//! normal_offset = 1.0      # the lookup point moves along the normal, texel widths,
+//!                          # [0, infinity); default 1
 //! pcf_radius = 0           # percentage-closer filter radius, texels, 0..=16; default 0
 //!
 //! [interpolation]          # optional: screen-space interpolation (`rsm study`'s I)
@@ -94,7 +96,7 @@
 //! normal_threshold = 25.0  # a sample is suitable when its normal is within this angle,
 //!                          # degrees, [0, 180]; default 25
 //! distance_threshold = 0.05 # ... and its position within this fraction of the scene's
-//!                          # diagonal, >= 0; default 0.05
+//!                          # diagonal, [0, infinity); default 0.05
 //! min_suitable = 3         # suitable samples (of 4) needed to interpolate, 1..=4;
 //!                          # default 3
 //! ```
@@ -109,8 +111,11 @@
 
 use std::path::Path;
 
+use std::collections::BTreeMap;
+
 use glam::Vec3;
 use serde::Deserialize;
+use toml::Spanned;
 
 use crate::error::{Error, Result};
 use crate::scene::mesh::{self, LoadedMesh};
@@ -118,7 +123,7 @@ use crate::scene::shape::{MAX_SHAPE_TRIANGLES, Shape};
 use crate::scene::{
     Camera, DirectionalLight, Light, MapRegion, Material, PointLight, Scene, SpotLight,
 };
-use crate::settings::{Estimator, Settings, SingularityGuard};
+use crate::settings::{Kind, PARAMETERS, Parameter, Settings, Value};
 
 /// [`Scene::source`] of the scene returned by [`builtin_cornell`].
 pub const BUILTIN_CORNELL_SOURCE: &str = "<built-in cornell>";
@@ -190,14 +195,16 @@ struct SceneDoc {
     shape: Vec<ShapeDoc>,
     #[serde(default)]
     light: Vec<LightDoc>,
+    // The settings' tables; the names are those of the keys of `PARAMETERS` (a test
+    // checks that every table of the declaration is read).
     #[serde(default)]
-    rsm: RsmDoc,
+    rsm: SettingsTable,
     #[serde(default)]
-    gather: GatherDoc,
+    gather: SettingsTable,
     #[serde(default)]
-    shadow: ShadowDoc,
+    shadow: SettingsTable,
     #[serde(default)]
-    interpolation: InterpolationDoc,
+    interpolation: SettingsTable,
 }
 
 #[derive(Deserialize)]
@@ -338,39 +345,9 @@ struct RegionDoc {
     size: f32,
 }
 
-#[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-struct RsmDoc {
-    size: Option<u32>,
-}
-
-#[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-struct GatherDoc {
-    samples: Option<u32>,
-    r_max: Option<f32>,
-    estimator: Option<toml::Spanned<String>>,
-    seed: Option<u64>,
-    min_distance: Option<f32>,
-}
-
-#[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-struct ShadowDoc {
-    constant_bias: Option<f32>,
-    slope_bias: Option<f32>,
-    normal_offset: Option<f32>,
-    pcf_radius: Option<u32>,
-}
-
-#[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-struct InterpolationDoc {
-    factor: Option<u32>,
-    normal_threshold: Option<f32>,
-    distance_threshold: Option<f32>,
-    min_suitable: Option<u32>,
-}
+/// One of the settings' tables (`[gather]`, ...): its keys are read by their declarations
+/// in [`PARAMETERS`] ([`read_settings`]), not by a struct of their own.
+type SettingsTable = BTreeMap<Spanned<String>, Spanned<toml::Value>>;
 
 // ---------------------------------------------------------------------------------------
 
@@ -461,63 +438,13 @@ pub(crate) fn parse_scene(
         lights.push(light);
     }
 
-    let mut settings = Settings::default();
-    if let Some(size) = doc.rsm.size {
-        settings.rsm.size = size;
-    }
-    let g = doc.gather;
-    let gather = &mut settings.gather;
-    if let Some(samples) = g.samples {
-        gather.samples = samples;
-    }
-    if let Some(r_max) = g.r_max {
-        gather.r_max = r_max;
-    }
-    if let Some(name) = g.estimator {
-        let (line, column) = line_column(text, name.span().start);
-        gather.estimator = Estimator::from_name(name.get_ref()).ok_or_else(|| {
-            let valid: Vec<&str> = Estimator::ALL.iter().map(|e| e.name()).collect();
-            scene_error(format!(
-                "line {line}, column {column}: gather.estimator: unknown estimator `{}`; \
-                 valid names: {} (exhaustive = exhaustive-map)",
-                name.get_ref(),
-                valid.join(", ")
-            ))
-        })?;
-    }
-    if let Some(seed) = g.seed {
-        gather.seed = seed;
-    }
-    if let Some(d) = g.min_distance {
-        gather.guard = SingularityGuard::MinDistance(d);
-    }
-    let s = doc.shadow;
-    if let Some(b) = s.constant_bias {
-        settings.shadow.constant_bias = b;
-    }
-    if let Some(b) = s.slope_bias {
-        settings.shadow.slope_bias = b;
-    }
-    if let Some(o) = s.normal_offset {
-        settings.shadow.normal_offset = o;
-    }
-    if let Some(r) = s.pcf_radius {
-        settings.shadow.pcf_radius = r;
-    }
-    let ip = doc.interpolation;
-    if let Some(k) = ip.factor {
-        settings.interpolation.factor = k;
-    }
-    if let Some(a) = ip.normal_threshold {
-        settings.interpolation.normal_threshold_degrees = a;
-    }
-    if let Some(d) = ip.distance_threshold {
-        settings.interpolation.distance_threshold = d;
-    }
-    if let Some(m) = ip.min_suitable {
-        settings.interpolation.min_suitable = m;
-    }
-    settings.validate().map_err(in_file)?;
+    let tables = [
+        ("rsm", doc.rsm),
+        ("gather", doc.gather),
+        ("shadow", doc.shadow),
+        ("interpolation", doc.interpolation),
+    ];
+    let settings = read_settings(text, tables).map_err(scene_error)?;
 
     let mut geometry = LoadedMesh::default();
     for (i, m) in doc.mesh.iter().enumerate() {
@@ -552,6 +479,77 @@ pub(crate) fn parse_scene(
         },
         settings,
     ))
+}
+
+/// The settings of the tables `[rsm]`, `[gather]`, ... of a scene document (each with its
+/// table's name), every key read, type- and range-checked by its declaration in
+/// [`PARAMETERS`]; the defaults for what the document leaves out. A key that is not
+/// declared is an error naming it, as is a value of the wrong type or out of range
+/// (`line 12, column 9: gather.r_max: ...`). The error is the message, for the caller to
+/// name the file.
+fn read_settings<const N: usize>(
+    text: &str,
+    tables: [(&str, SettingsTable); N],
+) -> std::result::Result<Settings, String> {
+    let mut settings = Settings::default();
+    for (table, entries) in tables {
+        for (key, value) in entries {
+            let at = |span: std::ops::Range<usize>| {
+                let (line, column) = line_column(text, span.start);
+                format!("line {line}, column {column}")
+            };
+            let full = format!("{table}.{}", key.get_ref());
+            let Some(p) = Parameter::by_key(&full) else {
+                let known: Vec<&str> = PARAMETERS
+                    .iter()
+                    .filter(|p| p.table() == table)
+                    .map(|p| p.field())
+                    .collect();
+                return Err(format!(
+                    "{}: unknown key `{full}`; the keys of [{table}]: {}",
+                    at(key.span()),
+                    known.join(", ")
+                ));
+            };
+            let written = text.get(value.span()).unwrap_or("").trim();
+            let v = toml_value(p, value.get_ref(), written)
+                .map_err(|m| format!("{}: {}: {m}", at(value.span()), p.key))?;
+            p.set(&mut settings, v).map_err(|e| match e {
+                Error::Parameter { field, message } => {
+                    format!("{}: {field}: {message}", at(value.span()))
+                }
+                other => other.to_string(),
+            })?;
+        }
+    }
+    Ok(settings)
+}
+
+/// A TOML value as a value of parameter `p`'s kind (the range is checked by the caller):
+/// an integer for an integer, a float or an integer for a real (rounded to the nearest
+/// `f32`, as `as` rounds), a string for an estimator. `written` is the value's text in the
+/// document, for the message. The error is the message alone.
+fn toml_value(p: &Parameter, v: &toml::Value, written: &str) -> std::result::Result<Value, String> {
+    let wrong = || {
+        format!(
+            "expected {}, found {} `{written}`",
+            p.kind_words(),
+            v.type_str()
+        )
+    };
+    match (p.kind, v) {
+        (Kind::Int { .. }, toml::Value::Integer(n)) => u64::try_from(*n)
+            .map(Value::Int)
+            .map_err(|_| format!("{n} is out of range {}", p.kind)),
+        (Kind::Real(_) | Kind::OptionalReal(_), toml::Value::Float(x)) => {
+            Ok(Value::Real(*x as f32))
+        }
+        (Kind::Real(_) | Kind::OptionalReal(_), toml::Value::Integer(n)) => {
+            Ok(Value::Real(*n as f32))
+        }
+        (Kind::Estimator, toml::Value::String(name)) => p.parse(name),
+        _ => Err(wrong()),
+    }
 }
 
 /// The triangles and materials of the `[[shape]]` tables: one material per shape.
@@ -759,6 +757,42 @@ mod tests {
         assert!(
             (point_triangle_distance(DVec3::new(1.0, 1.0, 0.0), t) - 0.5f64.sqrt()).abs() < 1e-15
         );
+    }
+
+    /// The format above quotes each settings key's range and default as declared in
+    /// [`PARAMETERS`] (`1..=8192; default 256`), so that the documentation cannot drift
+    /// from the declaration.
+    #[test]
+    fn the_format_documents_each_setting_as_declared() {
+        let doc: Vec<&str> = include_str!("file.rs")
+            .lines()
+            .take_while(|l| l.starts_with("//!"))
+            .map(|l| l.trim_start_matches("//!").trim())
+            .collect();
+        for p in &PARAMETERS {
+            let table = doc
+                .iter()
+                .position(|l| l.starts_with(&format!("[{}]", p.table())))
+                .unwrap_or_else(|| panic!("no [{}] in the format", p.table()));
+            let at = doc[table..]
+                .iter()
+                .position(|l| l.starts_with(&format!("{} = ", p.field())))
+                .map(|k| table + k)
+                .unwrap_or_else(|| panic!("{} is not in the format", p.key));
+            // The comment of the key's line and of its continuation lines, joined.
+            let mut comment = doc[at].split_once('#').map_or("", |(_, c)| c).to_owned();
+            for l in doc[at + 1..].iter().take_while(|l| l.starts_with('#')) {
+                comment.push(' ');
+                comment.push_str(l.trim_start_matches('#'));
+            }
+            let comment = comment.split_whitespace().collect::<Vec<_>>().join(" ");
+            let expected = format!("{}; default {}", p.kind, p.default);
+            assert!(
+                comment.contains(&expected),
+                "{}: `{comment}` lacks `{expected}`",
+                p.key
+            );
+        }
     }
 
     #[test]

@@ -33,7 +33,9 @@ use crate::error::{Error, Result};
 use crate::image::Image;
 use crate::progress::Progress;
 use crate::scene::{Light, Scene};
-use crate::settings::{Estimator, Settings};
+/// A parameter's value (the settings' [`settings::Value`]).
+pub use crate::settings::Value;
+use crate::settings::{self, Estimator, Kind, Settings};
 use crate::study::decomposition::{
     InterpolatedSum, LightSum, RsmStage, StudyImages, StudyMetrics, StudySettings, TermMetrics,
     Timed, references,
@@ -65,38 +67,6 @@ pub enum Parameter {
     InterpMin,
 }
 
-/// A parameter's value.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Value {
-    /// An integer parameter's value.
-    Int(u64),
-    /// A real parameter's value.
-    Real(f32),
-    /// An estimator.
-    Estimator(Estimator),
-}
-
-impl std::fmt::Display for Value {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Value::Int(v) => write!(f, "{v}"),
-            Value::Real(v) => write!(f, "{v}"),
-            Value::Estimator(e) => f.write_str(e.name()),
-        }
-    }
-}
-
-impl Value {
-    /// The value as a number for the plots' axes; `None` for an estimator.
-    pub fn as_f64(self) -> Option<f64> {
-        match self {
-            Value::Int(v) => Some(v as f64),
-            Value::Real(v) => Some(f64::from(v)),
-            Value::Estimator(_) => None,
-        }
-    }
-}
-
 /// Which cached stage a parameter invalidates, slowest first.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 enum Level {
@@ -120,19 +90,27 @@ impl Parameter {
         Parameter::InterpMin,
     ];
 
-    /// The name on the command line (`rsm-size`, ...).
+    /// Its declaration: key, name, unit, default, range ([`settings::PARAMETERS`]).
+    pub fn declared(self) -> &'static settings::Parameter {
+        let key = match self {
+            Parameter::Samples => "gather.samples",
+            Parameter::RsmSize => "rsm.size",
+            Parameter::RMax => "gather.r_max",
+            Parameter::Estimator => "gather.estimator",
+            Parameter::Seed => "gather.seed",
+            Parameter::InterpFactor => "interpolation.factor",
+            Parameter::InterpNormal => "interpolation.normal_threshold",
+            Parameter::InterpDistance => "interpolation.distance_threshold",
+            Parameter::InterpMin => "interpolation.min_suitable",
+        };
+        // Every key above is declared (a test checks it); the first entry stands in
+        // should one not be, rather than a panic.
+        settings::Parameter::by_key(key).unwrap_or(&settings::PARAMETERS[0])
+    }
+
+    /// The name on the command line (`rsm-size`, ...): the declared one.
     pub fn name(self) -> &'static str {
-        match self {
-            Parameter::Samples => "samples",
-            Parameter::RsmSize => "rsm-size",
-            Parameter::RMax => "r-max",
-            Parameter::Estimator => "estimator",
-            Parameter::Seed => "seed",
-            Parameter::InterpFactor => "interp-factor",
-            Parameter::InterpNormal => "interp-normal",
-            Parameter::InterpDistance => "interp-distance",
-            Parameter::InterpMin => "interp-min",
-        }
+        self.declared().name
     }
 
     /// The CSV column's name (the name with `_` for `-`).
@@ -161,111 +139,48 @@ impl Parameter {
         }
     }
 
-    /// Parses one value (without range checks; [`Parameter::apply`] and
-    /// [`Settings::validate`] check those).
+    /// Parses one value as its declaration does ([`settings::Parameter::parse`]; without
+    /// range checks: [`Parameter::apply`] and [`Settings::validate`] check those), only
+    /// the sampled estimators for `estimator`. Errors name `--vary NAME`.
     pub fn parse(self, text: &str) -> Result<Value> {
-        let field = format!("--vary {}", self.name());
-        let text = text.trim();
-        match self {
-            Parameter::Estimator => match Estimator::from_name(text) {
-                Some(e) if e.is_sampled() => Ok(Value::Estimator(e)),
-                Some(e) => Err(Error::parameter(
-                    field,
-                    format!(
-                        "`{}` is not a sampled estimator; expected paper or unbiased (the \
-                         exhaustive sums are Dr and D, computed at every point)",
-                        e.name()
-                    ),
-                )),
-                None => Err(Error::parameter(
-                    field,
-                    format!("unknown estimator `{text}`; expected paper or unbiased"),
-                )),
-            },
-            Parameter::RMax | Parameter::InterpNormal | Parameter::InterpDistance => {
-                match text.parse::<f32>() {
-                    Ok(v) if v.is_finite() => Ok(Value::Real(v)),
-                    _ => Err(Error::parameter(
-                        field,
-                        format!("`{text}` is not a finite number"),
-                    )),
-                }
-            }
-            _ => text.parse::<u64>().map(Value::Int).map_err(|_| {
-                Error::parameter(field, format!("`{text}` is not a non-negative integer"))
-            }),
+        let field = || format!("--vary {}", self.name());
+        match self.declared().parse(text) {
+            Ok(Value::Estimator(e)) if !e.is_sampled() => Err(Error::parameter(
+                field(),
+                format!(
+                    "`{}` is not a sampled estimator; expected paper or unbiased (the \
+                     exhaustive sums are Dr and D, computed at every point)",
+                    e.name()
+                ),
+            )),
+            Ok(v) => Ok(v),
+            Err(_) if self == Parameter::Estimator => Err(Error::parameter(
+                field(),
+                format!(
+                    "unknown estimator `{}`; expected paper or unbiased",
+                    text.trim()
+                ),
+            )),
+            Err(message) => Err(Error::parameter(field(), message)),
         }
     }
 
-    /// Sets this parameter of `settings` to `value`.
+    /// Sets this parameter of `settings` to `value`, range-checked by its declaration
+    /// (an integer stands for itself as a real). Errors name `--vary NAME`.
     pub fn apply(self, settings: &mut Settings, value: Value) -> Result<()> {
-        let field = || format!("--vary {}", self.name());
-        let int = |v: Value| -> Result<u32> {
-            match v {
-                Value::Int(n) => u32::try_from(n)
-                    .map_err(|_| Error::parameter(field(), format!("{n} is too large"))),
-                other => Err(Error::parameter(
-                    field(),
-                    format!("`{other}` is not an integer"),
-                )),
-            }
+        let p = self.declared();
+        let value = match (p.kind, value) {
+            (Kind::Real(_) | Kind::OptionalReal(_), Value::Int(n)) => Value::Real(n as f32),
+            _ => value,
         };
-        let real = |v: Value| -> Result<f32> {
-            match v {
-                Value::Real(x) => Ok(x),
-                Value::Int(n) => Ok(n as f32),
-                other => Err(Error::parameter(
-                    field(),
-                    format!("`{other}` is not a number"),
-                )),
-            }
-        };
-        match self {
-            Parameter::Samples => settings.gather.samples = int(value)?,
-            Parameter::RsmSize => settings.rsm.size = int(value)?,
-            Parameter::RMax => settings.gather.r_max = real(value)?,
-            Parameter::Estimator => match value {
-                Value::Estimator(e) => settings.gather.estimator = e,
-                other => {
-                    return Err(Error::parameter(
-                        field(),
-                        format!("`{other}` is not an estimator"),
-                    ));
-                }
-            },
-            Parameter::Seed => match value {
-                Value::Int(n) => settings.gather.seed = n,
-                other => {
-                    return Err(Error::parameter(
-                        field(),
-                        format!("`{other}` is not a seed"),
-                    ));
-                }
-            },
-            Parameter::InterpFactor => settings.interpolation.factor = int(value)?,
-            Parameter::InterpNormal => {
-                settings.interpolation.normal_threshold_degrees = real(value)?
-            }
-            Parameter::InterpDistance => settings.interpolation.distance_threshold = real(value)?,
-            Parameter::InterpMin => settings.interpolation.min_suitable = int(value)?,
-        }
-        Ok(())
+        p.set(settings, value).map_err(|e| {
+            Error::parameter(format!("--vary {}", self.name()), format!("{value}: {e}"))
+        })
     }
 
     /// This parameter's value in `settings`.
     pub fn get(self, settings: &Settings) -> Value {
-        let s = settings;
-        match self {
-            Parameter::Samples => Value::Int(u64::from(s.gather.samples)),
-            Parameter::RsmSize => Value::Int(u64::from(s.rsm.size)),
-            Parameter::RMax => Value::Real(s.gather.r_max),
-            Parameter::Estimator => Value::Estimator(s.gather.estimator),
-            Parameter::Seed => Value::Int(s.gather.seed),
-            Parameter::InterpFactor => Value::Int(u64::from(s.interpolation.factor)),
-            Parameter::InterpNormal => Value::Real(s.interpolation.normal_threshold_degrees),
-            Parameter::InterpDistance => Value::Real(s.interpolation.distance_threshold),
-            Parameter::InterpMin => Value::Int(u64::from(s.interpolation.min_suitable)),
-        }
+        self.declared().get(settings)
     }
 }
 
@@ -1123,4 +1038,44 @@ pub fn plots(rows: &[SweepRow], varies: &[Vary]) -> Vec<NamedPlot> {
         },
     });
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each sweep parameter is a distinct declared parameter (none falls back to another),
+    /// and its names are the declaration's.
+    #[test]
+    fn each_sweep_parameter_is_a_distinct_declaration() {
+        for (i, p) in Parameter::ALL.iter().enumerate() {
+            let d = p.declared();
+            for q in &Parameter::ALL[..i] {
+                assert_ne!(q.declared().key, d.key, "{p:?} and {q:?}");
+            }
+            assert_eq!(p.name(), d.name);
+            assert_eq!(Parameter::from_name(d.name), Some(*p));
+            assert_eq!(Parameter::from_name(&p.column()), Some(*p));
+            assert_eq!(p.get(&Settings::default()), d.default);
+        }
+        assert_eq!(Parameter::RsmSize.declared().key, "rsm.size");
+        assert_eq!(Parameter::InterpNormal.name(), "interp-normal");
+    }
+
+    /// `apply` range-checks through the declaration and names `--vary NAME`.
+    #[test]
+    fn apply_checks_the_declared_range() {
+        let mut s = Settings::default();
+        let e = Parameter::InterpMin.apply(&mut s, Value::Int(5));
+        assert!(
+            matches!(&e, Err(Error::Parameter { field, message })
+                if field == "--vary interp-min" && message.contains("1..=4")),
+            "{e:?}"
+        );
+        assert_eq!(s, Settings::default());
+        Parameter::RMax
+            .apply(&mut s, Value::Int(1))
+            .expect("an integer r_max");
+        assert_eq!(s.gather.r_max, 1.0);
+    }
 }
