@@ -225,8 +225,8 @@ pub const PARAMETERS: [Parameter; 14] = [
             min: 1,
             max: MAX_RSM_SIZE as u64,
         },
-        doc: "side of the square RSM, of each cube face for a point light (a point light's \
-              cube map: at most 3344 per face)",
+        doc: "side of the square RSM; for a point light, of each of its cube map's faces, \
+              at most 3344",
         get: |s| Value::Int(u64::from(s.rsm.size)),
         put: |s, v| s.rsm.size = as_u32(v),
         explain: Some(rsm_memory),
@@ -553,8 +553,9 @@ impl Parameter {
         }
     }
 
-    /// The text of the command-line help of its flag: the meaning, the unit, and the key,
-    /// default and range it overrides.
+    /// The text of the command-line help of its flag: the meaning, the unit in brackets,
+    /// and the key, default and range it overrides (`Radius of the sampling disc [a
+    /// fraction of the map's side]. Overrides gather.r_max; default 0.1; range (0, 2]`).
     pub fn help(&self) -> String {
         let mut doc = self.doc.to_string();
         if let Some(first) = doc.get(..1).map(str::to_ascii_uppercase) {
@@ -562,7 +563,7 @@ impl Parameter {
         }
         let unit = self
             .unit_words()
-            .map(|u| format!(" ({u})"))
+            .map(|u| format!(" [{u}]"))
             .unwrap_or_default();
         format!(
             "{doc}{unit}. Overrides {}; default {}; range {}",
@@ -1049,6 +1050,7 @@ mod tests {
             assert_eq!(format!("{}.{}", p.table(), p.field()), p.key);
             let help = p.help();
             assert!(help.contains(p.key), "{help}");
+            assert!(help.contains(&format!("default {}", p.default)), "{help}");
             assert!(help.contains(&p.kind.to_string()), "{help}");
         }
         assert_eq!(
@@ -1056,6 +1058,15 @@ mod tests {
             Some("gather.r_max")
         );
         assert_eq!(Parameter::by_flag("interp-factor").map(|p| p.key), None);
+        assert_eq!(
+            Parameter::by_key("gather.r_max")
+                .map(Parameter::help)
+                .as_deref(),
+            Some(
+                "Radius of the sampling disc [a fraction of the map's side]. Overrides \
+                 gather.r_max; default 0.1; range (0, 2]"
+            )
+        );
     }
 
     /// The range errors' wording: the value, the range, and the unit or the memory.
