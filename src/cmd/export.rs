@@ -58,10 +58,10 @@ pub fn run(args: &ExportArgs, progress: &Progress) -> Result<()> {
         Some(&args.map),
         Some(&args.gather),
         Some(&args.guard),
-    );
+    )?;
     let out = args.out_dir();
     if let Some(dir) = &args.recompute {
-        if args.scene.file.is_some() || overrides.given().iter().any(|g| g.2) {
+        if args.scene.file.is_some() || overrides.any() {
             return Err(Error::parameter(
                 "--recompute",
                 "reads DIR/params.json and DIR's buffers; a scene file and its options \

@@ -53,7 +53,7 @@ pub struct ReferenceArgs {
 pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     let pool = thread_pool(args.scene.threads)?;
     let stages = stage_log(&reference::STAGES, &["write"]);
-    let overrides = Overrides::new(&args.scene, Some(&args.map), None, Some(&args.guard));
+    let overrides = Overrides::new(&args.scene, Some(&args.map), None, Some(&args.guard))?;
     let (scene, run_settings, guard) = stages.time("load", || {
         load(
             args.scene.file.as_deref(),

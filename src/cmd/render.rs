@@ -48,7 +48,7 @@ pub fn run(args: &RenderArgs, progress: &Progress) -> Result<()> {
         Some(&args.map),
         Some(&args.gather),
         Some(&args.guard),
-    );
+    )?;
     let (scene, settings, guard) = stages.time("load", || {
         load(
             args.scene.file.as_deref(),

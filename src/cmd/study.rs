@@ -94,7 +94,7 @@ pub fn run(args: &StudyArgs, progress: &Progress) -> Result<()> {
         Some(&args.map),
         Some(&args.gather),
         Some(&args.guard),
-    );
+    )?;
     let (scene, run_settings, guard) = stages.time("load", || {
         load(
             args.scene.file.as_deref(),
