@@ -242,7 +242,8 @@ fn light_document(light: &Light, frame: &LightFrame, rsm_file: &str) -> Value {
             "intensity": s.intensity.to_array(),
             "beam_angle_degrees": s.beam_angle.to_degrees(),
             "cutoff_angle_degrees": s.cutoff_angle.to_degrees(),
-            "falloff": "1 inside beam_angle, (cutoff - theta) / (cutoff - beam) between, 0 beyond cutoff",
+            "falloff": s.falloff.name(),
+            "falloff_formula": s.falloff.formula(),
         }),
         Light::Point(p) => json!({
             "type": "point",

@@ -93,7 +93,7 @@ pub use render::{Frame, render};
 pub use rsm::Rsm;
 pub use scene::file::{builtin_cornell, load_scene};
 pub use scene::{
-    Camera, DirectionalLight, Light, Material, PointLight, Scene, SpotLight, Triangle,
+    Camera, DirectionalLight, Light, Material, PointLight, Scene, SpotFalloff, SpotLight, Triangle,
 };
 pub use settings::{Estimator, Settings, SingularityGuard};
 #[cfg(feature = "trace")]

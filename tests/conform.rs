@@ -9,7 +9,6 @@ use common::rsm;
 #[path = "conform_sampler/mod.rs"]
 mod sampler;
 
-
 use glam::Vec3;
 use rsm_reference::conform::{
     self, ConformInput, Density, PatternSharing, PixelMoments, SampledEstimator, TestOptions,

@@ -21,6 +21,7 @@ fn spot_light_on_a_plane_gives_rho_over_pi_i_cos_over_d_squared() {
         intensity: Vec3::new(3.0, 2.0, 1.0),
         beam_angle: 35f32.to_radians(),
         cutoff_angle: 50f32.to_radians(),
+        falloff: rsm_reference::SpotFalloff::LinearAngle,
     };
     let light = Light::Spot(spot.clone());
     let rho = 0.6;
@@ -111,6 +112,7 @@ fn a_blocker_casts_a_shadow() {
         intensity: Vec3::ONE,
         beam_angle: 40f32.to_radians(),
         cutoff_angle: 45f32.to_radians(),
+        falloff: rsm_reference::SpotFalloff::LinearAngle,
     });
     let mut tris = common::floor(0.0, 3.0, 0).to_vec();
     tris.extend(common::floor(1.0, 0.25, 0)); // a small square halfway up

@@ -18,7 +18,7 @@ use rsm_reference::image::{Image, exr};
 use rsm_reference::progress::Progress;
 use rsm_reference::raster::NO_TRIANGLE;
 use rsm_reference::render;
-use rsm_reference::scene::{DirectionalLight, Light, MapRegion, Scene, file};
+use rsm_reference::scene::{DirectionalLight, Light, MapRegion, Scene, SpotFalloff, file};
 use rsm_reference::settings::{Estimator, Settings, SingularityGuard};
 
 /// The built-in Cornell box, small: 64x48 pixels, 32^2 RSM, 32 samples.
@@ -158,6 +158,7 @@ fn export_writes_every_file_and_s_is_what_render_computes() {
     assert_eq!(p["gather"]["estimator"], "unbiased");
     assert_eq!(p["gather"]["guard"], "none");
     assert_eq!(p["lights"][0]["light"]["type"], "spot");
+    assert_eq!(p["lights"][0]["light"]["falloff"], "linear-angle");
     assert_eq!(p["lights"][0]["map"]["kind"], "perspective");
     assert_eq!(p["lights"][0]["rsm_file"], "rsm.exr");
     let r = p["gather"]["radius_texels"].as_f64().unwrap();
@@ -424,4 +425,23 @@ fn a_point_lights_cube_map_is_exported_as_an_n_by_6n_strip() {
         .filter(|(_, c)| c.x < r || c.y < r || c.x + r > 12.0 || c.y + r > 12.0)
         .count();
     assert!(crossing > 400, "{crossing} receivers' discs cross an edge");
+}
+
+#[test]
+fn a_spot_lights_falloff_is_exported_by_name_with_its_formula() {
+    for falloff in [SpotFalloff::SmoothstepCos, SpotFalloff::Gltf] {
+        let (mut scene, settings) = small_cornell();
+        let Light::Spot(spot) = &mut scene.lights[0] else {
+            panic!("the Cornell box has a spot light");
+        };
+        spot.falloff = falloff;
+        let dir = tempfile::tempdir().unwrap();
+        let out = export::export(&scene, &settings, dir.path(), &Progress::none()).unwrap();
+        let frame = render::render(&scene, &settings, &Progress::none()).unwrap();
+        assert_eq!(out.frame.indirect, frame.indirect);
+        let p = params(dir.path());
+        let light = &p["lights"][0]["light"];
+        assert_eq!(light["falloff"], falloff.name());
+        assert_eq!(light["falloff_formula"], falloff.formula());
+    }
 }

@@ -19,6 +19,7 @@ fn spot_down(height: f32, cutoff_deg: f32) -> Light {
         intensity: Vec3::splat(1.0),
         beam_angle: (cutoff_deg - 10.0).to_radians(),
         cutoff_angle: cutoff_deg.to_radians(),
+        falloff: rsm_reference::SpotFalloff::LinearAngle,
     })
 }
 

@@ -32,6 +32,7 @@ fn spot(position: Vec3, target: Vec3, intensity: f32, cutoff_deg: f32) -> Light 
         intensity: Vec3::splat(intensity),
         beam_angle: (cutoff_deg - 10.0).to_radians(),
         cutoff_angle: cutoff_deg.to_radians(),
+        falloff: rsm_reference::SpotFalloff::LinearAngle,
     })
 }
 

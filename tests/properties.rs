@@ -63,6 +63,7 @@ fn light() -> impl Strategy<Value = Light> {
                     intensity: Vec3::new(i, 0.5 * i, 0.25 * i),
                     beam_angle: (beam * cutoff).to_radians(),
                     cutoff_angle: cutoff.to_radians(),
+                    falloff: rsm_reference::SpotFalloff::LinearAngle,
                 }))
             }
         ),

@@ -15,6 +15,7 @@ fn spot(beam_deg: f32, cutoff_deg: f32) -> SpotLight {
         intensity: Vec3::new(2.0, 3.0, 5.0),
         beam_angle: beam_deg.to_radians(),
         cutoff_angle: cutoff_deg.to_radians(),
+        falloff: rsm_reference::SpotFalloff::LinearAngle,
     }
 }
 

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use glam::Vec3;
 use rsm_reference::Error;
 use rsm_reference::scene::file::{self, BUILTIN_CORNELL_SOURCE};
-use rsm_reference::scene::{Camera, Light, Scene, SpotLight};
+use rsm_reference::scene::{Camera, Light, Scene, SpotFalloff, SpotLight};
 use rsm_reference::settings::{Estimator, Settings, SingularityGuard};
 
 /// Triangles in scenes/cornell/cornell.obj: 15 quads.
@@ -193,6 +193,7 @@ fn defaults_apply() {
         spot.cutoff_angle,
         SpotLight::DEFAULT_CUTOFF_ANGLE_DEGREES.to_radians()
     );
+    assert_eq!(spot.falloff, SpotFalloff::LinearAngle);
     assert_eq!(s.triangles.len(), 1);
     assert_eq!(s.materials.len(), 1);
     assert_eq!(s.materials[0].albedo, Vec3::splat(0.5));
@@ -712,4 +713,41 @@ fn the_point_light_scene_loads_and_point_lights_are_parsed() {
     );
     let e = d.error();
     assert!(e.contains("light[0].position"), "{e}");
+}
+
+#[test]
+fn spot_falloff_is_read_by_name() {
+    for (name, falloff) in SpotFalloff::NAMES.into_iter().zip(SpotFalloff::ALL) {
+        let s = Dir::new(&scene_with(&format!("falloff = \"{name}\"\n")), OBJ, MTL)
+            .load()
+            .expect("scene");
+        let Light::Spot(spot) = &s.lights[0] else {
+            panic!("expected a spot light");
+        };
+        assert_eq!(spot.falloff, falloff, "{name}");
+        assert_eq!(falloff.name(), name);
+        assert_eq!(SpotFalloff::from_name(name), Some(falloff));
+    }
+}
+
+#[test]
+fn unknown_spot_falloff_is_an_error_naming_the_key_and_the_accepted_names() {
+    let e = scene_error(&scene_with("falloff = \"cosine\"\n"));
+    contains(
+        &e,
+        &[
+            "scene.toml",
+            "falloff",
+            "\"cosine\"",
+            "\"linear-angle\"",
+            "\"smoothstep-cos\"",
+            "\"gltf\"",
+        ],
+    );
+    // A falloff is a spot light's key only.
+    let e = scene_error(&format!(
+        "{CAMERA}{MESH}[[light]]\ntype = \"point\"\nposition = [0.5, 0.5, 2]\n\
+         intensity = [1, 1, 1]\nfalloff = \"gltf\"\n"
+    ));
+    contains(&e, &["scene.toml", "falloff"]);
 }

@@ -58,6 +58,7 @@ fn scene(smooth: bool) -> Scene {
         intensity: Vec3::new(1.0, 2.0, 3.0),
         beam_angle: 30f32.to_radians(),
         cutoff_angle: 40f32.to_radians(),
+        falloff: rsm_reference::SpotFalloff::LinearAngle,
     });
     let mut cam = common::camera(Vec3::new(0.0, 0.5, 1.0), Vec3::new(0.0, 0.5, -0.9), 32, 24);
     cam.fov_y_degrees = 45.0;
@@ -261,6 +262,7 @@ fn smooth_wall_scene() -> Scene {
         intensity: Vec3::new(3.0, 2.0, 1.0),
         beam_angle: 40f32.to_radians(),
         cutoff_angle: 50f32.to_radians(),
+        falloff: rsm_reference::SpotFalloff::LinearAngle,
     });
     let mut cam = common::camera(
         Vec3::new(0.0, 0.55, 1.5),

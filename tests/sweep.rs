@@ -20,6 +20,7 @@ fn smooth_scene(width: u32, height: u32, rsm: u32) -> (Scene, Settings) {
         intensity: Vec3::splat(4.0),
         beam_angle: 60f32.to_radians(),
         cutoff_angle: 75f32.to_radians(),
+        falloff: rsm_reference::SpotFalloff::LinearAngle,
     });
     let cam = common::camera(
         Vec3::new(0.0, 1.3, 0.9),

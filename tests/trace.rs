@@ -38,6 +38,7 @@ fn spot(position: Vec3, direction: Vec3, beam_deg: f32, cutoff_deg: f32) -> Ligh
         intensity: Vec3::new(1.0, 0.8, 0.6),
         beam_angle: beam_deg.to_radians(),
         cutoff_angle: cutoff_deg.to_radians(),
+        falloff: rsm_reference::SpotFalloff::LinearAngle,
     })
 }
 
@@ -223,6 +224,23 @@ fn assert_agree(name_a: &str, a: &Estimate, name_b: &str, b: &Estimate, mask: &[
 fn two_independent_estimators_of_t_agree_in_an_occluded_box() {
     for light in open_box_lights() {
         println!("{} light:", light.kind());
+        two_estimators_of_t_agree(&open_box_scene_with(&light, true, 32, 24));
+    }
+}
+
+/// The light-side estimator samples the spot's cone by its falloff's inverse CDF with the
+/// closed-form flux; the camera-side one evaluates the falloff: they agree for each.
+#[test]
+fn two_independent_estimators_of_t_agree_for_every_spot_falloff() {
+    for falloff in [
+        rsm_reference::SpotFalloff::SmoothstepCos,
+        rsm_reference::SpotFalloff::Gltf,
+    ] {
+        let [mut light, _, _] = open_box_lights();
+        if let Light::Spot(s) = &mut light {
+            s.falloff = falloff;
+        }
+        println!("{falloff:?}:");
         two_estimators_of_t_agree(&open_box_scene_with(&light, true, 32, 24));
     }
 }
@@ -434,6 +452,7 @@ fn t_agrees_with_a_closed_form_floor_bounce() {
         intensity: Vec3::splat(intensity),
         beam_angle: beam.to_radians(),
         cutoff_angle: cutoff.to_radians(),
+        falloff: rsm_reference::SpotFalloff::LinearAngle,
     });
     let point = Light::Point(PointLight {
         position: Vec3::new(0.0, big_h, 0.0),

@@ -362,6 +362,7 @@ fn split_room(camera_width: u32, camera_height: u32) -> Scene {
             intensity: Vec3::splat(10.0),
             beam_angle: 60f32.to_radians(),
             cutoff_angle: 80f32.to_radians(),
+            falloff: rsm_reference::SpotFalloff::LinearAngle,
         })],
         skipped_triangles: 0,
     }

@@ -53,7 +53,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::raster::{self, NO_TRIANGLE, Viewpoint};
-use crate::scene::{Light, Scene, SpotLight};
+use crate::scene::{Light, Scene, SpotFalloff, SpotLight};
 
 pub use frame::{LightFrame, MapKind};
 
@@ -193,9 +193,10 @@ pub(crate) fn shading_factor(
 }
 
 /// A spot light's beam and cutoff cones as cosines, with a margin: inside the beam cone
-/// the falloff is exactly 1 and outside the cutoff cone exactly 0, so there
+/// the linear-angle falloff is exactly 1 and outside the cutoff cone exactly 0, so there
 /// [`Cones::intensity_towards`] skips the arc cosine of [`SpotLight::intensity_towards`]
-/// and returns the same value bit for bit.
+/// and returns the same value bit for bit. The falloffs in the cosine need no arc cosine,
+/// so they take no shortcut ([`Cones::NONE`]).
 struct Cones {
     /// `cos(beam - MARGIN)`: a larger cosine is surely within the beam angle.
     cos_inside: f32,
@@ -213,6 +214,9 @@ impl Cones {
     };
 
     fn new(spot: &SpotLight) -> Cones {
+        if spot.falloff != SpotFalloff::LinearAngle {
+            return Cones::NONE;
+        }
         let beam = f64::from(spot.beam_angle) - Cones::MARGIN;
         let cutoff = f64::from(spot.cutoff_angle) + Cones::MARGIN;
         Cones {
@@ -265,13 +269,18 @@ mod tests {
     /// a hair inside and outside both cone boundaries.
     #[test]
     fn cones_give_the_spot_intensity_bit_for_bit() {
-        for (beam, cutoff) in [(30.0f32, 45.0f32), (0.0, 10.0), (5.0, 5.0), (60.0, 180.0)] {
+        let cases = [(30.0f32, 45.0f32), (0.0, 10.0), (5.0, 5.0), (60.0, 180.0)];
+        for ((beam, cutoff), falloff) in cases
+            .into_iter()
+            .flat_map(|c| SpotFalloff::ALL.map(|f| (c, f)))
+        {
             let spot = SpotLight {
                 position: Vec3::ZERO,
                 direction: Vec3::new(0.0, -1.0, 0.0),
                 intensity: Vec3::new(3.0, 2.0, 1.0),
                 beam_angle: beam.to_radians(),
                 cutoff_angle: cutoff.to_radians(),
+                falloff,
             };
             let cones = Cones::new(&spot);
             let mut angles: Vec<f32> = (0..=20_000).map(|k| k as f32 * 0.009).collect();
@@ -285,7 +294,7 @@ mod tests {
                 assert_eq!(
                     a.to_array().map(f32::to_bits),
                     b.to_array().map(f32::to_bits),
-                    "beam {beam}, cutoff {cutoff}, theta {theta}"
+                    "beam {beam}, cutoff {cutoff}, {falloff:?}, theta {theta}"
                 );
             }
         }

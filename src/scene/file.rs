@@ -52,6 +52,12 @@
 //!                          # in [0, cutoff_angle]; default 30
 //! cutoff_angle = 45.0      # half-angle where the intensity reaches 0, degrees,
 //!                          # in (0, 89]; default 45
+//! falloff = "linear-angle" # the intensity's shape from beam to cutoff (mu = cos theta):
+//!                          # "linear-angle": (cutoff - theta) / (cutoff - beam), Mitsuba 3's;
+//!                          # "smoothstep-cos": smoothstep(cos cutoff, cos beam, mu), pbrt-v4's;
+//!                          # "gltf": clamp((mu - cos cutoff) / max(0.001, cos beam -
+//!                          # cos cutoff), 0, 1)^2, glTF KHR_lights_punctual's;
+//!                          # default "linear-angle" (see `SpotFalloff`)
 //!
 //! [[light]]
 //! type = "directional"
@@ -116,7 +122,7 @@ use crate::error::{Error, Result};
 use crate::scene::mesh::{self, LoadedMesh};
 use crate::scene::shape::{MAX_SHAPE_TRIANGLES, Shape};
 use crate::scene::{
-    Camera, DirectionalLight, Light, MapRegion, Material, PointLight, Scene, SpotLight,
+    Camera, DirectionalLight, Light, MapRegion, Material, PointLight, Scene, SpotFalloff, SpotLight,
 };
 use crate::settings::{Estimator, Settings, SingularityGuard};
 
@@ -317,6 +323,7 @@ enum LightDoc {
         intensity: Vec3Array,
         beam_angle: Option<f32>,
         cutoff_angle: Option<f32>,
+        falloff: Option<String>,
     },
     #[serde(rename = "directional")]
     Directional {
@@ -690,7 +697,17 @@ fn convert_light(doc: LightDoc) -> std::result::Result<Light, String> {
             intensity,
             beam_angle,
             cutoff_angle,
+            falloff,
         } => {
+            let falloff = match falloff {
+                None => SpotFalloff::default(),
+                Some(name) => SpotFalloff::from_name(&name).ok_or_else(|| {
+                    format!(
+                        "falloff: {name:?} is not a spot falloff; accepted: {}",
+                        SpotFalloff::NAMES.map(|n| format!("{n:?}")).join(", ")
+                    )
+                })?,
+            };
             let position = Vec3::from_array(position);
             let direction = match (direction, target) {
                 (Some(_), Some(_)) => {
@@ -720,6 +737,7 @@ fn convert_light(doc: LightDoc) -> std::result::Result<Light, String> {
                 cutoff_angle: cutoff_angle
                     .unwrap_or(SpotLight::DEFAULT_CUTOFF_ANGLE_DEGREES)
                     .to_radians(),
+                falloff,
             })
         }
         LightDoc::Directional {

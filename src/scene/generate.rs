@@ -4,7 +4,7 @@
 use glam::Vec3;
 
 use crate::scene::shape::{cuboid, grid, sphere};
-use crate::scene::{Camera, Light, Material, Scene, SpotLight};
+use crate::scene::{Camera, Light, Material, Scene, SpotFalloff, SpotLight};
 
 /// [`Scene::source`] of the scenes [`closed_room`] makes.
 pub const CLOSED_ROOM_SOURCE: &str = "<generated closed room>";
@@ -99,6 +99,7 @@ pub fn closed_room(n_triangles: usize) -> Scene {
             intensity: Vec3::splat(10.0),
             beam_angle: 50f32.to_radians(),
             cutoff_angle: 70f32.to_radians(),
+            falloff: SpotFalloff::LinearAngle,
         })],
         skipped_triangles: 0,
     }

@@ -11,10 +11,85 @@ use glam::Vec3;
 
 use crate::error::{Error, Result};
 
+/// How a spot light's intensity falls from its beam angle `b` to its cutoff angle `c`, as a
+/// function of the angle `theta` from the axis, or of `mu = cos(theta)`. Every falloff is
+/// 1 on the axis, at most 1, and 0 beyond the cutoff angle.
+///
+/// ```text
+/// linear-angle:   1 (theta <= b), (c - theta) / (c - b) (b < theta < c), 0 (theta >= c)
+/// smoothstep-cos: s(t) = 3 t^2 - 2 t^3, t = clamp((mu - cos c) / (cos b - cos c), 0, 1)
+///                 (b = c: 1 for mu >= cos c, else 0)
+/// gltf:           clamp((mu - cos c) / max(0.001, cos b - cos c), 0, 1)^2
+/// ```
+///
+/// `linear-angle` is Mitsuba 3's `spot`; `smoothstep-cos` is pbrt-v4's `spotlight`
+/// (`SmoothStep(cosFalloffEnd, cosFalloffStart, cos theta)`, with `coneangle` the cutoff
+/// and `coneangle - conedelta` the beam); `gltf` is the angular attenuation of the glTF
+/// `KHR_lights_punctual` extension with `innerConeAngle` the beam and `outerConeAngle` the
+/// cutoff, including its guard `max(0.001, ...)` (so for `cos b - cos c < 0.001` the
+/// intensity reaches 1 only inside the angle whose cosine is `cos c + 0.001`, if at all).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SpotFalloff {
+    /// Linear in the angle (Mitsuba 3); the default.
+    #[default]
+    LinearAngle,
+    /// Smoothstep in the cosine (pbrt-v4).
+    SmoothstepCos,
+    /// The square of a clamped linear ramp in the cosine (glTF `KHR_lights_punctual`).
+    Gltf,
+}
+
+impl SpotFalloff {
+    /// Every falloff, in the order of [`SpotFalloff::NAMES`].
+    pub const ALL: [SpotFalloff; 3] = [
+        SpotFalloff::LinearAngle,
+        SpotFalloff::SmoothstepCos,
+        SpotFalloff::Gltf,
+    ];
+    /// The names scene files and exports use, in the order of [`SpotFalloff::ALL`].
+    pub const NAMES: [&'static str; 3] = ["linear-angle", "smoothstep-cos", "gltf"];
+    /// The guard of the glTF falloff's denominator: `max(GLTF_MIN_COS_DELTA, cos b - cos c)`.
+    pub const GLTF_MIN_COS_DELTA: f64 = 0.001;
+
+    /// The name as written in scene files (`falloff = "..."`).
+    pub fn name(self) -> &'static str {
+        match self {
+            SpotFalloff::LinearAngle => Self::NAMES[0],
+            SpotFalloff::SmoothstepCos => Self::NAMES[1],
+            SpotFalloff::Gltf => Self::NAMES[2],
+        }
+    }
+
+    /// The falloff of a scene-file name, `None` for an unknown name.
+    pub fn from_name(name: &str) -> Option<SpotFalloff> {
+        Self::ALL.into_iter().find(|f| f.name() == name)
+    }
+
+    /// The formula in words, for exports (`theta` the angle from the axis, `mu = cos(theta)`,
+    /// `beam` and `cutoff` the light's angles).
+    pub fn formula(self) -> &'static str {
+        match self {
+            SpotFalloff::LinearAngle => {
+                "1 inside beam_angle, (cutoff - theta) / (cutoff - beam) between, 0 beyond cutoff"
+            }
+            SpotFalloff::SmoothstepCos => {
+                "smoothstep(cos(cutoff), cos(beam), cos(theta)) = 3 t^2 - 2 t^3 with \
+                 t = clamp((cos(theta) - cos(cutoff)) / (cos(beam) - cos(cutoff)), 0, 1); \
+                 for beam = cutoff: 1 if cos(theta) >= cos(cutoff), else 0 (pbrt-v4)"
+            }
+            SpotFalloff::Gltf => {
+                "clamp((cos(theta) - cos(cutoff)) / max(0.001, cos(beam) - cos(cutoff)), 0, 1)^2 \
+                 (glTF KHR_lights_punctual, inner = beam, outer = cutoff)"
+            }
+        }
+    }
+}
+
 /// A spot light.
 ///
 /// Its radiant intensity toward a direction at angle `theta` from its axis is
-/// `intensity * falloff(theta)`, with the falloff linear in angle:
+/// `intensity * falloff(theta)`, with the falloff one of [`SpotFalloff`]'s; the default,
+/// [`SpotFalloff::LinearAngle`], is linear in angle:
 ///
 /// ```text
 /// falloff(theta) = 1                                       theta <= beam
@@ -34,6 +109,9 @@ pub struct SpotLight {
     /// Half-angle where the intensity reaches zero, radians, in (0, 89 degrees]. The RSM's
     /// square map has this half-angle, so that it covers the whole cone.
     pub cutoff_angle: f32,
+    /// The shape of the intensity between the beam and the cutoff angle; default
+    /// [`SpotFalloff::LinearAngle`].
+    pub falloff: SpotFalloff,
 }
 
 impl SpotLight {
@@ -44,6 +122,47 @@ impl SpotLight {
 
     /// The falloff factor in [0, 1] for a direction at angle `theta` (radians) from the axis.
     pub fn falloff(&self, theta: f32) -> f32 {
+        match self.falloff {
+            SpotFalloff::LinearAngle => self.linear_angle(theta),
+            SpotFalloff::SmoothstepCos | SpotFalloff::Gltf => self.falloff_cos(theta.cos()),
+        }
+    }
+
+    /// The falloff factor in [0, 1] for a direction whose cosine with the axis is `mu`. For
+    /// [`SpotFalloff::LinearAngle`] it is `falloff(acos(mu))`; the others are evaluated in
+    /// the cosine (in f64) without an arc cosine.
+    pub fn falloff_cos(&self, mu: f32) -> f32 {
+        let mu = mu.clamp(-1.0, 1.0);
+        match self.falloff {
+            SpotFalloff::LinearAngle => self.linear_angle(mu.acos()),
+            SpotFalloff::SmoothstepCos => {
+                let (cos_b, cos_c) = self.cosines();
+                let mu = f64::from(mu);
+                if cos_b <= cos_c {
+                    return if mu >= cos_c { 1.0 } else { 0.0 };
+                }
+                let t = ((mu - cos_c) / (cos_b - cos_c)).clamp(0.0, 1.0);
+                (t * t * (3.0 - 2.0 * t)) as f32
+            }
+            SpotFalloff::Gltf => {
+                let (cos_b, cos_c) = self.cosines();
+                let scale = 1.0 / (cos_b - cos_c).max(SpotFalloff::GLTF_MIN_COS_DELTA);
+                let t = ((f64::from(mu) - cos_c) * scale).clamp(0.0, 1.0);
+                (t * t) as f32
+            }
+        }
+    }
+
+    /// `(cos(beam), cos(cutoff))` in f64.
+    fn cosines(&self) -> (f64, f64) {
+        (
+            f64::from(self.beam_angle).cos(),
+            f64::from(self.cutoff_angle).cos(),
+        )
+    }
+
+    /// The linear-in-angle falloff.
+    fn linear_angle(&self, theta: f32) -> f32 {
         if theta <= self.beam_angle {
             1.0
         } else if theta >= self.cutoff_angle {
@@ -55,8 +174,11 @@ impl SpotLight {
 
     /// The radiant intensity [W/sr] toward the unit direction `w` (from the light).
     pub fn intensity_towards(&self, w: Vec3) -> Vec3 {
-        let theta = w.dot(self.direction).clamp(-1.0, 1.0).acos();
-        self.intensity * self.falloff(theta)
+        let mu = w.dot(self.direction).clamp(-1.0, 1.0);
+        match self.falloff {
+            SpotFalloff::LinearAngle => self.intensity * self.linear_angle(mu.acos()),
+            SpotFalloff::SmoothstepCos | SpotFalloff::Gltf => self.intensity * self.falloff_cos(mu),
+        }
     }
 }
 

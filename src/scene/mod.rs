@@ -20,7 +20,7 @@ use std::sync::Arc;
 use glam::{Vec2, Vec3};
 
 pub use camera::Camera;
-pub use light::{DirectionalLight, Light, MapRegion, PointLight, SpotLight};
+pub use light::{DirectionalLight, Light, MapRegion, PointLight, SpotFalloff, SpotLight};
 pub use texture::Texture;
 
 /// A diffuse material.
