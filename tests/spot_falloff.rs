@@ -281,6 +281,7 @@ fn the_light_samplers_histogram_follows_the_falloff() {
         let w = cone.solid_angle_weight();
         let c = f64::from(s.cutoff_angle);
         let mut counts = [0u64; BINS];
+        let mut worst = 0f64;
         for k in 0..N {
             let d = cone
                 .sample(uniform_f64(17, 0, k), uniform_f64(17, 1, k))
@@ -301,6 +302,9 @@ fn the_light_samplers_histogram_follows_the_falloff() {
             let p = (weight_by_quadrature(&s, b) - weight_by_quadrature(&s, a)) / w;
             let mean = N as f64 * p;
             let sigma = (N as f64 * p * (1.0 - p)).sqrt();
+            if sigma > 0.0 {
+                worst = worst.max((n as f64 - mean).abs() / sigma);
+            }
             // A bin's count is binomial: 5 standard deviations (plus one count for the
             // bins whose probability is 0) leaves a false alarm probability of about 6e-7
             // per bin, 2e-4 over the whole test's 288 bins.
@@ -309,6 +313,12 @@ fn the_light_samplers_histogram_follows_the_falloff() {
                 "{s:?} bin {bin}: {n} samples, {mean:.1} +- {sigma:.1} expected"
             );
         }
+        println!(
+            "{:?} beam {:.2} cutoff {:.2}: worst bin {worst:.2} sigma",
+            s.falloff,
+            s.beam_angle.to_degrees(),
+            s.cutoff_angle.to_degrees()
+        );
     }
 }
 
@@ -334,6 +344,10 @@ fn a_spot_rsm_over_a_plane_sums_to_the_closed_form_flux() {
                 sum[1] += f64::from(p.y / a.y);
                 sum[2] += f64::from(p.z / a.z);
             }
+            println!(
+                "{f:?} N = {size}: flux / closed form - 1 = {:.2e}",
+                sum[0] / (2.0 * exact) - 1.0
+            );
             for (ch, intensity) in [2.0, 3.0, 5.0].into_iter().enumerate() {
                 let rel = sum[ch] / (intensity * exact) - 1.0;
                 // The texel-centre rule errs where the falloff's slope changes (the beam
