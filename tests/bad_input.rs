@@ -1425,6 +1425,8 @@ fn extra_cases() -> Vec<Extra> {
                     "RSMs: 512 light(s)",
                     "8.0 GiB",
                     "RSM_MEMORY_LIMIT=8",
+                    // The term names the flag the user gave.
+                    "--rsm-size (rsm.size) 1024",
                 ],
             },
             env: vec![LIMIT],

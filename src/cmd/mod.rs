@@ -356,8 +356,16 @@ fn name_source(e: Error, file: Option<&Path>, o: &Overrides) -> Error {
     let Error::Parameter { field, message } = e else {
         return e;
     };
-    // The run's memory and its limit are neither a flag's nor the scene file's.
-    if field == "memory" || field == rsm_reference::settings::MEMORY_LIMIT_ENV {
+    // The run's memory and its limit are neither a flag's nor the scene file's; where the
+    // estimate's terms quote a setting the user gave as a flag, they name the flag.
+    if field == "memory" {
+        let mut message = message;
+        for (flag, key) in o.settings.iter().map(|(p, _)| (p.name, p.key)) {
+            message = message.replace(&format!("{key} "), &format!("--{flag} ({key}) "));
+        }
+        return Error::Parameter { field, message };
+    }
+    if field == rsm_reference::settings::MEMORY_LIMIT_ENV {
         return Error::Parameter { field, message };
     }
     // The flags behind the field: one key, or a product of keys (`camera.width x
