@@ -230,7 +230,7 @@ fn gbuffer_and_path_tracer_see_the_same_albedo() {
         let hit = bvh
             .closest_hit(eye, d, 0.0, f32::INFINITY)
             .expect("the ray hits the floor");
-        let y = SurfacePoint::at_hit(&scene, &hit, d).expect("hit");
+        let y = SurfacePoint::at_hit(&scene, &bvh, &hit, d).expect("hit");
         assert_eq!(y.albedo, scene.albedo_at(hit.triangle, hit.barycentric));
         let dp = (y.position - p).length();
         let duv = s * dp + 8.0 * f32::EPSILON / 2.0 * 1.5;

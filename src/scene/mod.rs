@@ -138,15 +138,27 @@ impl Triangle {
     /// stays continuous over a smooth surface, and so that a mesh whose winding disagrees
     /// with its vertex normals (common in OBJ files) is shaded the same either way.
     pub fn facing_normal(&self, shading: Vec3, towards: Vec3) -> (Vec3, Vec3) {
-        let ng = self.geometric_normal();
-        let ng = if ng.dot(towards) < 0.0 { -ng } else { ng };
-        let ns = if shading.dot(ng) < 0.0 {
-            -shading
-        } else {
-            shading
-        };
-        (ng, ns)
+        facing_normals(self.geometric_normal(), shading, towards)
     }
+}
+
+/// [`Triangle::facing_normal`] for a triangle whose unit geometric normal
+/// ([`Triangle::geometric_normal`]) `geometric` is already known: the same two-sided
+/// convention and the same bits, without recomputing the normal. Returns
+/// `(geometric, shading)`, both turned to the side of `towards`.
+#[inline]
+pub fn facing_normals(geometric: Vec3, shading: Vec3, towards: Vec3) -> (Vec3, Vec3) {
+    let ng = if geometric.dot(towards) < 0.0 {
+        -geometric
+    } else {
+        geometric
+    };
+    let ns = if shading.dot(ng) < 0.0 {
+        -shading
+    } else {
+        shading
+    };
+    (ng, ns)
 }
 
 /// `max(0, n_s . w) / |n_g . w|`: the factor that turns a quantity measured with the

@@ -190,6 +190,12 @@ struct RtTri {
 struct WatertightRay {
     /// Origin, permuted to `(kx, ky, kz)`.
     origin: [f32; 3],
+    /// Origin, unpermuted (with a zero fourth lane), for the eight-lane test.
+    origin_world: Vec4,
+    /// `[kx, ky, kz, 3]`: the lanes that permute a vector into the ray's frame.
+    permutation: [i32; 4],
+    /// `[sx, sy, 0, 0]`.
+    shear: Vec4,
     kx: usize,
     ky: usize,
     kz: usize,
@@ -215,13 +221,17 @@ impl WatertightRay {
         let kx = (kz + 1) % 3;
         let ky = (kx + 1) % 3;
         let (o, d) = (origin.to_array(), direction.to_array());
+        let (sx, sy) = (-d[kx] / d[kz], -d[ky] / d[kz]);
         WatertightRay {
             origin: [o[kx], o[ky], o[kz]],
+            origin_world: origin.extend(0.0),
+            permutation: [kx as i32, ky as i32, kz as i32, 3],
+            shear: Vec4::new(sx, sy, 0.0, 0.0),
             kx,
             ky,
             kz,
-            sx: -d[kx] / d[kz],
-            sy: -d[ky] / d[kz],
+            sx,
+            sy,
             sz: 1.0 / d[kz],
         }
     }
@@ -268,9 +278,32 @@ impl RtTri {
     /// intersection, or `t = INFINITY`. A ray through an edge or a vertex hits every
     /// triangle that shares it (the edge functions there are exactly zero), so no ray slips
     /// between the triangles of a closed mesh. Both sides count; a ray in the triangle's
-    /// plane, or a degenerate triangle, misses.
+    /// plane, or a degenerate triangle, misses. With `simd` the edge functions are computed
+    /// by [`RtTri::edges_avx2`] (the same operations, so the same bits); `simd` must be
+    /// true only where the CPU has AVX2.
     #[inline(always)]
-    fn intersect(&self, ray: &WatertightRay, t_min: f32, t_max: f32) -> (f32, f32, f32) {
+    fn intersect(
+        &self,
+        ray: &WatertightRay,
+        t_min: f32,
+        t_max: f32,
+        simd: bool,
+    ) -> (f32, f32, f32) {
+        #[cfg(target_arch = "x86_64")]
+        if simd {
+            // SAFETY: `simd` is true only inside the AVX2 traversal, which runs only where
+            // AVX2 was detected.
+            let edges = unsafe { self.edges_avx2(ray) };
+            return finish(edges, ray, t_min, t_max);
+        }
+        let _ = simd;
+        finish(self.edges(ray), ray, t_min, t_max)
+    }
+
+    /// The edge functions `(e0, e1, e2)` of the ray's frame and the vertices' `z` there,
+    /// or `None` where the signs of the edge functions already say the ray misses.
+    #[inline(always)]
+    fn edges(&self, ray: &WatertightRay) -> Option<Edges> {
         let v0 = Vec3A::from_vec4(self.v0);
         let (ax, ay, az) = ray.transform(v0.to_array());
         let (bx, by, bz) = ray.transform(self.v1.to_array());
@@ -280,21 +313,110 @@ impl RtTri {
         let e1 = edge_function(cx, cy, ax, ay);
         let e2 = edge_function(ax, ay, bx, by);
         if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
-            return (f32::INFINITY, 0.0, 0.0);
+            return None;
         }
-        let det = e0 + e1 + e2;
-        if det == 0.0 || !det.is_finite() {
-            return (f32::INFINITY, 0.0, 0.0);
+        Some(Edges {
+            e: [e0, e1, e2],
+            z: [az, bz, cz],
+        })
+    }
+
+    /// [`RtTri::edges`] with SIMD: the three vertices translated, permuted and sheared in
+    /// four-lane `f32` vectors, the three edge functions in one four-lane `f64` vector.
+    /// Every value is computed by the same operations as in [`RtTri::edges`] (a
+    /// subtraction, a product then a sum, no fused multiply-add; exact `f64` products and
+    /// one rounded difference), so the result is the same bit for bit.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn edges_avx2(&self, ray: &WatertightRay) -> Option<Edges> {
+        use std::arch::x86_64::*;
+        let origin = __m128::from(ray.origin_world);
+        let [p0, p1, p2, p3] = ray.permutation;
+        let permutation = _mm_setr_epi32(p0, p1, p2, p3);
+        let shear = __m128::from(ray.shear);
+        // A vertex in the ray's frame: (x + sx z, y + sy z, z, _) after the permutation.
+        let frame = |v: __m128| {
+            let p = _mm_permutevar_ps(_mm_sub_ps(v, origin), permutation);
+            let z = _mm_shuffle_ps::<0b10_10_10_10>(p, p);
+            (_mm_add_ps(p, _mm_mul_ps(shear, z)), p)
+        };
+        // v0's fourth lane holds the triangle's index as bits (a subnormal or NaN float):
+        // zeroed, so that no lane computes with it.
+        let v0 = _mm_blend_ps::<0b1000>(__m128::from(self.v0), _mm_setzero_ps());
+        let (a, pa) = frame(v0);
+        let (b, pb) = frame(__m128::from(self.v1));
+        let (c, pc) = frame(__m128::from(self.v2));
+        // (ax, bx, ay, by), then x = (ax, bx, cx, cx), y = (ay, by, cy, cy).
+        let ab = _mm_unpacklo_ps(a, b);
+        let x = _mm256_cvtps_pd(_mm_shuffle_ps::<0b00_00_01_00>(ab, c));
+        let y = _mm256_cvtps_pd(_mm_shuffle_ps::<0b01_01_11_10>(ab, c));
+        // Lanes (b, c, a) and (c, a, b): e_i = x[i+1] y[i+2] - y[i+1] x[i+2].
+        const NEXT: i32 = 0b11_00_10_01;
+        const AFTER: i32 = 0b11_01_00_10;
+        let e = _mm256_sub_pd(
+            _mm256_mul_pd(
+                _mm256_permute4x64_pd::<NEXT>(x),
+                _mm256_permute4x64_pd::<AFTER>(y),
+            ),
+            _mm256_mul_pd(
+                _mm256_permute4x64_pd::<NEXT>(y),
+                _mm256_permute4x64_pd::<AFTER>(x),
+            ),
+        );
+        let zero = _mm256_setzero_pd();
+        let negative = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(e, zero)) & 0b111;
+        let positive = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(e, zero)) & 0b111;
+        if negative != 0 && positive != 0 {
+            return None;
         }
-        let sz = f64::from(ray.sz);
-        let t_scaled = (e0 * f64::from(az) + e1 * f64::from(bz) + e2 * f64::from(cz)) * sz;
-        let inv = 1.0 / det;
-        let t = (t_scaled * inv) as f32;
-        if t >= t_min && t <= t_max {
-            (t, (e1 * inv) as f32, (e2 * inv) as f32)
-        } else {
-            (f32::INFINITY, 0.0, 0.0)
-        }
+        let (low, high) = (_mm256_castpd256_pd128(e), _mm256_extractf128_pd::<1>(e));
+        let e = [
+            _mm_cvtsd_f64(low),
+            _mm_cvtsd_f64(_mm_unpackhi_pd(low, low)),
+            _mm_cvtsd_f64(high),
+        ];
+        let z = |p: __m128| _mm_cvtss_f32(_mm_shuffle_ps::<0b10_10_10_10>(p, p));
+        Some(Edges {
+            e,
+            z: [z(pa), z(pb), z(pc)],
+        })
+    }
+}
+
+/// A triangle's edge functions in a ray's frame (`e[i]` the weight of vertex `i`) and its
+/// vertices' `z` there (not yet scaled by `sz`): what [`finish`] needs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Edges {
+    e: [f64; 3],
+    z: [f32; 3],
+}
+
+/// The distance and barycentrics from a triangle's [`Edges`] (see [`RtTri::intersect`]).
+#[inline(always)]
+fn finish(edges: Option<Edges>, ray: &WatertightRay, t_min: f32, t_max: f32) -> (f32, f32, f32) {
+    let Some(Edges {
+        e: [e0, e1, e2],
+        z: [az, bz, cz],
+    }) = edges
+    else {
+        return (f32::INFINITY, 0.0, 0.0);
+    };
+    let det = e0 + e1 + e2;
+    if det == 0.0 || !det.is_finite() {
+        return (f32::INFINITY, 0.0, 0.0);
+    }
+    let sz = f64::from(ray.sz);
+    let t_scaled = (e0 * f64::from(az) + e1 * f64::from(bz) + e2 * f64::from(cz)) * sz;
+    let inv = 1.0 / det;
+    let t = (t_scaled * inv) as f32;
+    if t >= t_min && t <= t_max {
+        (t, (e1 * inv) as f32, (e2 * inv) as f32)
+    } else {
+        (f32::INFINITY, 0.0, 0.0)
     }
 }
 
@@ -304,6 +426,9 @@ pub struct SceneBvh {
     cwbvh: CwBvh,
     /// The triangles in the BVH's primitive order.
     triangles: Vec<RtTri>,
+    /// Per scene triangle (by its original index), [`Triangle::geometric_normal`]: computed
+    /// once here rather than at every hit.
+    geometric: Vec<Vec3>,
     epsilon: f32,
     /// Whether the CPU runs AVX2 (detected once, at build time): the node test then uses
     /// it.
@@ -324,6 +449,7 @@ impl SceneBvh {
             return SceneBvh {
                 cwbvh: CwBvh::default(),
                 triangles: Vec::new(),
+                geometric: Vec::new(),
                 epsilon,
                 avx2: detect_avx2(),
             };
@@ -377,6 +503,7 @@ impl SceneBvh {
         SceneBvh {
             cwbvh,
             triangles: ordered,
+            geometric: triangles.iter().map(Triangle::geometric_normal).collect(),
             epsilon,
             avx2: detect_avx2(),
         }
@@ -390,6 +517,14 @@ impl SceneBvh {
     /// Whether there are no triangles.
     pub fn is_empty(&self) -> bool {
         self.triangles.is_empty()
+    }
+
+    /// The unit geometric normal of the scene triangle `triangle` (an index into the
+    /// triangles the BVH was built over, as [`Hit::triangle`]), exactly
+    /// [`Triangle::geometric_normal`]; `None` for an index out of range.
+    #[inline]
+    pub fn geometric_normal(&self, triangle: u32) -> Option<Vec3> {
+        self.geometric.get(triangle as usize).copied()
     }
 
     /// The number of CWBVH nodes.
@@ -443,8 +578,8 @@ impl SceneBvh {
             ray.tmax,
         );
         let mut hit = false;
-        self.run::<false>(&mut ray, &mut TraversalStats::default(), |_, tri| {
-            hit = tri.intersect(&w, t0, t1).0 < f32::INFINITY;
+        self.run::<false>(&mut ray, &mut TraversalStats::default(), |_, tri, simd| {
+            hit = tri.intersect(&w, t0, t1, simd).0 < f32::INFINITY;
             hit
         });
         hit
@@ -468,8 +603,8 @@ impl SceneBvh {
             ray.tmin,
             ray.tmax,
         );
-        self.run::<false>(&mut ray, &mut TraversalStats::default(), |_, tri| {
-            let (t, b1, b2) = tri.intersect(&w, t0, t1);
+        self.run::<false>(&mut ray, &mut TraversalStats::default(), |_, tri, simd| {
+            let (t, b1, b2) = tri.intersect(&w, t0, t1, simd);
             if t < f32::INFINITY {
                 f(Hit {
                     triangle: tri.original(),
@@ -495,8 +630,8 @@ impl SceneBvh {
         let (w, t0) = (WatertightRay::new(ray.origin, ray.direction), ray.tmin);
         let mut best = (f32::INFINITY, 0.0, 0.0);
         let mut best_triangle = u32::MAX;
-        self.run::<STATS>(&mut ray, &mut stats, |ray, tri| {
-            let h = tri.intersect(&w, t0, ray.tmax);
+        self.run::<STATS>(&mut ray, &mut stats, |ray, tri, simd| {
+            let h = tri.intersect(&w, t0, ray.tmax, simd);
             if h.0 < best.0 {
                 best = h;
                 best_triangle = tri.original();
@@ -530,7 +665,7 @@ impl SceneBvh {
         &self,
         ray: &mut Ray,
         stats: &mut TraversalStats,
-        mut primitive: impl FnMut(&mut Ray, &RtTri) -> bool,
+        mut primitive: impl FnMut(&mut Ray, &RtTri, bool) -> bool,
     ) {
         let nodes = &self.cwbvh.nodes;
         if nodes.is_empty() {
@@ -552,7 +687,7 @@ impl SceneBvh {
                 if STATS {
                     stats.triangles += 1;
                 }
-                if primitive(ray, &self.triangles[slot]) {
+                if primitive(ray, &self.triangles[slot], AVX2) {
                     return;
                 }
             }
@@ -602,7 +737,7 @@ impl SceneBvh {
         &self,
         ray: &mut Ray,
         stats: &mut TraversalStats,
-        primitive: impl FnMut(&mut Ray, &RtTri) -> bool,
+        primitive: impl FnMut(&mut Ray, &RtTri, bool) -> bool,
     ) {
         #[cfg(target_arch = "x86_64")]
         if self.avx2 {
@@ -622,7 +757,7 @@ impl SceneBvh {
         &self,
         ray: &mut Ray,
         stats: &mut TraversalStats,
-        primitive: impl FnMut(&mut Ray, &RtTri) -> bool,
+        primitive: impl FnMut(&mut Ray, &RtTri, bool) -> bool,
     ) {
         self.traverse::<STATS, true>(ray, stats, primitive)
     }
@@ -640,7 +775,7 @@ impl SceneBvh {
         let w = WatertightRay::new(ray.origin, ray.direction);
         let mut best: Option<Hit> = None;
         for tri in &self.triangles {
-            let (t, b1, b2) = tri.intersect(&w, ray.tmin, ray.tmax);
+            let (t, b1, b2) = tri.intersect(&w, ray.tmin, ray.tmax, false);
             if t == f32::INFINITY {
                 continue;
             }
@@ -677,7 +812,7 @@ impl SceneBvh {
         let w = WatertightRay::new(ray.origin, ray.direction);
         self.triangles
             .iter()
-            .any(|tri| tri.intersect(&w, ray.tmin, ray.tmax).0 < f32::INFINITY)
+            .any(|tri| tri.intersect(&w, ray.tmin, ray.tmax, false).0 < f32::INFINITY)
     }
 }
 
@@ -903,6 +1038,61 @@ mod tests {
         }
     }
 
+    /// The SIMD edge functions equal the scalar ones bit for bit (misses included), for
+    /// random rays and for rays aimed exactly at the shared vertices and edge midpoints of
+    /// a grid, where edge functions are zero or tiny.
+    #[test]
+    fn the_avx2_triangle_test_equals_the_scalar_one() {
+        if !detect_avx2() {
+            return;
+        }
+        let mut tris: Vec<RtTri> = soup(500)
+            .iter()
+            .enumerate()
+            .map(|(k, t)| RtTri::new(t, k as u32))
+            .collect();
+        let mut targets = Vec::new();
+        for i in 0..6 {
+            for j in 0..6 {
+                let p = |a: f32, b: f32| Vec3::new(0.1 * a - 0.2, 0.37 * b, 0.05 * a * b);
+                let (a, b) = (i as f32, j as f32);
+                let quad = [p(a, b), p(a + 1.0, b), p(a + 1.0, b + 1.0), p(a, b + 1.0)];
+                for t in [[quad[0], quad[1], quad[2]], [quad[0], quad[2], quad[3]]] {
+                    let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize_or_zero();
+                    let tri = Triangle {
+                        positions: t,
+                        normals: [n; 3],
+                        material: 0,
+                    };
+                    tris.push(RtTri::new(&tri, tris.len() as u32));
+                    targets.extend([t[0], t[1], (t[0] + t[2]) * 0.5, (t[1] + t[2]) * 0.5]);
+                }
+            }
+        }
+        let mut rays: Vec<(Vec3, Vec3)> = (0..400).map(ray).collect();
+        for (k, target) in targets.iter().enumerate() {
+            let (o, _) = ray(k as u64 + 10_000);
+            rays.push((o, *target - o));
+        }
+        let mut hits = 0;
+        for (o, d) in rays {
+            let Some(r) = make_ray(o, d, 0.0, f32::INFINITY) else {
+                continue;
+            };
+            let w = WatertightRay::new(r.origin, r.direction);
+            for tri in &tris {
+                let scalar = tri.edges(&w);
+                // SAFETY: AVX2 was detected above.
+                let simd = unsafe { tri.edges_avx2(&w) };
+                let bits =
+                    |e: Option<Edges>| e.map(|e| (e.e.map(f64::to_bits), e.z.map(f32::to_bits)));
+                assert_eq!(bits(scalar), bits(simd));
+                hits += usize::from(scalar.is_some());
+            }
+        }
+        assert!(hits > 1000, "{hits} rays pass the sign test");
+    }
+
     /// With and without AVX2 the queries give the same hits, equal to the brute force's.
     #[test]
     fn both_node_tests_give_the_brute_force_hits() {
@@ -931,7 +1121,7 @@ mod tests {
                     .filter(|t| {
                         let ray = make_ray(o, d, 0.0, f32::INFINITY).expect("finite ray");
                         let w = WatertightRay::new(ray.origin, ray.direction);
-                        t.intersect(&w, ray.tmin, ray.tmax).0 < f32::INFINITY
+                        t.intersect(&w, ray.tmin, ray.tmax, false).0 < f32::INFINITY
                     })
                     .count();
                 assert_eq!(n, brute, "ray {k}");

@@ -164,19 +164,22 @@ pub fn check_spp(spp: u32) -> Result<()> {
 }
 
 /// Renders an [`Estimate`] of `width x height` pixels with `spp` samples each:
-/// `sample(pixel, s)` returns sample `s` of pixel `pixel` (row-major index), or `None` for
-/// a pixel that has no receiver (the pixel is then zero and no more samples are taken).
+/// `receiver(pixel)` prepares what every sample of pixel `pixel` (row-major index) shares,
+/// once per pixel, or returns `None` for a pixel that has no receiver (the pixel is then
+/// zero and no samples are taken); `sample(&receiver, pixel, s)` returns sample `s`.
 /// Rows run in parallel; each row reports one unit of progress, and the render stops with
 /// [`Error::Interrupted`] when `progress` is cancelled. Sums are `f64`, in sample order.
-pub fn render<F>(
+pub fn render<R, P, F>(
     width: u32,
     height: u32,
     spp: u32,
     progress: &Progress,
+    receiver: R,
     sample: F,
 ) -> Result<Estimate>
 where
-    F: Fn(usize, u32) -> Option<Vec3> + Sync,
+    R: Fn(usize) -> Option<P> + Sync,
+    F: Fn(&P, usize, u32) -> Vec3 + Sync,
 {
     check_spp(spp)?;
     let n_a = spp.div_ceil(2);
@@ -191,22 +194,16 @@ where
             progress.check()?;
             for (i, out) in row.iter_mut().enumerate() {
                 let k = j * w + i;
+                let Some(x) = receiver(k) else {
+                    continue;
+                };
                 let mut sum_a = DVec3::ZERO;
                 let mut sum_b = DVec3::ZERO;
-                let mut empty = false;
-                for s in 0..spp {
-                    let Some(v) = sample(k, s) else {
-                        empty = true;
-                        break;
-                    };
-                    if s < n_a {
-                        sum_a += v.as_dvec3();
-                    } else {
-                        sum_b += v.as_dvec3();
-                    }
+                for s in 0..n_a {
+                    sum_a += sample(&x, k, s).as_dvec3();
                 }
-                if empty {
-                    continue;
+                for s in n_a..spp {
+                    sum_b += sample(&x, k, s).as_dvec3();
                 }
                 let mean = (sum_a + sum_b) / f64::from(spp);
                 let a = sum_a / f64::from(n_a);

@@ -175,7 +175,7 @@ impl LightSampler {
     ) -> Option<(SurfacePoint, Vec3)> {
         let (origin, w) = self.ray(u1, u2);
         let hit = bvh.closest_hit(origin, w, 0.0, f32::INFINITY)?;
-        let y = SurfacePoint::at_hit(scene, &hit, w)?;
+        let y = SurfacePoint::at_hit(scene, bvh, &hit, w)?;
         // The incident cosine with the shading normal, as the RSM's flux.
         let flux = y.albedo * self.flux() * shading_cosine_factor(y.normal, y.geometric, -w);
         Some((y, flux))
@@ -270,26 +270,33 @@ fn light_side(
     };
     let d_min = guard.min_distance();
     let min_distance_sq = d_min * d_min;
-    estimate::render(gbuffer.width, gbuffer.height, spp, progress, |k, s| {
-        let x = SurfacePoint::receiver(scene, gbuffer, k)?;
-        let rng = SampleStream::new(seed, tag, gbuffer.frame_index(k), s);
-        let Some((y, flux)) = sampler.bounce(scene, bvh, rng.get(0), rng.get(1)) else {
-            return Some(Vec3::ZERO);
-        };
-        // The emitter's cosine with y's face normal, as the RSM's n_p (crate::rsm).
-        let g = transfer::geometry_term(
-            x.position,
-            x.normal,
-            y.position,
-            y.geometric,
-            min_distance_sq,
-        );
-        if g == 0.0 || flux == Vec3::ZERO {
-            return Some(Vec3::ZERO);
-        }
-        if visibility && !mutually_visible(bvh, &x, &y) {
-            return Some(Vec3::ZERO);
-        }
-        Some(x.albedo * flux * (g * FRAC_1_PI * FRAC_1_PI))
-    })
+    let receiver = |k| SurfacePoint::receiver(scene, gbuffer, k);
+    estimate::render(
+        gbuffer.width,
+        gbuffer.height,
+        spp,
+        progress,
+        receiver,
+        |x, k, s| {
+            let rng = SampleStream::new(seed, tag, gbuffer.frame_index(k), s);
+            let Some((y, flux)) = sampler.bounce(scene, bvh, rng.get(0), rng.get(1)) else {
+                return Vec3::ZERO;
+            };
+            // The emitter's cosine with y's face normal, as the RSM's n_p (crate::rsm).
+            let g = transfer::geometry_term(
+                x.position,
+                x.normal,
+                y.position,
+                y.geometric,
+                min_distance_sq,
+            );
+            if g == 0.0 || flux == Vec3::ZERO {
+                return Vec3::ZERO;
+            }
+            if visibility && !mutually_visible(bvh, x, &y) {
+                return Vec3::ZERO;
+            }
+            x.albedo * flux * (g * FRAC_1_PI * FRAC_1_PI)
+        },
+    )
 }

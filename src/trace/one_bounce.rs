@@ -59,11 +59,17 @@ pub fn true_one_bounce(
     seed: u64,
     progress: &Progress,
 ) -> Result<Estimate> {
-    estimate::render(gbuffer.width, gbuffer.height, spp, progress, |k, s| {
-        let x = SurfacePoint::receiver(scene, gbuffer, k)?;
-        let rng = SampleStream::new(seed, TAG, gbuffer.frame_index(k), s);
-        Some(x.albedo * bounce_sample(scene, bvh, light, &x, rng.get(0), rng.get(1)))
-    })
+    estimate::render(
+        gbuffer.width,
+        gbuffer.height,
+        spp,
+        progress,
+        |k| SurfacePoint::receiver(scene, gbuffer, k),
+        |x, k, s| {
+            let rng = SampleStream::new(seed, TAG, gbuffer.frame_index(k), s);
+            x.albedo * bounce_sample(scene, bvh, light, x, rng.get(0), rng.get(1))
+        },
+    )
 }
 
 /// One sample of `L_1(y(w), -w)` [W/m^2/sr] for the cosine direction `w` made of `u1, u2`
@@ -83,7 +89,7 @@ pub fn bounce_sample(
     let Some(hit) = bvh.closest_hit(x.spawn(bvh), w, 0.0, f32::INFINITY) else {
         return Vec3::ZERO;
     };
-    let Some(y) = SurfacePoint::at_hit(scene, &hit, w) else {
+    let Some(y) = SurfacePoint::at_hit(scene, bvh, &hit, w) else {
         return Vec3::ZERO;
     };
     if y.albedo == Vec3::ZERO {
@@ -142,36 +148,43 @@ pub fn unoccluded_one_bounce_camera_side(
 ) -> Result<Estimate> {
     let d_min = guard.min_distance();
     let d_min_sq = d_min * d_min;
-    estimate::render(gbuffer.width, gbuffer.height, spp, progress, |k, s| {
-        let x = SurfacePoint::receiver(scene, gbuffer, k)?;
-        let rng = SampleStream::new(seed, TAG_UNOCCLUDED, gbuffer.frame_index(k), s);
-        let w = cosine_hemisphere(x.normal, rng.get(0), rng.get(1));
-        let mut sum = Vec3::ZERO;
-        bvh.for_each_hit(x.spawn(bvh), w, 0.0, f32::INFINITY, |hit| {
-            let Some(tri) = scene.triangles.get(hit.triangle as usize) else {
-                return;
-            };
-            let y_pos = hit.point(tri);
-            let to_light = light.towards_light(y_pos);
-            let Some(y) = SurfacePoint::at_hit_facing(scene, &hit, to_light) else {
-                return;
-            };
-            let r2 = (x.position - y.position).length_squared();
-            if crate::transfer::coincident(r2)
-                || y.geometric.dot(x.position - y.position) <= COPLANAR_COSINE * r2.sqrt()
-            {
-                return;
-            }
-            let guard_factor = if d_min_sq > r2 {
-                let f = r2 / d_min_sq;
-                f * f
-            } else {
-                1.0
-            };
-            sum += y.albedo
-                * shadowed_irradiance(bvh, light, &y)
-                * (guard_factor * std::f32::consts::FRAC_1_PI);
-        });
-        Some(x.albedo * sum)
-    })
+    let receiver = |k| SurfacePoint::receiver(scene, gbuffer, k);
+    estimate::render(
+        gbuffer.width,
+        gbuffer.height,
+        spp,
+        progress,
+        receiver,
+        |x, k, s| {
+            let rng = SampleStream::new(seed, TAG_UNOCCLUDED, gbuffer.frame_index(k), s);
+            let w = cosine_hemisphere(x.normal, rng.get(0), rng.get(1));
+            let mut sum = Vec3::ZERO;
+            bvh.for_each_hit(x.spawn(bvh), w, 0.0, f32::INFINITY, |hit| {
+                let Some(tri) = scene.triangles.get(hit.triangle as usize) else {
+                    return;
+                };
+                let y_pos = hit.point(tri);
+                let to_light = light.towards_light(y_pos);
+                let Some(y) = SurfacePoint::at_hit_facing(scene, bvh, &hit, to_light) else {
+                    return;
+                };
+                let r2 = (x.position - y.position).length_squared();
+                if crate::transfer::coincident(r2)
+                    || y.geometric.dot(x.position - y.position) <= COPLANAR_COSINE * r2.sqrt()
+                {
+                    return;
+                }
+                let guard_factor = if d_min_sq > r2 {
+                    let f = r2 / d_min_sq;
+                    f * f
+                } else {
+                    1.0
+                };
+                sum += y.albedo
+                    * shadowed_irradiance(bvh, light, &y)
+                    * (guard_factor * std::f32::consts::FRAC_1_PI);
+            });
+            x.albedo * sum
+        },
+    )
 }

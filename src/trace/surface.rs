@@ -11,7 +11,7 @@
 use glam::Vec3;
 
 use crate::raster::{NO_TRIANGLE, SurfaceBuffer};
-use crate::scene::{Light, PointLight, Scene, SpotLight};
+use crate::scene::{Light, PointLight, Scene, SpotLight, facing_normals};
 use crate::shading::direct;
 use crate::trace::bvh::{Hit, SceneBvh};
 
@@ -49,9 +49,20 @@ impl SurfacePoint {
     }
 
     /// The point `hit` of a ray travelling along `direction`, normals facing the ray's
-    /// origin. `None` when the hit names a triangle `scene` does not have.
-    pub fn at_hit(scene: &Scene, hit: &Hit, direction: Vec3) -> Option<SurfacePoint> {
+    /// origin. `bvh` is the tree the hit came from (built over `scene.triangles`: its
+    /// geometric normals are the triangles'). `None` when the hit names a triangle `scene`
+    /// does not have.
+    #[inline]
+    pub fn at_hit(
+        scene: &Scene,
+        bvh: &SceneBvh,
+        hit: &Hit,
+        direction: Vec3,
+    ) -> Option<SurfacePoint> {
         let tri = scene.triangles.get(hit.triangle as usize)?;
+        let geometric = bvh
+            .geometric_normal(hit.triangle)
+            .unwrap_or_else(|| tri.geometric_normal());
         let position = hit.point(tri);
         let [n0, n1, n2] = tri.normals;
         let shading = if n0 == n1 && n1 == n2 && n0.is_normalized() {
@@ -60,7 +71,7 @@ impl SurfacePoint {
         } else {
             hit.shading_normal(tri)
         };
-        let (geometric, normal) = tri.facing_normal(shading, -direction);
+        let (geometric, normal) = facing_normals(geometric, shading, -direction);
         let albedo = scene.albedo_at(hit.triangle, hit.barycentric);
         Some(SurfacePoint {
             position,
@@ -73,8 +84,14 @@ impl SurfacePoint {
     /// The point `hit` with its normals turned toward `towards` (a vector from the point,
     /// for example toward the light). `None` when the hit names a triangle `scene` does not
     /// have.
-    pub fn at_hit_facing(scene: &Scene, hit: &Hit, towards: Vec3) -> Option<SurfacePoint> {
-        SurfacePoint::at_hit(scene, hit, -towards)
+    #[inline]
+    pub fn at_hit_facing(
+        scene: &Scene,
+        bvh: &SceneBvh,
+        hit: &Hit,
+        towards: Vec3,
+    ) -> Option<SurfacePoint> {
+        SurfacePoint::at_hit(scene, bvh, hit, -towards)
     }
 
     /// The origin of rays leaving this point on its facing side.
