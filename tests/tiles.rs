@@ -189,3 +189,52 @@ fn merge_refuses_tiles_that_do_not_make_one_frame() {
         assert!(stderr.contains(expect), "{tile}: {stderr}");
     }
 }
+
+/// `--only` computes and writes just the images it names, with the same bits as the full
+/// run's layers; the JSON names them, and an unknown name is an error naming the flag.
+#[test]
+fn only_writes_the_named_images_with_the_full_runs_bits() {
+    use rsm_reference::image::exr::read_channels;
+    let dir = scene_dir();
+    let d = dir.path();
+    reference(d, "whole", &[]);
+    let (code, stdout, stderr) = rsm(
+        &[
+            "reference",
+            "scene.toml",
+            "--spp",
+            "4",
+            "--out",
+            "only",
+            "--only",
+            "T,direct_traced",
+            "--json",
+        ],
+        d,
+    );
+    assert_eq!(code, 0, "{stderr}");
+    let json: serde_json::Value = serde_json::from_str(&stdout).expect("json");
+    assert_eq!(
+        json["quantities"],
+        serde_json::json!(["T", "direct_traced"])
+    );
+    assert!(json["mean"].get("U").is_none(), "{}", json["mean"]);
+    assert!(json["seconds"].get("U").is_none() && json["seconds"].get("T").is_some());
+    let whole = read_channels(&d.join("whole/reference.exr")).expect("whole");
+    let only = read_channels(&d.join("only/reference.exr")).expect("only");
+    let mut layers = only.rgb_layers();
+    layers.sort_unstable();
+    assert_eq!(layers, ["T", "T_a", "T_b", "T_se", "direct_traced"]);
+    for (name, values) in &only.channels {
+        let full = whole.get(name).expect("the full run has the channel");
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(values), bits(full), "{name}");
+    }
+    assert!(d.join("only/T.png").exists() && !d.join("only/U.png").exists());
+    let (code, _, stderr) = rsm(&["reference", "scene.toml", "--only", "T,V"], d);
+    assert_ne!(code, 0);
+    assert!(
+        stderr.contains("--only") && stderr.contains("\"V\""),
+        "{stderr}"
+    );
+}

@@ -10,6 +10,7 @@ use rsm_reference::error::Result;
 use rsm_reference::progress::{Progress, Stages};
 use rsm_reference::render::tile::Tile;
 use rsm_reference::scene::Scene;
+use rsm_reference::study::decomposition::Quantities;
 use rsm_reference::study::merge::TileManifest;
 use rsm_reference::study::{metrics, reference};
 
@@ -43,6 +44,12 @@ pub struct ReferenceArgs {
     /// the bit-identical whole. No previews are written for a tile.
     #[arg(long, value_name = "K/N", conflicts_with = "exposure")]
     pub tile: Option<String>,
+    /// Compute and write only these images: a comma-separated list of T, U, direct_traced
+    /// and direct (the shadow-mapped direct light), e.g. `--only T` to time the ground
+    /// truth's T alone. The others are not computed, and reference.exr, the previews and
+    /// the JSON hold only these. Default: all.
+    #[arg(long, value_name = "LIST", conflicts_with = "tile")]
+    pub only: Option<String>,
     #[command(flatten)]
     pub json: JsonArgs,
     #[command(flatten)]
@@ -66,6 +73,10 @@ pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     })?;
     args.json.check(&guard)?;
     let settings = args.truth.settings(args.exposure)?;
+    let only = match &args.only {
+        Some(text) => Quantities::parse(text, "--only")?,
+        None => Quantities::ALL,
+    };
     let tile = match &args.tile {
         // Its rows are checked against the frame by the run, before any work.
         Some(text) => Some(Tile::parse(text, "--tile")?),
@@ -94,7 +105,7 @@ pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     parameters["reference"] = json!({ "spp": settings.spp, "seed": settings.seed });
     let start = Instant::now();
     let run = pool.install(|| {
-        reference::reference_run_tile(&scene, &run_settings, &settings, tile, &progress)
+        reference::reference_run_only(&scene, &run_settings, &settings, tile, only, &progress)
     })?;
     let seconds = start.elapsed().as_secs_f64();
     TevArgs::finish(view);
@@ -114,18 +125,42 @@ pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     let traced = metrics::mean(&refs.direct_traced, Some(&mask))?;
     let direct = metrics::mean(&run.direct, Some(&mask))?;
     let (stage_seconds, stage_names) = stages_json(&stages);
+    // Only the images computed (`--only`).
+    let mut mean = serde_json::Map::new();
+    let mut standard_error = serde_json::Map::new();
+    for (name, on, m, se) in [
+        (
+            "T",
+            only.t,
+            json!(ts.mean.to_array()),
+            Some(ts.standard_error),
+        ),
+        (
+            "U",
+            only.u,
+            json!(us.mean.to_array()),
+            Some(us.standard_error),
+        ),
+        ("direct_traced", only.direct_traced, json!(traced), None),
+        ("direct", only.direct, json!(direct), None),
+    ] {
+        if on {
+            mean.insert(name.into(), m);
+            if let Some(se) = se {
+                standard_error.insert(name.into(), json!(se.to_array()));
+            }
+        }
+    }
     args.json.emit(&json!({
         "scene": scene.source,
         "parameters": parameters,
         "seconds": stage_seconds,
         "stages": stage_names,
+        "quantities": only.names(),
         "spp": settings.spp,
         "covered_pixels": covered,
-        "mean": {
-            "T": ts.mean.to_array(), "U": us.mean.to_array(),
-            "direct_traced": traced, "direct": direct,
-        },
-        "standard_error": { "T": ts.standard_error.to_array(), "U": us.standard_error.to_array() },
+        "mean": mean,
+        "standard_error": standard_error,
         "outputs": {
             "exr": path_str(&files.exr),
             "pngs": files.pngs.iter().map(|p| path_str(p)).collect::<Vec<_>>(),
@@ -137,7 +172,10 @@ pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     say!(
         "mean radiance over the {covered} pixels that see a surface (W/m^2/sr) +- standard error:"
     );
-    for (name, st) in [("T", ts), ("U", us)] {
+    for (name, st) in [("T", ts), ("U", us)]
+        .into_iter()
+        .filter(|(name, _)| only.names().contains(name))
+    {
         say!(
             "  {name:<3} ({:.5}, {:.5}, {:.5}) +- ({:.1e}, {:.1e}, {:.1e})",
             st.mean.x,

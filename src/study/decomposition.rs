@@ -311,6 +311,72 @@ pub fn references(
     references_of_rows(scene, settings, guard, 0..scene.camera.height, progress)
 }
 
+/// Which images a ground-truth run computes: `rsm reference --only` (a study needs them
+/// all). A quantity left out is neither computed nor timed, and its image stays zero.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Quantities {
+    /// The ray-traced direct light (`direct_traced`).
+    pub direct_traced: bool,
+    /// `U`.
+    pub u: bool,
+    /// `T`.
+    pub t: bool,
+    /// The shadow-mapped direct light (`direct`, of `rsm reference`).
+    pub direct: bool,
+}
+
+impl Quantities {
+    /// Every image.
+    pub const ALL: Quantities = Quantities {
+        direct_traced: true,
+        u: true,
+        t: true,
+        direct: true,
+    };
+
+    /// The names [`Quantities::parse`] accepts, as the images' layers are named.
+    pub const NAMES: [&str; 4] = ["T", "U", "direct_traced", "direct"];
+
+    /// Parses a comma-separated list of [`Quantities::NAMES`] (`T`, `T,direct_traced`);
+    /// errors name `flag` and the unknown or missing name.
+    pub fn parse(text: &str, flag: &str) -> Result<Quantities> {
+        let mut q = Quantities {
+            direct_traced: false,
+            u: false,
+            t: false,
+            direct: false,
+        };
+        for name in text.split(',').map(str::trim) {
+            match name {
+                "T" => q.t = true,
+                "U" => q.u = true,
+                "direct_traced" => q.direct_traced = true,
+                "direct" => q.direct = true,
+                _ => {
+                    return Err(crate::error::Error::parameter(
+                        flag,
+                        format!(
+                            "{name:?} is not a quantity: expected a comma-separated list of {}",
+                            Quantities::NAMES.join(", ")
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(q)
+    }
+
+    /// The names of the quantities computed, in [`Quantities::NAMES`]'s order.
+    pub fn names(&self) -> Vec<&'static str> {
+        let on = [self.t, self.u, self.direct_traced, self.direct];
+        Quantities::NAMES
+            .iter()
+            .zip(on)
+            .filter_map(|(name, on)| on.then_some(*name))
+            .collect()
+    }
+}
+
 /// [`references`] for the band of rows `band` of the frame only (a tile,
 /// [`crate::render::tile`]): images `width x band.len()` whose pixels are bit-identical to
 /// the frame's pixels of those rows; the G-buffer is the band's
@@ -320,6 +386,19 @@ pub fn references_of_rows(
     settings: &StudySettings,
     guard: SingularityGuard,
     band: std::ops::Range<u32>,
+    progress: &Progress,
+) -> Result<References> {
+    references_only(scene, settings, guard, band, Quantities::ALL, progress)
+}
+
+/// [`references_of_rows`] computing only the images `only` names (the others stay zero,
+/// their stages are not run; `only.direct` is not the references' and is ignored here).
+pub fn references_only(
+    scene: &Scene,
+    settings: &StudySettings,
+    guard: SingularityGuard,
+    band: std::ops::Range<u32>,
+    only: Quantities,
     progress: &Progress,
 ) -> Result<References> {
     let full = progress.timed("gbuffer", || camera_gbuffer(scene));
@@ -342,44 +421,57 @@ pub fn references_of_rows(
     let several = scene.lights.len() > 1;
     for (index, light) in scene.lights.iter().enumerate() {
         let g = &refs.gbuffer;
-        let clock = Instant::now();
-        let bar = progress.stage("direct-rt", rows);
-        let direct_traced = trace::direct_traced(scene, &bvh, g, light, &bar);
-        bar.finish();
-        let direct_traced = direct_traced?;
-        let seconds = clock.elapsed().as_secs_f64();
-        refs.seconds[0] += seconds;
-        progress.record("direct-rt", seconds);
         let seed = light_seed(settings.seed, index);
-        let clock = Instant::now();
-        let u = stage(progress, "U", rows, |p| {
-            trace::unoccluded_one_bounce_camera_side(
-                scene,
-                &bvh,
-                g,
-                light,
-                settings.spp,
-                seed,
-                guard,
-                p,
-            )
-        })?;
-        let seconds = clock.elapsed().as_secs_f64();
-        refs.seconds[1] += seconds;
-        progress.record("U", seconds);
-        let clock = Instant::now();
-        let t = stage(progress, "T", rows, |p| {
-            trace::true_one_bounce(scene, &bvh, g, light, settings.spp, seed, p)
-        })?;
-        let seconds = clock.elapsed().as_secs_f64();
-        refs.seconds[2] += seconds;
-        progress.record("T", seconds);
-        add(&mut refs.direct_traced, &direct_traced);
-        add_estimate(&mut refs.u, &u);
-        add_estimate(&mut refs.t, &t);
-        progress.show("direct_traced", w, h, &refs.direct_traced.pixels);
-        progress.show("U", w, h, &refs.u.mean.pixels);
-        progress.show("T", w, h, &refs.t.mean.pixels);
+        if only.direct_traced {
+            let clock = Instant::now();
+            let bar = progress.stage("direct-rt", rows);
+            let direct_traced = trace::direct_traced(scene, &bvh, g, light, &bar);
+            bar.finish();
+            let direct_traced = direct_traced?;
+            let seconds = clock.elapsed().as_secs_f64();
+            refs.seconds[0] += seconds;
+            progress.record("direct-rt", seconds);
+            add(&mut refs.direct_traced, &direct_traced);
+            progress.show("direct_traced", w, h, &refs.direct_traced.pixels);
+        }
+        let zero = || Estimate::exact(Image::new(w, h));
+        let u = if only.u {
+            let clock = Instant::now();
+            let u = stage(progress, "U", rows, |p| {
+                trace::unoccluded_one_bounce_camera_side(
+                    scene,
+                    &bvh,
+                    g,
+                    light,
+                    settings.spp,
+                    seed,
+                    guard,
+                    p,
+                )
+            })?;
+            let seconds = clock.elapsed().as_secs_f64();
+            refs.seconds[1] += seconds;
+            progress.record("U", seconds);
+            add_estimate(&mut refs.u, &u);
+            progress.show("U", w, h, &refs.u.mean.pixels);
+            u
+        } else {
+            zero()
+        };
+        let t = if only.t {
+            let clock = Instant::now();
+            let t = stage(progress, "T", rows, |p| {
+                trace::true_one_bounce(scene, &bvh, g, light, settings.spp, seed, p)
+            })?;
+            let seconds = clock.elapsed().as_secs_f64();
+            refs.seconds[2] += seconds;
+            progress.record("T", seconds);
+            add_estimate(&mut refs.t, &t);
+            progress.show("T", w, h, &refs.t.mean.pixels);
+            t
+        } else {
+            zero()
+        };
         if several {
             refs.lights.push(LightReferences {
                 kind: light.kind(),

@@ -160,6 +160,7 @@ impl MergedReference {
             u: &self.u,
             direct_traced: &self.direct_traced,
             direct: &self.direct,
+            quantities: crate::study::decomposition::Quantities::ALL,
         }
     }
 }

@@ -13,7 +13,7 @@ use crate::rsm::Rsm;
 use crate::scene::Scene;
 use crate::settings::Settings;
 use crate::shading::direct::direct_image;
-use crate::study::decomposition::{References, StudySettings, references_of_rows};
+use crate::study::decomposition::{Quantities, References, StudySettings, references_only};
 use crate::study::flip;
 use crate::trace::estimate::Estimate;
 
@@ -24,6 +24,8 @@ pub struct ReferenceRun {
     /// The shadow-mapped direct light (RSM side `settings.rsm.size`, `settings.shadow`),
     /// all lights summed, W/m^2/sr.
     pub direct: Image,
+    /// The images computed (the others are zero and are not written).
+    pub quantities: Quantities,
 }
 
 /// The stages of [`reference_run`] in the order they run, as the progress's stage log
@@ -54,16 +56,30 @@ pub fn reference_run_tile(
     tile: Option<Tile>,
     progress: &Progress,
 ) -> Result<ReferenceRun> {
+    reference_run_only(scene, settings, study, tile, Quantities::ALL, progress)
+}
+
+/// [`reference_run_tile`] computing only the images `only` names (`rsm reference
+/// --only`): the others are zero, their stages do not run, and [`write_reference`] leaves
+/// them out.
+pub fn reference_run_only(
+    scene: &Scene,
+    settings: &Settings,
+    study: &StudySettings,
+    tile: Option<Tile>,
+    only: Quantities,
+    progress: &Progress,
+) -> Result<ReferenceRun> {
     crate::render::check_run(scene, settings, crate::render::budget::Run::Reference)?;
     let height = scene.camera.height;
     let band = match tile {
         Some(t) => t.check(height, "--tile")?,
         None => 0..height,
     };
-    let refs = references_of_rows(scene, study, settings.gather.guard, band, progress)?;
+    let refs = references_only(scene, study, settings.gather.guard, band, only, progress)?;
     let g = &refs.gbuffer;
     let mut direct = Image::new(g.width, g.height);
-    for light in &scene.lights {
+    for light in scene.lights.iter().filter(|_| only.direct) {
         progress.check()?;
         let rsm = progress.timed("rsm", || Rsm::render(scene, light, settings.rsm.size));
         let d = progress.timed("direct", || direct_image(g, light, &rsm, &settings.shadow));
@@ -75,6 +91,7 @@ pub fn reference_run_tile(
     Ok(ReferenceRun {
         references: refs,
         direct,
+        quantities: only,
     })
 }
 
@@ -99,6 +116,8 @@ pub struct ReferenceImages<'a> {
     pub direct_traced: &'a Image,
     /// The shadow-mapped direct light.
     pub direct: &'a Image,
+    /// The images that are written (the others are left out).
+    pub quantities: Quantities,
 }
 
 impl ReferenceRun {
@@ -109,6 +128,7 @@ impl ReferenceRun {
             u: &self.references.u,
             direct_traced: &self.references.direct_traced,
             direct: &self.direct,
+            quantities: self.quantities,
         }
     }
 }
@@ -126,7 +146,9 @@ pub fn writes_file(name: &str) -> bool {
 
 /// Writes `run` into `dir` (created if needed): `reference.exr` and the previews, at
 /// `exposure` stops, or, when `None`, at the exposure that maps the mean luminance of `T`
-/// to 0.18 ([`flip::auto_exposure`]).
+/// to 0.18 ([`flip::auto_exposure`]; of the first image computed, in the order `U`,
+/// `direct_traced`, `direct`, when `T` is not). Only the images the run computed are
+/// written ([`ReferenceRun::quantities`]).
 pub fn write_reference(
     run: &ReferenceRun,
     exposure: Option<f32>,
@@ -142,14 +164,20 @@ pub fn write_reference_images(
     dir: &Path,
 ) -> Result<ReferenceFiles> {
     let exr = write_reference_exr(images, dir)?;
-    let (t, u) = (images.t, images.u);
-    let exposure = exposure.unwrap_or_else(|| flip::auto_exposure(&t.mean, None));
+    let (t, u, q) = (images.t, images.u, images.quantities);
+    let previews = [
+        ("T", &t.mean, q.t),
+        ("U", &u.mean, q.u),
+        ("direct_traced", images.direct_traced, q.direct_traced),
+        ("direct", images.direct, q.direct),
+    ];
+    let exposure = exposure.unwrap_or_else(|| {
+        let first = previews.iter().find(|p| p.2).map_or(&t.mean, |p| p.1);
+        flip::auto_exposure(first, None)
+    });
     let mut pngs = Vec::new();
-    for (name, img) in [
-        ("T", &t.mean),
-        ("U", &u.mean),
-        ("direct_traced", images.direct_traced),
-    ] {
+    // The shadow-mapped direct light gets no preview.
+    for (name, img, _) in previews.iter().take(3).filter(|p| p.2) {
         let p = dir.join(format!("{name}.png"));
         png::write_preview(&p, img, exposure)?;
         pngs.push(p);
@@ -157,29 +185,41 @@ pub fn write_reference_images(
     Ok(ReferenceFiles { exr, pngs })
 }
 
-/// Writes `reference.exr` alone into `dir` (created if needed); its path.
+/// Writes `reference.exr` alone into `dir` (created if needed); its path. Only the layers
+/// of [`ReferenceImages::quantities`] are written (`T` with `T_a`, `T_b`, `T_se`, and so
+/// on).
 pub fn write_reference_exr(images: ReferenceImages<'_>, dir: &Path) -> Result<PathBuf> {
     atomic::ensure_dir(dir)?;
-    let (t, u) = (images.t, images.u);
+    let (t, u, q) = (images.t, images.u, images.quantities);
     let (w, h) = (t.mean.width, t.mean.height);
     let (t_se, u_se) = (t.standard_error(), u.standard_error());
     let path = dir.join("reference.exr");
-    exr::write_layers(
-        &path,
-        w,
-        h,
-        &[
+    let mut layers = Vec::new();
+    if q.t {
+        layers.extend([
             exr::Layer::rgb("T", &t.mean.pixels),
             exr::Layer::rgb("T_a", &t.half_a.pixels),
             exr::Layer::rgb("T_b", &t.half_b.pixels),
             exr::Layer::rgb("T_se", &t_se.pixels),
+        ]);
+    }
+    if q.u {
+        layers.extend([
             exr::Layer::rgb("U", &u.mean.pixels),
             exr::Layer::rgb("U_a", &u.half_a.pixels),
             exr::Layer::rgb("U_b", &u.half_b.pixels),
             exr::Layer::rgb("U_se", &u_se.pixels),
-            exr::Layer::rgb("direct_traced", &images.direct_traced.pixels),
-            exr::Layer::rgb("direct", &images.direct.pixels),
-        ],
-    )?;
+        ]);
+    }
+    if q.direct_traced {
+        layers.push(exr::Layer::rgb(
+            "direct_traced",
+            &images.direct_traced.pixels,
+        ));
+    }
+    if q.direct {
+        layers.push(exr::Layer::rgb("direct", &images.direct.pixels));
+    }
+    exr::write_layers(&path, w, h, &layers)?;
     Ok(path)
 }
