@@ -3,17 +3,32 @@
 
 Renders one scene (default: the shipped Cornell box, scenes/cornell/scene.toml) with
 Mitsuba 3's `path` integrator at `max_depth` 3 (direct light plus one bounce, no Russian
-roulette before depth 5) and with `rsm reference` (which computes more: `T`, the true
-one-bounce indirect light, `U`, the unoccluded one, and the ray-traced direct light), at
-the same image size and samples per pixel, and prints both wall times and their ratio.
+roulette before depth 5) and with `rsm reference`, at the same image size and samples per
+pixel, one right after the other, and prints wall and CPU seconds of each, their ratios
+and the noise of each.
 
-Noise: `rsm reference` writes each quantity's per-pixel standard error (`T_se`); for
-Mitsuba the script renders a second, independent image (another seed) and estimates the
-per-pixel standard error of one image as `|A - B| / sqrt(2)`. Both are printed relative to
-the image's mean, over the pixels where `T > 0`. Mitsuba's image includes the direct light
-(estimated with next-event estimation, so less noisy per unit of radiance than `T`);
-equal samples per pixel is the comparison the speed issue asked for, where the per-sample
-noise of `T` was checked to equal Mitsuba's one-bounce term.
+What is timed (`rsm reference --only`):
+
+* `rsm T`: `--only T`, the one-bounce indirect light alone (a cosine-sampled bounce ray
+  and a shadow ray per sample; the camera's first hit is rasterized once per pixel).
+* `rsm T+direct`: `--only T,direct_traced`, what Mitsuba's `max_depth` 3 image holds
+  (the direct light of the spot, a delta light, is one shadow ray per pixel): the
+  like-for-like comparison.
+* `rsm all`: `T`, `U` and both direct lights, the default `rsm reference`.
+
+Each figure is wall seconds of the render (Mitsuba: `mi.render` after a warm-up render that
+compiles its kernels; rsm: the whole process, loading and writing included) and the CPU
+seconds it used (all threads: `time.process_time` around Mitsuba's render, the child's
+rusage for rsm). Under load, CPU seconds compare better than wall seconds.
+
+Noise: `rsm reference` writes the per-pixel standard error of `T` (`T_se`, from its two
+independent halves); for Mitsuba the script renders a second, independent image (another
+seed) and estimates the per-pixel standard error of one image as `|A - B| / sqrt(2)`. The
+direct light of a spot is exact in `rsm` and nearly so in Mitsuba (its pixel filter jitters
+the point seen within the pixel), so both noises are those of the one-bounce term: the
+script prints their root mean square over the pixels where `T > 0` (W/m^2/sr), and the
+speed ratio at equal noise, `(t_mitsuba se_mitsuba^2) / (t_rsm se_T^2)` (a renderer's
+time to a given noise scales as its variance per unit time).
 
 Needs: `pip install mitsuba numpy` (Mitsuba 3.x; the variant `llvm_ad_rgb` if LLVM is
 found, else `scalar_rgb`: the script says which it used; Dr.Jit needs a recent LLVM, e.g.
@@ -31,6 +46,7 @@ import argparse
 import json
 import math
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -132,11 +148,27 @@ def mitsuba_scene(mi, scene_file: Path, size: int, spp: int, work: Path, seed: i
 
 
 def render_mitsuba(mi, dr, scene):
-    start = time.perf_counter()
+    """(wall seconds, CPU seconds of this process's threads, image)."""
+    start, cpu = time.perf_counter(), time.process_time()
     image = mi.render(scene)
     dr.eval(image)
     dr.sync_thread()
-    return time.perf_counter() - start, image
+    return time.perf_counter() - start, time.process_time() - cpu, image
+
+
+def run_rsm(cmd):
+    """Runs `cmd`; (wall seconds, CPU seconds of the child)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu
+
+
+def rms(values):
+    return float((values**2).mean() ** 0.5)
 
 
 def relative_noise(se, mean_image, mask):
@@ -170,23 +202,26 @@ def main():
         work = Path(tmp)
         # Warm-up (the LLVM variant compiles its kernels on the first render).
         warm = mitsuba_scene(mi, scene_file, args.size, 4, work, 7)
-        compile_s, _ = render_mitsuba(mi, dr, warm)
+        compile_s, _, _ = render_mitsuba(mi, dr, warm)
         a = mitsuba_scene(mi, scene_file, args.size, args.spp, work, 0)
-        mitsuba_s, image_a = render_mitsuba(mi, dr, a)
+        mitsuba_s, mitsuba_cpu, image_a = render_mitsuba(mi, dr, a)
+
+        def rsm(only, out):
+            cmd = [
+                args.rsm, "reference", str(scene_file), "--spp", str(args.spp),
+                "--width", str(args.size), "--height", str(args.size),
+                "--threads", str(args.threads), "--out", str(work / out), "--json",
+            ]
+            return run_rsm(cmd + (["--only", only] if only else []))
+
+        # Right after Mitsuba's timed render, so that both see the same machine.
+        rsm_t = rsm("T", "rsm-t")
+        rsm_td = rsm("T,direct_traced", "rsm-td")
+        rsm_all = rsm(None, "rsm-all")
         b = mitsuba_scene(mi, scene_file, args.size, args.spp, work, 1)
-        _, image_b = render_mitsuba(mi, dr, b)
+        _, _, image_b = render_mitsuba(mi, dr, b)
 
-        out = work / "rsm"
-        cmd = [
-            args.rsm, "reference", str(scene_file), "--spp", str(args.spp),
-            "--width", str(args.size), "--height", str(args.size),
-            "--threads", str(args.threads), "--out", str(out), "--json",
-        ]
-        start = time.perf_counter()
-        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
-        rsm_s = time.perf_counter() - start
-
-        exr = mi.Bitmap(str(out / "reference.exr"))
+        exr = mi.Bitmap(str(work / "rsm-all" / "reference.exr"))
         layers = dict(exr.split())
         names = sorted(layers)
         t_name = next(k for k in names if k == "T" or k.startswith("T."))
@@ -199,17 +234,40 @@ def main():
         m_se = np.abs(ma - mb) / math.sqrt(2.0)
         direct = np.array(layers["direct_traced"]).reshape(-1, 3).mean(axis=1)
 
+    se_rsm, se_mitsuba = rms(t_se[mask]), rms(m_se[mask])
+
+    def versus(name, timing):
+        wall, cpu = timing
+        return {
+            f"{name}_seconds": round(wall, 3),
+            f"{name}_cpu_seconds": round(cpu, 3),
+            f"ratio_mitsuba_over_{name}_wall": round(mitsuba_s / wall, 3),
+            f"ratio_mitsuba_over_{name}_cpu": round(mitsuba_cpu / cpu, 3),
+            # Time to equal noise: time times variance (the noise of T is that of every
+            # rsm run: they compute the same T).
+            f"equal_noise_speedup_{name}_cpu": round(
+                mitsuba_cpu * se_mitsuba**2 / (cpu * se_rsm**2), 3
+            ),
+        }
+
     report = {
         "scene": str(scene_file),
         "size": args.size,
         "spp": args.spp,
         "threads": args.threads,
+        "cpu": cpu_name(),
         "mitsuba_variant": variant,
         "mitsuba_version": mi.__version__,
         "mitsuba_seconds": round(mitsuba_s, 3),
+        "mitsuba_cpu_seconds": round(mitsuba_cpu, 3),
         "mitsuba_first_render_seconds_4spp": round(compile_s, 3),
-        "rsm_reference_seconds": round(rsm_s, 3),
-        "ratio_mitsuba_over_rsm": round(mitsuba_s / rsm_s, 3),
+        **versus("rsm_T", rsm_t),
+        **versus("rsm_T_direct", rsm_td),
+        **versus("rsm_all", rsm_all),
+        # Root mean square per-pixel standard error over the pixels where T > 0 (W/m^2/sr):
+        # rsm's T, and Mitsuba's image (its direct light adds little noise).
+        "rsm_T_rms_standard_error": se_rsm,
+        "mitsuba_rms_standard_error": se_mitsuba,
         "rsm_T_relative_noise": relative_noise(t_se, t, mask),
         "mitsuba_relative_noise": relative_noise(m_se, ma, mask),
         # The same scene in both: Mitsuba's mean radiance against rsm's traced direct light
@@ -218,6 +276,21 @@ def main():
         "rsm_direct_traced_plus_T_mean_radiance": float((direct + t).mean()),
     }
     print(json.dumps(report, indent=2))
+
+
+def cpu_name():
+    """The CPU's model name and family/model numbers, from /proc/cpuinfo (Linux)."""
+    try:
+        info = Path("/proc/cpuinfo").read_text().splitlines()
+    except OSError:
+        return "unknown"
+    fields = {}
+    for line in info:
+        key, _, value = line.partition(":")
+        fields.setdefault(key.strip(), value.strip())
+    return "{} (family {}, model {})".format(
+        fields.get("model name", "?"), fields.get("cpu family", "?"), fields.get("model", "?")
+    )
 
 
 if __name__ == "__main__":

@@ -33,7 +33,10 @@
 //! (the same visiting order, so the same hits): a fixed-size stack, the compact triangle
 //! records above, and, where the CPU has AVX2 (detected at run time), obvhs's node test
 //! done for all eight children at once (`node_hits_avx2`, the same arithmetic and so the
-//! same hit masks bit for bit); elsewhere obvhs's own SSE or scalar node test.
+//! same hit masks bit for bit), and the triangle test's three vertex transforms and three
+//! edge functions in SIMD lanes (`RtTri::edges_avx2`, the same operations as the scalar
+//! test, so the same distances and barycentrics bit for bit); elsewhere obvhs's own SSE or
+//! scalar node test and the scalar triangle test.
 //!
 //! # Queries and precision
 //!
