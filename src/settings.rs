@@ -691,15 +691,32 @@ pub enum Estimator {
     ExhaustiveDisc,
     /// Every texel of the map, weight one: the converged RSM (`D` in `docs/definitions.md`).
     ExhaustiveMap,
+    /// A Hammersley point set mapped area-uniformly onto the disc, weight `pi R^2 / K`,
+    /// with a Cranley-Patterson rotation per pixel drawn from the seed
+    /// ([`crate::gather::lowdisc`]). Its expectation over seeds is
+    /// [`Estimator::ExhaustiveDisc`].
+    Hammersley,
+    /// The Hammersley set of [`Estimator::Hammersley`], rotated per pixel by a tiled
+    /// blue-noise value shifted by the seed ([`crate::gather::bluenoise`]). Its expectation
+    /// over seeds is [`Estimator::ExhaustiveDisc`].
+    BlueNoise,
+    /// Texels of the whole map drawn in proportion to their reflected flux (the sum of its
+    /// three channels) from an alias table, weight `1 / (K p)` with the table's exact
+    /// per-texel probability `p` ([`crate::gather::importance`]). Its expectation over
+    /// seeds is [`Estimator::ExhaustiveMap`]: no disc, no truncation.
+    FluxImportance,
 }
 
 impl Estimator {
     /// Every estimator, in documentation order.
-    pub const ALL: [Estimator; 4] = [
+    pub const ALL: [Estimator; 7] = [
         Estimator::Paper,
         Estimator::Unbiased,
         Estimator::ExhaustiveDisc,
         Estimator::ExhaustiveMap,
+        Estimator::Hammersley,
+        Estimator::BlueNoise,
+        Estimator::FluxImportance,
     ];
 
     /// The name used in scene files, on the command line and in outputs.
@@ -709,6 +726,9 @@ impl Estimator {
             Estimator::Unbiased => "unbiased",
             Estimator::ExhaustiveDisc => "exhaustive-disc",
             Estimator::ExhaustiveMap => "exhaustive-map",
+            Estimator::Hammersley => "hammersley",
+            Estimator::BlueNoise => "blue-noise",
+            Estimator::FluxImportance => "flux-importance",
         }
     }
 
@@ -721,8 +741,16 @@ impl Estimator {
         }
     }
 
-    /// Whether this estimator uses the random sample pattern.
+    /// Whether this estimator samples (its result depends on the seed and the sample
+    /// count): every estimator but the two exhaustive sums.
     pub fn is_sampled(self) -> bool {
+        !matches!(self, Estimator::ExhaustiveDisc | Estimator::ExhaustiveMap)
+    }
+
+    /// Whether this estimator reads the one sample pattern shared by every receiver
+    /// ([`crate::gather::SamplePattern`], the export's `pattern.bin`): `paper` and
+    /// `unbiased`. The other sampled estimators draw their samples per pixel.
+    pub fn uses_shared_pattern(self) -> bool {
         matches!(self, Estimator::Paper | Estimator::Unbiased)
     }
 }

@@ -110,6 +110,9 @@ fn render_is_bit_identical_for_any_thread_count() {
         "0.01",
     ]);
     check(&["render", "--estimator", "exhaustive-map"]);
+    for estimator in ["hammersley", "blue-noise", "flux-importance"] {
+        check(&["render", "--estimator", estimator]);
+    }
 }
 
 #[test]

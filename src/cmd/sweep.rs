@@ -36,7 +36,7 @@ pub struct SweepArgs {
     pub out: PathBuf,
     /// A parameter to vary and its values, NAME=V1,V2,... (repeatable; the sweep is the
     /// cartesian product). NAME is one of samples, rsm-size, r-max, estimator (paper,
-    /// unbiased), seed, interp-factor, interp-normal (degrees), interp-distance (fraction
+    /// unbiased, hammersley, blue-noise, flux-importance), seed, interp-factor, interp-normal (degrees), interp-distance (fraction
     /// of the scene's diagonal), interp-min. Default: samples=16,64,256,1024.
     #[arg(long = "vary", value_name = "NAME=V1,V2,...")]
     pub vary: Vec<String>,

@@ -169,7 +169,9 @@ pub fn gather_params(params: &Value, path: &Path) -> Result<ImportedGather> {
     let name = field(params, path, "gather.estimator")?
         .as_str()
         .unwrap_or("");
-    let estimator = Estimator::from_name(name).ok_or_else(|| {
+    let estimator = Estimator::from_name(name)
+        .filter(|e| !e.is_sampled() || e.uses_shared_pattern())
+        .ok_or_else(|| {
         bad(
             path,
             "field `gather.estimator` must be paper, unbiased, exhaustive-disc or exhaustive-map",

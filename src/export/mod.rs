@@ -105,13 +105,26 @@ pub struct Exported {
 /// # Errors
 ///
 /// [`crate::Error::Write`] when a file cannot be written; [`crate::Error::Interrupted`]
-/// when cancelled.
+/// when cancelled; [`crate::Error::Parameter`] for an estimator that draws its samples per
+/// pixel (`hammersley`, `blue-noise`, `flux-importance`), which `pattern.bin` cannot
+/// describe, before any work.
 pub fn export(
     scene: &Scene,
     settings: &Settings,
     dir: &Path,
     progress: &Progress,
 ) -> Result<Exported> {
+    let estimator = settings.gather.estimator;
+    if estimator.is_sampled() && !estimator.uses_shared_pattern() {
+        return Err(crate::Error::parameter(
+            "gather.estimator",
+            format!(
+                "`{estimator}` draws its samples per pixel, which the export's one shared \
+                 pattern (pattern.bin) cannot describe; export with paper, unbiased, \
+                 exhaustive-disc or exhaustive-map"
+            ),
+        ));
+    }
     render::check_run(scene, settings, render::budget::Run::Export)?;
     let frame = render::render(scene, settings, progress)?;
     let writing = std::time::Instant::now();
@@ -397,7 +410,7 @@ fn params_document(scene: &Scene, s: &Settings, frame: &Frame, pattern: &SampleP
     gather["radius_texels"] = json!(pattern.radius_texels);
     gather["guard"] = json!(s.gather.guard.name());
     gather["coincident_distance"] = json!(COINCIDENT_DISTANCE);
-    gather["pattern_used"] = json!(s.gather.estimator.is_sampled());
+    gather["pattern_used"] = json!(s.gather.estimator.uses_shared_pattern());
     doc["gather"] = gather;
     doc
 }

@@ -120,6 +120,12 @@ pub fn recompute_images(
     let s = match imported.gather.estimator {
         Estimator::ExhaustiveDisc => dr.clone(),
         Estimator::ExhaustiveMap => d.clone(),
+        estimator if !estimator.uses_shared_pattern() => {
+            return Err(Error::parameter(
+                "gather.estimator",
+                format!("`{estimator}` draws per pixel; only paper and unbiased read pattern.bin"),
+            ));
+        }
         estimator => {
             let pattern = pattern.ok_or_else(|| {
                 Error::parameter(
@@ -153,7 +159,7 @@ pub fn recompute_images(
 /// written.
 pub fn recompute(dir: &Path, out: Option<&Path>, progress: &Progress) -> Result<Recomputed> {
     let imported = import::read_buffers(dir)?;
-    let pattern = if imported.gather.estimator.is_sampled() {
+    let pattern = if imported.gather.estimator.uses_shared_pattern() {
         Some(import::read_pattern(dir, imported.gather.radius_texels)?)
     } else {
         None

@@ -16,7 +16,7 @@
 //!    column and row give every pixel four surrounding samples without extrapolation (the
 //!    last cell of a row or column is narrower than `k` when `k` does not divide `W - 1`).
 //!    At every covered sample pixel the irradiance `E = sum_p w_p E_p` is gathered with
-//!    [`Gatherer::irradiance`], exactly as [`Gatherer::radiance_image`] does for that pixel.
+//!    [`Gatherer::irradiance_at`], exactly as [`Gatherer::radiance_image`] does for that pixel.
 //! 2. **Interpolation.** A pixel `(i, j)` lies in the cell spanned by the sample columns
 //!    `c_a <= i <= c_(a+1)` and rows `r_b <= j <= r_(b+1)`; its bilinear weights are
 //!    `(1 - u)(1 - v), u (1 - v), (1 - u) v, u v` with `u = (i - c_a) / (c_(a+1) - c_a)`,
@@ -290,7 +290,7 @@ pub fn interpolate(
                     out.push(Sample {
                         position: x,
                         normal: n,
-                        irradiance: gatherer.irradiance(x, n),
+                        irradiance: gatherer.irradiance_at([i, j], x, n),
                         covered: true,
                     });
                 }
@@ -388,7 +388,8 @@ pub fn interpolate(
             let mut out = Vec::with_capacity(chunk.len());
             for &p in chunk {
                 progress.check()?;
-                let e = gatherer.irradiance(gbuffer.position[p], gbuffer.normal[p]);
+                let pixel = [(p % width) as u32, (p / width) as u32];
+                let e = gatherer.irradiance_at(pixel, gbuffer.position[p], gbuffer.normal[p]);
                 out.push(gbuffer.albedo[p] * e * (1.0 / PI));
             }
             progress.advance(rows_done(c + 1) - rows_done(c));

@@ -11,6 +11,10 @@
 //! * `exhaustive-disc`: every texel overlapping the disc of radius `R = r_max N` texels
 //!   around `(s N, t N)`, weighted by the exact overlap area ([`disc`]).
 //! * `exhaustive-map`: every texel of the map, weight one.
+//! * `hammersley`, `blue-noise`: a Hammersley set in the disc with a per-pixel rotation
+//!   ([`lowdisc`]; the blue-noise texture of [`bluenoise`]), read and summed as the shared
+//!   pattern is.
+//! * `flux-importance`: texels of the whole map drawn by flux ([`importance`]).
 //!
 //! A point light's cube map: the receiver projects into the face its direction from the
 //! light falls in, and a disc crossing the face's edge is handled by re-projection into the
@@ -22,10 +26,13 @@
 //! truncation error the study reports. Pixels are independent; each one's sum runs in a
 //! fixed order, so the image is bit-identical for any thread count.
 
+pub mod bluenoise;
 pub mod cube;
 pub mod disc;
+pub mod importance;
 pub mod interpolate;
 pub mod kernel;
+pub mod lowdisc;
 pub mod pattern;
 pub mod vpl;
 
@@ -134,6 +141,8 @@ pub struct Gatherer<'a> {
     packed: kernel::PackedPattern,
     compact: Option<kernel::CompactTexels>,
     cube: Option<cube::CubeGather>,
+    rotated: Option<lowdisc::RotatedHammersley>,
+    importance: Option<importance::FluxImportance>,
     isa: kernel::Isa,
     settings: GatherSettings,
     min_distance_sq: f32,
@@ -155,11 +164,30 @@ impl<'a> Gatherer<'a> {
             .then(|| kernel::CompactTexels::new(&planes));
         let cube = (rsm.frame.kind == crate::rsm::MapKind::Cube)
             .then(|| cube::CubeGather::new(&rsm.frame).with_face_planes(&planes));
+        let rotation = match settings.estimator {
+            Estimator::Hammersley => Some(lowdisc::Rotation::Random {
+                seed: settings.seed,
+            }),
+            Estimator::BlueNoise => Some(lowdisc::Rotation::BlueNoise(
+                lowdisc::BlueNoiseRotation::new(settings.seed),
+            )),
+            _ => None,
+        };
+        let rotated = rotation
+            .map(|r| lowdisc::RotatedHammersley::new(settings.samples, pattern.radius_texels, r));
+        let pattern = match &rotated {
+            Some(r) => r.base_pattern(),
+            None => pattern,
+        };
+        let importance = (settings.estimator == Estimator::FluxImportance)
+            .then(|| importance::FluxImportance::new(&planes));
         Gatherer {
             rsm,
             planes,
             compact,
             cube,
+            rotated,
+            importance,
             packed: kernel::PackedPattern::new(&pattern),
             isa: kernel::Isa::detect(),
             pattern,
@@ -179,22 +207,53 @@ impl<'a> Gatherer<'a> {
     /// Replaces the sample pattern made from the settings by `pattern` (a pattern read back
     /// from a file, `pattern.bin`); its `radius_texels` is also the `exhaustive-disc` disc's
     /// radius. With the pattern [`Gatherer::new`] made, the image is unchanged to the bit.
+    /// The estimators that draw per pixel (`hammersley`, `blue-noise`, `flux-importance`)
+    /// do not read it.
     pub fn with_pattern(mut self, pattern: SamplePattern) -> Gatherer<'a> {
         self.packed = kernel::PackedPattern::new(&pattern);
         self.pattern = pattern;
         self
     }
 
-    /// The sample pattern in use.
+    /// The sample pattern in use (for `hammersley` and `blue-noise`, the unrotated set of
+    /// [`lowdisc`]).
     pub fn pattern(&self) -> &SamplePattern {
         &self.pattern
     }
 
     /// The indirect irradiance `sum_p w_p E_p(x, n)` [W/m^2] at receiver `x` with unit
-    /// normal `n` (facing the viewer).
+    /// normal `n` (facing the viewer), with pixel `(0, 0)`'s samples for the estimators
+    /// that draw per pixel ([`Gatherer::irradiance_at`]).
     pub fn irradiance(&self, x: Vec3, n: Vec3) -> Vec3 {
+        self.irradiance_at([0, 0], x, n)
+    }
+
+    /// [`Gatherer::irradiance`] of pixel `pixel` (`[i, j]`: column, row from the top),
+    /// whose samples `hammersley`, `blue-noise` and `flux-importance` draw from the seed
+    /// and the pixel; the other estimators do not depend on the pixel.
+    pub fn irradiance_at(&self, pixel: [u32; 2], x: Vec3, n: Vec3) -> Vec3 {
+        let own;
+        let packed = match &self.rotated {
+            Some(r) => {
+                own = r.packed(pixel);
+                &own
+            }
+            None => &self.packed,
+        };
         match self.settings.estimator {
             Estimator::ExhaustiveMap => self.exhaustive_map(x, n),
+            Estimator::FluxImportance => match &self.importance {
+                Some(sampler) => sampler.irradiance(
+                    &self.planes,
+                    self.settings.seed,
+                    self.settings.samples,
+                    lowdisc::pixel_key(pixel),
+                    x,
+                    n,
+                    self.min_distance_sq,
+                ),
+                None => Vec3::ZERO,
+            },
             estimator => {
                 if let Some(cube) = &self.cube {
                     let Some((face, centre)) = cube.home(x) else {
@@ -215,7 +274,7 @@ impl<'a> Gatherer<'a> {
                         cube.sampled_with(
                             self.isa,
                             &self.planes,
-                            &self.packed,
+                            packed,
                             self.pattern.radius_texels,
                             x,
                             n,
@@ -232,22 +291,18 @@ impl<'a> Gatherer<'a> {
                 if estimator == Estimator::ExhaustiveDisc {
                     self.exhaustive_disc(x, n, centre)
                 } else {
-                    self.sampled(x, n, centre)
+                    kernel::sampled(
+                        self.isa,
+                        &self.planes,
+                        packed,
+                        x,
+                        n,
+                        centre,
+                        self.min_distance_sq,
+                    )
                 }
             }
         }
-    }
-
-    fn sampled(&self, x: Vec3, n: Vec3, centre: Vec2) -> Vec3 {
-        kernel::sampled(
-            self.isa,
-            &self.planes,
-            &self.packed,
-            x,
-            n,
-            centre,
-            self.min_distance_sq,
-        )
     }
 
     fn exhaustive_disc(&self, x: Vec3, n: Vec3, centre: Vec2) -> Vec3 {
@@ -373,7 +428,8 @@ impl<'a> Gatherer<'a> {
                     // the cancellation flag (one relaxed load) every pixel, so that Ctrl-C
                     // stops within a fraction of a second.
                     progress.check()?;
-                    let e = self.irradiance(gbuffer.position[k], gbuffer.normal[k]);
+                    let pixel = [i as u32, j as u32];
+                    let e = self.irradiance_at(pixel, gbuffer.position[k], gbuffer.normal[k]);
                     *out = gbuffer.albedo[k] * e * (1.0 / PI);
                 }
                 progress.advance(1);

@@ -144,21 +144,31 @@ impl Parameter {
     /// the sampled estimators for `estimator`. Errors name `--vary NAME`.
     pub fn parse(self, text: &str) -> Result<Value> {
         let field = || format!("--vary {}", self.name());
+        let sampled = || {
+            let names: Vec<&str> = Estimator::ALL
+                .iter()
+                .filter(|e| e.is_sampled())
+                .map(|e| e.name())
+                .collect();
+            names.join(", ")
+        };
         match self.declared().parse(text) {
             Ok(Value::Estimator(e)) if !e.is_sampled() => Err(Error::parameter(
                 field(),
                 format!(
-                    "`{}` is not a sampled estimator; expected paper or unbiased (the \
+                    "`{}` is not a sampled estimator; expected one of {} (the \
                      exhaustive sums are Dr and D, computed at every point)",
-                    e.name()
+                    e.name(),
+                    sampled()
                 ),
             )),
             Ok(v) => Ok(v),
             Err(_) if self == Parameter::Estimator => Err(Error::parameter(
                 field(),
                 format!(
-                    "unknown estimator `{}`; expected paper or unbiased",
-                    text.trim()
+                    "unknown estimator `{}`; expected one of {}",
+                    text.trim(),
+                    sampled()
                 ),
             )),
             Err(message) => Err(Error::parameter(field(), message)),
