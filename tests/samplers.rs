@@ -12,6 +12,7 @@ use glam::Vec3;
 use rsm_reference::gather::Gatherer;
 use rsm_reference::gather::RsmPlanes;
 use rsm_reference::gather::importance::FluxImportance;
+use rsm_reference::gather::lowdisc::{BlueNoiseRotation, Rotation};
 use rsm_reference::image::Image;
 use rsm_reference::progress::Progress;
 use rsm_reference::raster::{NO_TRIANGLE, SurfaceBuffer};
@@ -271,9 +272,10 @@ fn a_single_bright_texel_is_gathered_exactly_with_zero_variance() {
     assert_eq!(e, Vec3::ZERO);
 }
 
-/// Every texel holds the same VPL: the low-discrepancy sets' weights sum to the disc's
-/// area, so the estimate is the disc's area times one texel's contribution, for every
-/// pixel's rotation (here a receiver whose disc lies inside the map).
+/// Every texel holds the same VPL: the low-discrepancy sets' weights sum to
+/// `pi R^2 (1 + (2 frac(K a) - 1) / K)` for the rotation `(a, b)`, so the estimate is that
+/// times one texel's contribution, for every pixel (a receiver whose disc lies inside the
+/// map).
 #[test]
 fn the_low_discrepancy_sets_reproduce_a_constant_field() {
     let scene = box_scene();
@@ -285,13 +287,23 @@ fn the_low_discrepancy_sets_reproduce_a_constant_field() {
     let c = 1e-3 / PI * (np.as_dvec3().dot(dd) * Vec3::Y.as_dvec3().dot(-dd))
         / dd.length_squared().powi(2);
     let radius = 0.15 * 32.0;
-    for estimator in [Estimator::Hammersley, Estimator::BlueNoise] {
+    let k = 400.0;
+    for (estimator, rotation) in [
+        (Estimator::Hammersley, Rotation::Random { seed: 3 }),
+        (
+            Estimator::BlueNoise,
+            Rotation::BlueNoise(BlueNoiseRotation::new(3)),
+        ),
+    ] {
         for pixel in [[0, 0], [17, 40], [1919, 1079]] {
             let g = Gatherer::new(&rsm, &settings(estimator, 400, 0.15, 3));
             let e = f64::from(g.irradiance_at(pixel, x, Vec3::Y).x);
+            let (a, _) = rotation.of(pixel);
+            let area = PI * radius * radius * (1.0 + (2.0 * (k * a).fract() - 1.0) / k);
             assert!(
-                (e / (c * PI * radius * radius) - 1.0).abs() < 400.0 * 6e-8,
-                "{estimator} at {pixel:?}: {e}"
+                (e / (c * area) - 1.0).abs() < 400.0 * 6e-8,
+                "{estimator} at {pixel:?}: {e} vs {}",
+                c * area
             );
         }
     }

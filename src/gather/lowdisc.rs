@@ -1,5 +1,5 @@
-//! Low-discrepancy samples in the disc: a Hammersley point set mapped area-uniformly onto
-//! the disc, rotated per pixel (`hammersley`, `blue-noise`).
+//! Low-discrepancy samples in the disc: a Hammersley point set mapped onto the disc with
+//! the polar pattern's density, rotated per pixel (`hammersley`, `blue-noise`).
 //!
 //! **The point set.** For `K` samples, point `k` of the unit square is the Hammersley point
 //!
@@ -24,26 +24,38 @@
 //! projection
 //!
 //! ```text
-//! o_k = (r_k sin(theta_k), r_k cos(theta_k)),   r_k = R sqrt(u'_k),   theta_k = 2 pi v'_k
+//! o_k = (r_k sin(theta_k), r_k cos(theta_k)),   r_k = R u'_k,   theta_k = 2 pi v'_k
 //! ```
 //!
-//! (the paper's polar convention, with the square root that makes it area-preserving:
-//! the density of `o_k` is `1 / (pi R^2)` when `(u', v')` is uniform on the square). The
-//! angle is computed as a rotation of the precomputed `(sin, cos)(2 pi v_k)` by the angle
-//! `2 pi b`, in f64: `sin(A + B) = sin A cos B + cos A sin B`, `cos(A + B) = cos A cos B -
-//! sin A sin B` (the same angle as `2 pi frac(v_k + b)` up to a multiple of `2 pi`).
-//! Offsets are stored as f32.
+//! the paper's polar map, as the shared pattern's (`xi1 = u'`, `xi2 = v'`): when
+//! `(u', v')` is uniform on the square, `o_k` has the density `p(o) = 1 / (2 pi R |o|)`
+//! over the disc (texels^-2). The angle is computed as a rotation of the precomputed
+//! `(sin, cos)(2 pi v_k)` by the angle `2 pi b`, in f64: `sin(A + B) = sin A cos B +
+//! cos A sin B`, `cos(A + B) = cos A cos B - sin A sin B` (the same angle as
+//! `2 pi frac(v_k + b)` up to a multiple of `2 pi`). Offsets are stored as f32.
 //!
-//! **The weight** of every sample is `w = pi R^2 / K` texels (f32): the inverse of the
-//! density over `K`. The weights sum to the disc's area, so a constant field inside the disc
-//! is reproduced exactly.
+//! Why this density and not the area-uniform one (`r_k = R sqrt(u'_k)`, weight
+//! `pi R^2 / K`): with the same density as `unbiased`, the two differ only in where the
+//! samples lie (stratified here, independent there), which is the comparison these
+//! samplers are for; and the polar density puts more samples near the receiver's
+//! projection, where texels are closest and their `1 / d^2` contributions largest. The
+//! area-uniform map was measured first, on the Cornell box at 16 samples: its relative MSE
+//! against `Dr` was 4.6 times `unbiased`'s (a near texel hit with weight `pi R^2 / K` is
+//! an outlier), see `docs/estimators.md`.
+//!
+//! **The weight** of sample `k` is `w_k = 2 pi R^2 u'_k / K` texels (f32): the inverse of
+//! the density at `o_k` over `K`, the `unbiased` weight. Their sum is
+//! `pi R^2 (1 + (2 frac(K a) - 1) / K)` (the `u'_k` are the lattice
+//! `(m + frac(K a)) / K`), so a constant field inside the disc is reproduced within
+//! `1 / K`, and exactly in expectation over the rotation.
 //!
 //! **Expectation.** For every pixel, `(u'_k, v'_k)` is uniform on the unit square when
-//! `(a, b)` is, whatever `(u_k, v_k)`: each sample is then uniform over the disc, reads the
-//! texel that contains it (nearest, as the shared pattern's samples do), and the estimate's
-//! expectation over seeds is `sum_p a_p f_p = Dr` (`a_p` the area of texel `p` inside the
-//! disc), for every `K` and every pixel. The samples of one pixel are not independent:
-//! they keep the set's stratification, which is what lowers the variance.
+//! `(a, b)` is, whatever `(u_k, v_k)`: each sample then has the density `p` over the disc,
+//! reads the texel that contains it (nearest, as the shared pattern's samples do) with
+//! weight `1 / (K p)`, and the estimate's expectation over seeds is `sum_p a_p f_p = Dr`
+//! (`a_p` the area of texel `p` inside the disc), for every `K` and every pixel. The
+//! samples of one pixel are not independent: they keep the set's stratification, which is
+//! what lowers the variance.
 //!
 //! The sums then run in the planar or cube kernel's order ([`crate::gather::kernel`],
 //! [`crate::gather::cube`]), with this pixel's offsets and weights in place of the
@@ -182,7 +194,8 @@ pub struct RotatedHammersley {
     /// `cos(2 pi phi_2(k))`.
     cos: Vec<f64>,
     radius: f64,
-    weight: f32,
+    /// `2 pi R^2 / K`: the weight per unit of `u'`.
+    weight: f64,
     rotation: Rotation,
 }
 
@@ -199,7 +212,7 @@ impl RotatedHammersley {
             sin,
             cos,
             radius,
-            weight: (PI * radius * radius / k_total) as f32,
+            weight: 2.0 * PI * radius * radius / k_total,
             rotation,
         }
     }
@@ -229,12 +242,13 @@ impl RotatedHammersley {
         }
         let (sb, cb) = (2.0 * PI * b).sin_cos();
         for k in 0..self.len() {
-            let r = self.radius * wrap(self.u[k] + a).sqrt();
+            let u = wrap(self.u[k] + a);
+            let r = self.radius * u;
             let s = self.sin[k] * cb + self.cos[k] * sb;
             let c = self.cos[k] * cb - self.sin[k] * sb;
             out.ox[k] = (r * s) as f32;
             out.oy[k] = (r * c) as f32;
-            out.w[k] = self.weight;
+            out.w[k] = (self.weight * u) as f32;
         }
     }
 
@@ -303,8 +317,8 @@ mod tests {
         }
     }
 
-    /// The unrotated set: `u_k = k / K`, `v_k = phi_2(k)`, offsets at radius
-    /// `R sqrt(u_k)` and angle `2 pi v_k`, weights `pi R^2 / K` summing to the disc.
+    /// The unrotated set: `u_k = k / K`, `v_k = phi_2(k)`, offsets at radius `R u_k` and
+    /// angle `2 pi v_k`, weights `2 pi R^2 u_k / K` summing to `pi R^2 (1 - 1 / K)`.
     #[test]
     fn the_unrotated_set_is_hammersley() {
         let r = 12.5f32;
@@ -314,15 +328,17 @@ mod tests {
         for (k, (&(u, v), o)) in p.xi.iter().zip(&p.offsets).enumerate() {
             assert_eq!(u, k as f32 / 8.0);
             assert_eq!(f64::from(v), radical_inverse_2(k as u32));
-            let radius = f64::from(r) * (f64::from(u)).sqrt();
+            let radius = f64::from(r) * f64::from(u);
             let angle = 2.0 * PI * f64::from(v);
             assert!((f64::from(o.x) - radius * angle.sin()).abs() < 1e-5);
             assert!((f64::from(o.y) - radius * angle.cos()).abs() < 1e-5);
+            let w = 2.0 * PI * f64::from(r * r) * f64::from(u) / 8.0;
+            assert!((f64::from(p.weights[k]) - w).abs() <= 1e-6 * w);
         }
-        // Sample 2: u = 1/4, v = 1/4: radius R/2 at 90 degrees, along +s.
-        assert!((p.offsets[2].x - r / 2.0).abs() < 1e-6 && p.offsets[2].y.abs() < 1e-6);
+        // Sample 2: u = 1/4, v = 1/4: radius R/4 at 90 degrees, along +s.
+        assert!((p.offsets[2].x - r / 4.0).abs() < 1e-6 && p.offsets[2].y.abs() < 1e-6);
         let total: f64 = p.weights.iter().map(|&w| f64::from(w)).sum();
-        assert!((total / (PI * f64::from(r * r)) - 1.0).abs() < 1e-6);
+        assert!((total / (PI * f64::from(r * r) * (1.0 - 1.0 / 8.0)) - 1.0).abs() < 1e-6);
     }
 
     /// A rotation shifts both coordinates modulo one; offsets stay inside the disc.
@@ -341,12 +357,14 @@ mod tests {
         for k in 0..16 {
             let u = (k as f64 / 16.0 + a).fract();
             let v = (radical_inverse_2(k) + b).fract();
-            let radius = f64::from(r) * u.sqrt();
+            let radius = f64::from(r) * u;
             let angle = 2.0 * PI * v;
             let (ox, oy) = (
                 f64::from(packed.ox[k as usize]),
                 f64::from(packed.oy[k as usize]),
             );
+            let w = 2.0 * PI * f64::from(r * r) * u / 16.0;
+            assert!((f64::from(packed.w[k as usize]) - w).abs() <= 1e-6 * w);
             assert!((ox - radius * angle.sin()).abs() < 1e-5, "{k}");
             assert!((oy - radius * angle.cos()).abs() < 1e-5, "{k}");
             assert!(ox.hypot(oy) <= f64::from(r) * (1.0 + 1e-6));
