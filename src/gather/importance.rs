@@ -11,7 +11,9 @@
 //! `P_i = (q_i + sum_{j : alias_j = i} (1 - q_j)) / n`, `q_j` column `j`'s threshold. That is
 //! `w_p / sum w` up to the rounding of building the table (f64), and it is the probability
 //! the weights use, so the estimator's expectation is exact for the table as built. The
-//! table is built once per RSM (per light), not per pixel.
+//! table is built once per RSM (per light), not per pixel, and stored as one 64-byte line
+//! per column (threshold, alias, the column's texel and the inverse of its probability), so
+//! that a draw reads one line, or two when it takes the alias.
 //!
 //! **The draw.** A number `u` in `[0, 1)` gives the column `i = floor(n u)` and
 //! `v = n u - i`; the draw is `i` if `v < q_i`, else `alias_i`.
@@ -130,15 +132,26 @@ impl AliasTable {
     }
 }
 
-/// The flux-importance sampler of one RSM: the sampled texels, the inverse of their
-/// probabilities and the alias table.
+/// One column of the flux-importance sampler in one 64-byte line: the alias table's
+/// threshold and alias, and the column's own texel with the inverse of its probability, so
+/// that a draw reads one line (two when it takes the alias).
+#[repr(C, align(64))]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Column {
+    threshold: f64,
+    inverse_probability: f64,
+    alias: u32,
+    texel: u32,
+    position: [f32; 3],
+    normal: [f32; 3],
+    flux_over_pi: [f32; 3],
+}
+
+/// The flux-importance sampler of one RSM: per column of the alias table, its threshold,
+/// alias, texel and the inverse of the texel's probability.
 #[derive(Clone, Debug)]
 pub struct FluxImportance {
-    /// Texel index (into the map's planes) of each column.
-    texel: Vec<u32>,
-    /// `1 / P` of each column.
-    inverse_probability: Vec<f64>,
-    table: Option<AliasTable>,
+    columns: Vec<Column>,
 }
 
 impl FluxImportance {
@@ -157,41 +170,58 @@ impl FluxImportance {
                 weights.push(w);
             }
         }
-        let table = AliasTable::new(&weights);
-        let inverse_probability = match &table {
-            Some(t) => t.probabilities().iter().map(|p| 1.0 / p).collect(),
-            None => Vec::new(),
+        let Some(table) = AliasTable::new(&weights) else {
+            return FluxImportance {
+                columns: Vec::new(),
+            };
         };
-        FluxImportance {
-            texel,
-            inverse_probability,
-            table,
-        }
+        let probabilities = table.probabilities();
+        let columns = (0..table.len())
+            .map(|i| {
+                let k = texel[i] as usize;
+                let t = &planes.packed[k];
+                Column {
+                    threshold: table.threshold[i],
+                    inverse_probability: 1.0 / probabilities[i],
+                    alias: table.alias[i],
+                    texel: texel[i],
+                    position: t.position,
+                    normal: t.normal,
+                    flux_over_pi: t.flux_over_pi,
+                }
+            })
+            .collect();
+        FluxImportance { columns }
     }
 
     /// Each drawable texel's index and its probability `P`, in column order.
     pub fn distribution(&self) -> Vec<(u32, f64)> {
-        self.texel
+        self.columns
             .iter()
-            .zip(&self.inverse_probability)
-            .map(|(&k, &ip)| (k, 1.0 / ip))
+            .map(|c| (c.texel, 1.0 / c.inverse_probability))
             .collect()
     }
 
-    /// The texel of draw `k` of `samples` for the pixel with sub-seed `sub`.
+    /// The column drawn by `u` in `[0, 1)`: [`AliasTable::sample`] on the packed columns
+    /// (needs a column).
     #[inline]
-    fn draw(&self, table: &AliasTable, sub: u64, k: u32, samples: u32) -> usize {
-        let xi = uniform_f64(sub, 0, u64::from(k));
-        let u = ((f64::from(k) + xi) / f64::from(samples)).min(1.0 - f64::EPSILON / 2.0);
-        table.sample(u)
+    fn column(&self, u: f64) -> &Column {
+        let n = self.columns.len();
+        let at = u * n as f64;
+        let i = (at as usize).min(n - 1);
+        let v = at - i as f64;
+        let home = &self.columns[i];
+        if v < home.threshold {
+            home
+        } else {
+            &self.columns[home.alias as usize]
+        }
     }
 
-    /// The irradiance estimate `E(x)` (W/m^2) of pixel `pixel`'s key `key` at receiver `x`
+    /// The irradiance estimate `E(x)` (W/m^2) of the pixel with key `key` at receiver `x`
     /// with normal `n`, from `samples` draws with `seed` (see the module documentation).
-    #[allow(clippy::too_many_arguments)]
     pub fn irradiance(
         &self,
-        planes: &RsmPlanes,
         seed: u64,
         samples: u32,
         key: u64,
@@ -199,29 +229,28 @@ impl FluxImportance {
         n: Vec3,
         min_distance_sq: f32,
     ) -> Vec3 {
-        let Some(table) = &self.table else {
-            return Vec3::ZERO;
-        };
-        if samples == 0 {
+        let columns = self.columns.len();
+        if columns == 0 || samples == 0 {
             return Vec3::ZERO;
         }
         let sub = hash3(seed, STREAM_PIXEL, key);
         let mut sum = [0f64; 3];
         for k in 0..samples {
-            let c = self.draw(table, sub, k, samples);
-            let t = &planes.packed[self.texel[c] as usize];
+            let xi = uniform_f64(sub, 0, u64::from(k));
+            let u = ((f64::from(k) + xi) / f64::from(samples)).min(1.0 - f64::EPSILON / 2.0);
+            let c = self.column(u);
             let g = geometry_term(
                 x,
                 n,
-                Vec3::from_array(t.position),
-                Vec3::from_array(t.normal),
+                Vec3::from_array(c.position),
+                Vec3::from_array(c.normal),
                 min_distance_sq,
             );
             if g == 0.0 {
                 continue;
             }
-            let wg = f64::from(g) * self.inverse_probability[c];
-            for (s, f) in sum.iter_mut().zip(t.flux_over_pi) {
+            let wg = f64::from(g) * c.inverse_probability;
+            for (s, f) in sum.iter_mut().zip(c.flux_over_pi) {
                 *s += wg * f64::from(f);
             }
         }
@@ -289,6 +318,53 @@ mod tests {
         for i in 0..100_000 {
             let k = t.sample(uniform_f64(4, 0, i));
             assert!(weights[k] > 0.0);
+        }
+    }
+
+    /// The sampler's packed columns draw what the alias table draws, with the table's
+    /// probabilities, texels and data.
+    #[test]
+    fn the_packed_columns_are_the_alias_table() {
+        let n = 5usize;
+        let flux: Vec<f32> = (0..n * n).map(|k| [0.0, 0.5, 2.0, 0.25][k % 4]).collect();
+        let mut planes = RsmPlanes {
+            size: n as u32,
+            position: [
+                (0..n * n).map(|k| k as f32).collect(),
+                vec![1.0; n * n],
+                vec![2.0; n * n],
+            ],
+            normal: [vec![0.0; n * n], vec![1.0; n * n], vec![0.0; n * n]],
+            flux_over_pi: [flux.clone(), flux.clone(), flux],
+            covered: (0..(n * n) as u32).filter(|k| k % 3 != 0).collect(),
+            packed: Vec::new(),
+        };
+        planes.pack();
+        let sampler = FluxImportance::new(&planes);
+        let drawable: Vec<u32> = planes
+            .covered
+            .iter()
+            .copied()
+            .filter(|&k| planes.flux_over_pi[0][k as usize] > 0.0)
+            .collect();
+        let weights: Vec<f64> = drawable
+            .iter()
+            .map(|&k| 3.0 * f64::from(planes.flux_over_pi[0][k as usize]))
+            .collect();
+        let table = AliasTable::new(&weights).expect("a table");
+        let p = table.probabilities();
+        let d = sampler.distribution();
+        assert_eq!(d.len(), drawable.len());
+        for (i, &(k, q)) in d.iter().enumerate() {
+            assert_eq!(k, drawable[i]);
+            assert!((q - p[i]).abs() <= 1e-15, "{q} vs {}", p[i]);
+        }
+        for m in 0..10_000 {
+            let u = uniform_f64(2, 0, m);
+            let c = sampler.column(u);
+            let t = table.sample(u);
+            assert_eq!(c.texel, drawable[t]);
+            assert_eq!(c.position, planes.packed[drawable[t] as usize].position);
         }
     }
 

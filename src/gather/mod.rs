@@ -244,7 +244,6 @@ impl<'a> Gatherer<'a> {
             Estimator::ExhaustiveMap => self.exhaustive_map(x, n),
             Estimator::FluxImportance => match &self.importance {
                 Some(sampler) => sampler.irradiance(
-                    &self.planes,
                     self.settings.seed,
                     self.settings.samples,
                     lowdisc::pixel_key(pixel),
