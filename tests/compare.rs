@@ -36,13 +36,13 @@ fn identical_images_pass_with_zero_error() {
     };
     let r = compare::compare(&a, &a, &options).unwrap();
     assert!(r.passed(), "{}", r.summary());
-    assert_eq!(r.compared_pixels, 16 * 12);
-    assert_eq!(r.rmse, 0.0);
-    assert_eq!(r.relative_mse, 0.0);
-    assert_eq!(r.max_abs_error.unwrap().value, 0.0);
+    assert_eq!(r.coverage.compared_pixels, 16 * 12);
+    assert_eq!(r.errors.rmse, 0.0);
+    assert_eq!(r.errors.relative_mse, 0.0);
+    assert_eq!(r.errors.max_abs_error.unwrap().value, 0.0);
     assert_eq!(r.flip.as_ref().unwrap().mean, 0.0);
-    assert_eq!(r.checks.len(), 4);
-    assert_eq!(r.mean_ratio, Some(1.0));
+    assert_eq!(r.verdict.checks.len(), 4);
+    assert_eq!(r.means.mean_ratio, Some(1.0));
 }
 
 #[test]
@@ -62,17 +62,17 @@ fn hand_computed_report() {
         ..CompareOptions::default()
     };
     let r = compare::compare(&a, &b, &options).unwrap();
-    assert!((r.mean_abs_error - 0.5 / 6.0).abs() < 1e-12);
-    assert!((r.rmse - (0.25f64 / 6.0).sqrt()).abs() < 1e-12);
+    assert!((r.errors.mean_abs_error - 0.5 / 6.0).abs() < 1e-12);
+    assert!((r.errors.rmse - (0.25f64 / 6.0).sqrt()).abs() < 1e-12);
     // 0.25 / (1 + 0.25) / 6
-    assert!((r.relative_mse - 0.2 / 6.0).abs() < 1e-12);
-    let m = r.max_abs_error.unwrap();
+    assert!((r.errors.relative_mse - 0.2 / 6.0).abs() < 1e-12);
+    let m = r.errors.max_abs_error.unwrap();
     assert_eq!((m.i, m.j, m.channel, m.value), (0, 0, 2, 0.5));
     // 0.5 > 0.1 + 0.2 * 1: pixel (0, 0) is over; ratio 0.5 / 0.3.
-    assert_eq!(r.pixels_over, 1);
-    assert_eq!(r.first_over, vec![[0, 0]]);
-    assert!((r.fraction_over - 0.5).abs() < 1e-12);
-    assert!((r.max_tolerance_ratio - 0.5 / 0.3).abs() < 1e-9);
+    assert_eq!(r.over.pixels_over, 1);
+    assert_eq!(r.over.first_over, vec![[0, 0]]);
+    assert!((r.over.fraction_over - 0.5).abs() < 1e-12);
+    assert!((r.over.max_tolerance_ratio - 0.5 / 0.3).abs() < 1e-9);
     // Without limits, a finite candidate passes; with one it fails.
     assert!(r.passed());
     let strict = CompareOptions {
@@ -84,7 +84,11 @@ fn hand_computed_report() {
     };
     let r = compare::compare(&a, &b, &strict).unwrap();
     assert!(!r.passed());
-    assert!(r.failures[0].contains("max_abs_error"), "{:?}", r.failures);
+    assert!(
+        r.verdict.failures[0].contains("max_abs_error"),
+        "{:?}",
+        r.verdict.failures
+    );
     let json: serde_json::Value = serde_json::from_str(&r.to_json()).unwrap();
     assert_eq!(json["passed"], false);
     assert_eq!(json["max_abs_error"]["i"], 0);
@@ -112,12 +116,16 @@ fn nan_and_inf_in_the_candidate_are_counted_located_and_fail() {
     a.set(5, 4, Vec3::new(0.0, f32::INFINITY, 0.0));
     let r = compare::compare(&a, &b, &CompareOptions::default()).unwrap();
     assert!(!r.passed());
-    assert_eq!(r.candidate_nonfinite.count, 2);
-    assert_eq!(r.candidate_nonfinite.first, vec![[3, 1], [5, 4]]);
-    assert_eq!(r.compared_pixels, 46);
+    assert_eq!(r.coverage.candidate_nonfinite.count, 2);
+    assert_eq!(r.coverage.candidate_nonfinite.first, vec![[3, 1], [5, 4]]);
+    assert_eq!(r.coverage.compared_pixels, 46);
     // The other pixels still compare equal.
-    assert_eq!(r.rmse, 0.0);
-    assert!(r.failures[0].contains("NaN"), "{:?}", r.failures);
+    assert_eq!(r.errors.rmse, 0.0);
+    assert!(
+        r.verdict.failures[0].contains("NaN"),
+        "{:?}",
+        r.verdict.failures
+    );
     assert!(r.summary().contains("(3, 1)"));
     // Masked out, the NaN pixels do not count.
     let mut mask = vec![true; 48];
@@ -133,7 +141,7 @@ fn nan_and_inf_in_the_candidate_are_counted_located_and_fail() {
     )
     .unwrap();
     assert!(r.passed(), "{}", r.summary());
-    assert_eq!(r.masked_out, 2);
+    assert_eq!(r.coverage.masked_out, 2);
 }
 
 #[test]
@@ -154,7 +162,7 @@ fn the_mask_limits_the_comparison() {
     };
     let r = compare::compare(&a, &b, &options).unwrap();
     assert!(r.passed(), "{}", r.summary());
-    assert_eq!(r.compared_pixels, 40);
+    assert_eq!(r.coverage.compared_pixels, 40);
     let bad = CompareOptions {
         mask: Some(vec![false; 48]),
         ..CompareOptions::default()
@@ -748,9 +756,12 @@ fn a_hint_names_the_one_channel_that_is_off() {
     }
     let r = compare::compare(&a, &b, &CompareOptions::default()).unwrap();
     assert!(
-        r.hints.iter().any(|h| h.contains("only the G channel")),
+        r.verdict
+            .hints
+            .iter()
+            .any(|h| h.contains("only the G channel")),
         "{:?}",
-        r.hints
+        r.verdict.hints
     );
     // A global scale names no channel.
     let mut s = b.clone();
@@ -759,9 +770,9 @@ fn a_hint_names_the_one_channel_that_is_off() {
     }
     let r = compare::compare(&s, &b, &CompareOptions::default()).unwrap();
     assert!(
-        !r.hints.iter().any(|h| h.contains("channel is off")),
+        !r.verdict.hints.iter().any(|h| h.contains("channel is off")),
         "{:?}",
-        r.hints
+        r.verdict.hints
     );
     // Error in G alone that leaves its mean unchanged (a spatial shift) names G too.
     let mut shifted = b.clone();
@@ -786,9 +797,12 @@ fn a_hint_names_the_one_channel_that_is_off() {
     .unwrap();
     assert!(!r.passed());
     assert!(
-        r.hints.iter().any(|h| h.contains("in the G channel")),
+        r.verdict
+            .hints
+            .iter()
+            .any(|h| h.contains("in the G channel")),
         "{:?}",
-        r.hints
+        r.verdict.hints
     );
     // Through the program, with the default gate.
     let dir = files();
@@ -797,4 +811,68 @@ fn a_hint_names_the_one_channel_that_is_off() {
     let (code, out, _) = rsm(&["compare", "green.exr", "ref.exr"], d);
     assert_eq!(code, 1, "{out}");
     assert!(out.contains("only the G channel is off"), "{out}");
+}
+
+/// The report's JSON (`rsm compare --json`) keeps its keys, in order, and their nesting:
+/// the `Report` struct groups its fields, the JSON stays flat.
+#[test]
+fn the_json_report_keeps_its_flat_keys() {
+    let b = ramp(8, 6, 1.0);
+    let mut a = b.clone();
+    a.set(3, 1, Vec3::new(f32::NAN, 0.0, 0.0));
+    a.set(5, 4, Vec3::new(0.9, 0.1, 0.2));
+    let options = CompareOptions {
+        thresholds: Thresholds {
+            max_abs: Some(0.1),
+            ..Thresholds::default()
+        },
+        ..CompareOptions::default()
+    };
+    let r = compare::compare(&a, &b, &options).unwrap();
+    let text = r.to_json();
+    // The top-level keys: lines indented by exactly two spaces.
+    let keys: Vec<&str> = text
+        .lines()
+        .filter(|l| l.starts_with("  \"") && !l.starts_with("   "))
+        .map(|l| l.trim_start().split('"').nth(1).unwrap())
+        .collect();
+    let expected = [
+        "width",
+        "height",
+        "domain",
+        "compared_pixels",
+        "masked_out",
+        "candidate_nonfinite",
+        "reference_nonfinite",
+        "candidate_mean",
+        "reference_mean",
+        "mean_ratio",
+        "mean_error",
+        "mean_abs_error",
+        "rmse",
+        "relative_mse",
+        "relative_mse_eps",
+        "max_abs_error",
+        "pixel_tolerance",
+        "pixels_over",
+        "fraction_over",
+        "first_over",
+        "max_tolerance_ratio",
+        "flip",
+        "checks",
+        "failures",
+        "hints",
+        "passed",
+        "gate",
+    ];
+    assert_eq!(keys, expected, "{text}");
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["candidate_nonfinite"]["first"][0][0], 3);
+    assert_eq!(
+        v["pixel_tolerance"]["abs"].as_f64(),
+        Some(r.over.pixel_tolerance.abs)
+    );
+    assert_eq!(v["flip"]["exposure_source"], "auto");
+    assert_eq!(v["checks"][0]["metric"], "max_abs_error");
+    assert_eq!(v["gate"]["kind"], "explicit");
 }

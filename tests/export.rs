@@ -251,10 +251,18 @@ fn the_independent_gather_matches_s_at_a_tight_tolerance() {
         assert!(report.passed(), "{}", report.summary());
         // Measured: the two implementations agree to a few f32 ulps (max relative error
         // about 3e-7 on the Cornell box); the test allows 1e-5.
-        assert!(report.max_tolerance_ratio < 0.2, "{}", report.summary());
-        assert!(report.compared_pixels > 800, "{}", report.summary());
+        assert!(
+            report.over.max_tolerance_ratio < 0.2,
+            "{}",
+            report.summary()
+        );
+        assert!(
+            report.coverage.compared_pixels > 800,
+            "{}",
+            report.summary()
+        );
         eprintln!("{}", report.summary());
-        assert!(report.reference_mean.iter().sum::<f64>() > 0.0);
+        assert!(report.means.reference_mean.iter().sum::<f64>() > 0.0);
     }
 }
 
@@ -271,7 +279,12 @@ fn summed_in_the_reference_order_the_independent_gather_is_bit_identical() {
                 .unwrap();
         let s = export::read_expected(dir.path()).unwrap();
         let r = compare::compare(&to_image(&g), &s, &CompareOptions::default()).unwrap();
-        assert_eq!(r.max_abs_error.unwrap().value, 0.0, "{}", r.summary());
+        assert_eq!(
+            r.errors.max_abs_error.unwrap().value,
+            0.0,
+            "{}",
+            r.summary()
+        );
         assert_eq!(to_image(&g), s);
     }
 }
@@ -281,10 +294,10 @@ fn planted_bugs_fail_with_a_report_that_points_at_them() {
     let run = small_cornell();
     let pi = independent(&run, gather::Variant::MissingInvPi);
     assert!(!pi.passed());
-    let ratio = pi.mean_ratio.unwrap();
+    let ratio = pi.means.mean_ratio.unwrap();
     assert!((ratio / std::f64::consts::PI - 1.0).abs() < 1e-4, "{ratio}");
     assert!(
-        pi.hints.iter().any(|h| h.contains("missing 1/pi")),
+        pi.verdict.hints.iter().any(|h| h.contains("missing 1/pi")),
         "{}",
         pi.summary()
     );
@@ -293,9 +306,9 @@ fn planted_bugs_fail_with_a_report_that_points_at_them() {
     for variant in [gather::Variant::PaperWeights, gather::Variant::HalfTexel] {
         let r = independent(&run, variant);
         assert!(!r.passed(), "{variant:?} passed:\n{}", r.summary());
-        assert!(r.fraction_over > 0.1, "{variant:?}: {}", r.summary());
-        assert!(r.relative_mse > 1e-4, "{variant:?}: {}", r.summary());
-        assert!(!r.failures.is_empty());
+        assert!(r.over.fraction_over > 0.1, "{variant:?}: {}", r.summary());
+        assert!(r.errors.relative_mse > 1e-4, "{variant:?}: {}", r.summary());
+        assert!(!r.verdict.failures.is_empty());
     }
     // The directional scene with `paper` weights: the bugs fail there too.
     let r = independent(&directional_box(), gather::Variant::HalfTexel);

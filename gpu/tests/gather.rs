@@ -134,8 +134,8 @@ fn the_gpu_gather_passes_the_gate_for_both_estimators() {
                 "{estimator:?} {samples} {order:?}:\n{}",
                 r.summary()
             );
-            assert!(r.compared_pixels > 10_000, "{}", r.summary());
-            assert!(r.reference_mean.iter().sum::<f64>() > 0.0);
+            assert!(r.coverage.compared_pixels > 10_000, "{}", r.summary());
+            assert!(r.means.reference_mean.iter().sum::<f64>() > 0.0);
         }
     }
 }
@@ -201,7 +201,7 @@ fn weights_recomputed_for_the_exports_estimator_pass_and_the_other_estimators_fa
             r.summary()
         );
         assert!(
-            r.fraction_over > 0.3 && r.relative_mse > 1e-3,
+            r.over.fraction_over > 0.3 && r.errors.relative_mse > 1e-3,
             "{}",
             r.summary()
         );
@@ -220,10 +220,10 @@ fn planted_bugs_fail_and_the_report_points_at_the_cause() {
     let (_, r) = run(&gpu, dir.path(), &bug(Bug::NoInvPi));
     eprintln!("no-inv-pi:\n{}", r.summary());
     assert!(!r.passed());
-    let ratio = r.mean_ratio.expect("a mean ratio");
+    let ratio = r.means.mean_ratio.expect("a mean ratio");
     assert!((ratio / PI - 1.0).abs() < 1e-5, "{ratio}");
     assert!(
-        r.hints.iter().any(|h| h.contains("missing 1/pi")),
+        r.verdict.hints.iter().any(|h| h.contains("missing 1/pi")),
         "{}",
         r.summary()
     );
@@ -233,12 +233,13 @@ fn planted_bugs_fail_and_the_report_points_at_the_cause() {
     assert!(!r.passed());
     // Most lit pixels are off, yet the means agree: the hint sends the reader to where
     // the samples land, not to a constant factor.
-    assert!(r.fraction_over > 0.3, "{}", r.summary());
-    assert!(r.relative_mse > 1e-4, "{}", r.summary());
-    let ratio = r.mean_ratio.expect("a mean ratio");
+    assert!(r.over.fraction_over > 0.3, "{}", r.summary());
+    assert!(r.errors.relative_mse > 1e-4, "{}", r.summary());
+    let ratio = r.means.mean_ratio.expect("a mean ratio");
     assert!((ratio - 1.0).abs() < 0.01, "{ratio}");
     assert!(
-        r.hints
+        r.verdict
+            .hints
             .iter()
             .any(|h| h.contains("not a global scale") && h.contains("floor versus round")),
         "{}",

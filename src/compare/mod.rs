@@ -333,6 +333,10 @@ pub struct Check {
 }
 
 /// The result of [`compare`]; serialises to the JSON `rsm compare --json` writes.
+///
+/// The fields are grouped by what they say ([`Coverage`], [`Means`], [`Errors`],
+/// [`OverTolerance`], [`Verdict`]); the JSON is flat, each group's fields at the top level
+/// in this order.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Report {
     /// Image width in pixels.
@@ -341,6 +345,31 @@ pub struct Report {
     pub height: u32,
     /// What the values are.
     pub domain: Domain,
+    /// Which pixels were compared, and the non-finite ones.
+    #[serde(flatten)]
+    pub coverage: Coverage,
+    /// The two images' means.
+    #[serde(flatten)]
+    pub means: Means,
+    /// The error metrics over the compared pixels.
+    #[serde(flatten)]
+    pub errors: Errors,
+    /// The per-pixel tolerance and the pixels over it.
+    #[serde(flatten)]
+    pub over: OverTolerance,
+    /// FLIP, when computed.
+    pub flip: Option<FlipReport>,
+    /// The checks, the failures, the hints and the verdict.
+    #[serde(flatten)]
+    pub verdict: Verdict,
+    /// What [`write_error_map`] draws (not in the JSON).
+    #[serde(skip)]
+    pub map: ErrorMap,
+}
+
+/// Which pixels a [`Report`] compared.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Coverage {
     /// Pixels the metrics used (selected, finite in both images).
     pub compared_pixels: usize,
     /// Pixels the mask left out.
@@ -349,12 +378,23 @@ pub struct Report {
     pub candidate_nonfinite: NonFinite,
     /// The reference's non-finite pixels inside the mask (left out).
     pub reference_nonfinite: NonFinite,
+}
+
+/// The means of a [`Report`]'s two images over the compared pixels.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Means {
     /// The candidate's mean per channel over the compared pixels.
     pub candidate_mean: [f64; 3],
     /// The reference's mean per channel over the compared pixels.
     pub reference_mean: [f64; 3],
     /// `sum(candidate_mean) / sum(reference_mean)` (`null` when the latter is 0).
     pub mean_ratio: Option<f64>,
+}
+
+/// The error metrics of a [`Report`], candidate `a` against reference `b`, over the
+/// compared pixels.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Errors {
     /// `mean(a - b)`.
     pub mean_error: f64,
     /// `mean(abs(a - b))`.
@@ -367,6 +407,11 @@ pub struct Report {
     pub relative_mse_eps: f64,
     /// The largest absolute error and where (`null` when nothing was compared).
     pub max_abs_error: Option<metrics::MaxError>,
+}
+
+/// The per-pixel tolerance of a [`Report`] and the compared pixels over it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct OverTolerance {
     /// The per-pixel tolerance used.
     pub pixel_tolerance: PixelTolerance,
     /// Compared pixels over the tolerance.
@@ -377,8 +422,11 @@ pub struct Report {
     pub first_over: Vec<[u32; 2]>,
     /// The largest `abs(a - b) / (abs + rel * abs(b))` over compared channels.
     pub max_tolerance_ratio: f64,
-    /// FLIP, when computed.
-    pub flip: Option<FlipReport>,
+}
+
+/// The verdict of a [`Report`], with the checks it came from and the hints.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Verdict {
     /// Each threshold set, with its verdict.
     pub checks: Vec<Check>,
     /// Why the comparison failed, one sentence each (empty when it passed).
@@ -390,12 +438,15 @@ pub struct Report {
     pub passed: bool,
     /// Which gate decided the verdict.
     pub gate: Gate,
+}
+
+/// Per pixel, what [`write_error_map`] draws.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ErrorMap {
     /// Per pixel, the signed difference `a - b` of the channel whose absolute difference is
-    /// largest; NaN where a value is not finite. For [`write_error_map`].
-    #[serde(skip)]
+    /// largest; NaN where a value is not finite.
     pub signed_error: Vec<f32>,
-    /// Per pixel, whether the mask selects it. For [`write_error_map`].
-    #[serde(skip)]
+    /// Per pixel, whether the mask selects it.
     pub selected: Vec<bool>,
 }
 
@@ -403,7 +454,7 @@ impl Report {
     /// Whether the comparison passed: every check passed, no non-finite candidate pixel
     /// inside the mask, at least one pixel compared.
     pub fn passed(&self) -> bool {
-        self.passed
+        self.verdict.passed
     }
 
     /// The report as pretty-printed JSON.
@@ -420,26 +471,26 @@ impl Report {
         };
         s += &format!(
             "compared {} of {} pixels ({}x{}, {unit}); {} masked out\n",
-            self.compared_pixels,
+            self.coverage.compared_pixels,
             self.width as usize * self.height as usize,
             self.width,
             self.height,
-            self.masked_out
+            self.coverage.masked_out
         );
         let m = |v: [f64; 3]| format!("({:.6e}, {:.6e}, {:.6e})", v[0], v[1], v[2]);
-        s += &format!("  mean candidate   {}\n", m(self.candidate_mean));
-        s += &format!("  mean reference   {}\n", m(self.reference_mean));
-        if let Some(r) = self.mean_ratio {
+        s += &format!("  mean candidate   {}\n", m(self.means.candidate_mean));
+        s += &format!("  mean reference   {}\n", m(self.means.reference_mean));
+        if let Some(r) = self.means.mean_ratio {
             s += &format!("  mean ratio       {r:.6}\n");
         }
-        s += &format!("  mean error       {:.6e}\n", self.mean_error);
-        s += &format!("  mean abs error   {:.6e}\n", self.mean_abs_error);
-        s += &format!("  RMSE             {:.6e}\n", self.rmse);
+        s += &format!("  mean error       {:.6e}\n", self.errors.mean_error);
+        s += &format!("  mean abs error   {:.6e}\n", self.errors.mean_abs_error);
+        s += &format!("  RMSE             {:.6e}\n", self.errors.rmse);
         s += &format!(
             "  relative MSE     {:.6e} (eps {})\n",
-            self.relative_mse, self.relative_mse_eps
+            self.errors.relative_mse, self.errors.relative_mse_eps
         );
-        if let Some(e) = &self.max_abs_error {
+        if let Some(e) = &self.errors.max_abs_error {
             s += &format!(
                 "  max abs error    {:.6e} at pixel ({}, {}) channel {}: candidate {:e}, reference {:e}\n",
                 e.value,
@@ -452,12 +503,12 @@ impl Report {
         }
         s += &format!(
             "  over tolerance   {} pixels ({:.4}%) with |a-b| > {:e} + {:e} |b|; worst ratio {:.3e}{}\n",
-            self.pixels_over,
-            100.0 * self.fraction_over,
-            self.pixel_tolerance.abs,
-            self.pixel_tolerance.rel,
-            self.max_tolerance_ratio,
-            locations(&self.first_over)
+            self.over.pixels_over,
+            100.0 * self.over.fraction_over,
+            self.over.pixel_tolerance.abs,
+            self.over.pixel_tolerance.rel,
+            self.over.max_tolerance_ratio,
+            locations(&self.over.first_over)
         );
         if let Some(f) = &self.flip {
             let how = match f.exposure {
@@ -469,21 +520,21 @@ impl Report {
                 f.mean, f.pixels_per_degree
             );
         }
-        if self.candidate_nonfinite.count > 0 {
+        if self.coverage.candidate_nonfinite.count > 0 {
             s += &format!(
                 "  NaN/inf          {} candidate pixels{}\n",
-                self.candidate_nonfinite.count,
-                locations(&self.candidate_nonfinite.first)
+                self.coverage.candidate_nonfinite.count,
+                locations(&self.coverage.candidate_nonfinite.first)
             );
         }
-        if self.reference_nonfinite.count > 0 {
+        if self.coverage.reference_nonfinite.count > 0 {
             s += &format!(
                 "  NaN/inf          {} reference pixels (left out){}\n",
-                self.reference_nonfinite.count,
-                locations(&self.reference_nonfinite.first)
+                self.coverage.reference_nonfinite.count,
+                locations(&self.coverage.reference_nonfinite.first)
             );
         }
-        for c in &self.checks {
+        for c in &self.verdict.checks {
             s += &format!(
                 "  check {:<18} {:.6e} <= {:e}: {}\n",
                 c.metric,
@@ -492,10 +543,10 @@ impl Report {
                 if c.passed { "pass" } else { "FAIL" }
             );
         }
-        for h in &self.hints {
+        for h in &self.verdict.hints {
             s += &format!("  hint: {h}\n");
         }
-        match &self.gate {
+        match &self.verdict.gate {
             Gate::Explicit => {}
             Gate::Default { description } => {
                 s += &format!("  gate: default (docs/validation.md): {description}\n");
@@ -505,10 +556,10 @@ impl Report {
                 return s;
             }
         }
-        if self.passed {
+        if self.verdict.passed {
             s += "PASS\n";
         } else {
-            s += &format!("FAIL: {}\n", self.failures.join("; "));
+            s += &format!("FAIL: {}\n", self.verdict.failures.join("; "));
         }
         s
     }
@@ -726,32 +777,44 @@ pub fn compare(candidate: &Image, reference: &Image, options: &CompareOptions) -
         width: a.width,
         height: a.height,
         domain: options.domain,
-        compared_pixels,
-        masked_out: selected.iter().filter(|&&s| !s).count(),
-        candidate_nonfinite,
-        reference_nonfinite,
-        candidate_mean,
-        reference_mean,
-        mean_ratio,
-        mean_error,
-        mean_abs_error,
-        rmse,
-        relative_mse,
-        relative_mse_eps: options.eps,
-        max_abs_error,
-        pixel_tolerance: tol,
-        pixels_over,
-        fraction_over,
-        first_over,
-        max_tolerance_ratio,
+        coverage: Coverage {
+            compared_pixels,
+            masked_out: selected.iter().filter(|&&s| !s).count(),
+            candidate_nonfinite,
+            reference_nonfinite,
+        },
+        means: Means {
+            candidate_mean,
+            reference_mean,
+            mean_ratio,
+        },
+        errors: Errors {
+            mean_error,
+            mean_abs_error,
+            rmse,
+            relative_mse,
+            relative_mse_eps: options.eps,
+            max_abs_error,
+        },
+        over: OverTolerance {
+            pixel_tolerance: tol,
+            pixels_over,
+            fraction_over,
+            first_over,
+            max_tolerance_ratio,
+        },
         flip,
-        checks,
-        failures,
-        hints,
-        passed,
-        gate: options.gate.clone(),
-        signed_error,
-        selected,
+        verdict: Verdict {
+            checks,
+            failures,
+            hints,
+            passed,
+            gate: options.gate.clone(),
+        },
+        map: ErrorMap {
+            signed_error,
+            selected,
+        },
     })
 }
 
@@ -827,7 +890,7 @@ fn flip_report(
 /// without pixels.
 pub fn write_error_map(report: &Report, path: &Path, max: Option<f32>) -> Result<f32> {
     let n = report.width as usize * report.height as usize;
-    if n == 0 || report.signed_error.len() != n || report.selected.len() != n {
+    if n == 0 || report.map.signed_error.len() != n || report.map.selected.len() != n {
         return Err(Error::Image {
             path: path.to_path_buf(),
             message: "the report holds no error map".into(),
@@ -838,7 +901,7 @@ pub fn write_error_map(report: &Report, path: &Path, max: Option<f32>) -> Result
             value,
             rule: "set by --error-map-max".into(),
         },
-        None => legend::robust_scale(&report.signed_error, &report.selected),
+        None => legend::robust_scale(&report.map.signed_error, &report.map.selected),
     };
     let unit = match report.domain {
         Domain::Linear => "linear units (radiance: W/(m^2 sr))",
@@ -854,8 +917,8 @@ pub fn write_error_map(report: &Report, path: &Path, max: Option<f32>) -> Result
     }
     .write_png(
         path,
-        &report.signed_error,
-        &report.selected,
+        &report.map.signed_error,
+        &report.map.selected,
         report.width,
         report.height,
     )?;
