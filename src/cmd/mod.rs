@@ -25,6 +25,7 @@ use rsm_reference::progress::{Progress, Stages};
 use rsm_reference::render as pipeline;
 use rsm_reference::scene::{Light, Scene, file};
 use rsm_reference::settings::{Parameter, Settings, SingularityGuard, Value as Setting};
+use rsm_reference::study::decomposition::StudySettings;
 
 /// The scene file and the camera's size: every command that renders takes them.
 #[derive(Args, Debug, Default, Clone)]
@@ -460,6 +461,38 @@ pub fn parameters_json(scene: &Scene, s: &Settings, threads: usize, uses: Uses) 
     p["triangles"] = json!(scene.triangles.len());
     p["threads"] = json!(threads);
     p
+}
+
+/// The run's parameters as JSON, with its reference's (`"reference": {"spp", "seed"}`): the
+/// parameters of the commands that run the path tracer (`study`, `sweep`, `reference`).
+pub fn parameters_json_with_reference(
+    scene: &Scene,
+    s: &Settings,
+    threads: usize,
+    uses: Uses,
+    truth: &StudySettings,
+) -> Value {
+    let mut p = parameters_json(scene, s, threads, uses);
+    p["reference"] = json!({ "spp": truth.spp, "seed": truth.seed });
+    p
+}
+
+/// Prints the run's parameters and its reference's samples per pixel and seed: the header
+/// of the commands that run the path tracer (`study`, `sweep`, `reference`).
+pub fn print_parameters_with_reference(
+    command: &str,
+    scene: &Scene,
+    s: &Settings,
+    threads: usize,
+    uses: Uses,
+    truth: &StudySettings,
+) {
+    print_parameters(command, scene, s, threads, uses);
+    say!(
+        "  reference  {} samples per pixel, seed {}",
+        truth.spp,
+        truth.seed
+    );
 }
 
 /// Prints the run's parameters (those the command uses) as the report's header.

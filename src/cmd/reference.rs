@@ -15,8 +15,9 @@ use rsm_reference::study::{metrics, reference};
 
 use super::study::TruthArgs;
 use super::{
-    GuardArgs, JsonArgs, MapArgs, Overrides, SceneArgs, TevArgs, Uses, load, parameters_json,
-    path_str, print_parameters, stage_log, stages_json, thread_pool, without_threads,
+    GuardArgs, JsonArgs, MapArgs, Overrides, SceneArgs, TevArgs, Uses, load,
+    parameters_json_with_reference, path_str, print_parameters_with_reference, stage_log,
+    stages_json, thread_pool, without_threads,
 };
 
 /// Options of `rsm reference`. The gather's options are not offered: the ground truth does
@@ -77,21 +78,22 @@ pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
         .tev
         .attach(progress.clone().showing(!quiet).with_stages(stages.clone()))?;
     if !quiet {
-        print_parameters(
+        print_parameters_with_reference(
             "reference",
             &scene,
             &run_settings,
             threads,
             Uses::MapsAndGuard,
-        );
-        say!(
-            "  reference  {} samples per pixel, seed {}",
-            settings.spp,
-            settings.seed
+            &settings,
         );
     }
-    let mut parameters = parameters_json(&scene, &run_settings, threads, Uses::MapsAndGuard);
-    parameters["reference"] = json!({ "spp": settings.spp, "seed": settings.seed });
+    let parameters = parameters_json_with_reference(
+        &scene,
+        &run_settings,
+        threads,
+        Uses::MapsAndGuard,
+        &settings,
+    );
     let start = Instant::now();
     let run = pool.install(|| {
         reference::reference_run_tile(&scene, &run_settings, &settings, tile, &progress)

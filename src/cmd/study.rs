@@ -15,8 +15,8 @@ use rsm_reference::trace::estimate::MAX_SPP;
 
 use super::{
     GatherArgs, GuardArgs, JsonArgs, MapArgs, Overrides, SceneArgs, TevArgs, Uses, check_exposure,
-    load, parameters_json, path_str, print_parameters, stage_log, stages_json, thread_pool,
-    without_threads,
+    load, parameters_json_with_reference, path_str, print_parameters_with_reference, stage_log,
+    stages_json, thread_pool, without_threads,
 };
 
 /// The path-traced ground truth's options (`reference`, `study`).
@@ -111,11 +111,13 @@ pub fn run(args: &StudyArgs, progress: &Progress) -> Result<()> {
         .tev
         .attach(progress.clone().showing(!quiet).with_stages(stages.clone()))?;
     if !quiet {
-        print_parameters("study", &scene, &run_settings, threads, Uses::Gather);
-        say!(
-            "  reference  {} samples per pixel, seed {}",
-            settings.spp,
-            settings.seed
+        print_parameters_with_reference(
+            "study",
+            &scene,
+            &run_settings,
+            threads,
+            Uses::Gather,
+            &settings,
         );
     }
     let start = Instant::now();
@@ -124,8 +126,8 @@ pub fn run(args: &StudyArgs, progress: &Progress) -> Result<()> {
     TevArgs::finish(view);
     let metrics = stages.time("metrics", || pool.install(|| images.metrics(&settings)))?;
     let seconds = start.elapsed().as_secs_f64();
-    let mut parameters = parameters_json(&scene, &run_settings, threads, Uses::Gather);
-    parameters["reference"] = json!({ "spp": settings.spp, "seed": settings.seed });
+    let parameters =
+        parameters_json_with_reference(&scene, &run_settings, threads, Uses::Gather, &settings);
     let files = stages.time("write", || {
         report::write_study(
             &images,

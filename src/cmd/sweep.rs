@@ -14,8 +14,8 @@ use rsm_reference::study::sweep::{self, SweepSettings, Vary};
 use super::study::TruthArgs;
 use super::{
     GatherArgs, GuardArgs, JsonArgs, MapArgs, Overrides, SceneArgs, TevArgs, Uses, load,
-    parameters_json, path_str, print_parameters, stage_log, stages_json, thread_pool,
-    without_threads,
+    parameters_json_with_reference, path_str, print_parameters_with_reference, stage_log,
+    stages_json, thread_pool, without_threads,
 };
 
 /// Options of `rsm sweep`. The scene's and the gather's options fix what no `--vary`
@@ -110,12 +110,7 @@ pub fn run(args: &SweepArgs, progress: &Progress) -> Result<()> {
         .tev
         .attach(progress.clone().showing(!quiet).with_stages(stages.clone()))?;
     if !quiet {
-        print_parameters("sweep", &scene, &base, threads, Uses::Gather);
-        say!(
-            "  reference  {} samples per pixel, seed {}",
-            study.spp,
-            study.seed
-        );
+        print_parameters_with_reference("sweep", &scene, &base, threads, Uses::Gather, &study);
         for v in &varies {
             let values: Vec<String> = v.values.iter().map(|x| x.to_string()).collect();
             say!(
@@ -131,8 +126,8 @@ pub fn run(args: &SweepArgs, progress: &Progress) -> Result<()> {
     let result = pool.install(|| sweep::run_sweep(&scene, &base, &settings, &progress))?;
     let seconds = start.elapsed().as_secs_f64();
     TevArgs::finish(view);
-    let mut parameters = parameters_json(&scene, &base, threads, Uses::Gather);
-    parameters["reference"] = json!({ "spp": settings.study.spp, "seed": settings.study.seed });
+    let mut parameters =
+        parameters_json_with_reference(&scene, &base, threads, Uses::Gather, &settings.study);
     parameters["vary"] = json!(
         settings
             .varies
