@@ -9,7 +9,7 @@
 //! ([`rsm_reference::scene::generate::closed_room`]) shows the paper's central claim: the
 //! gather's cost does not depend on the scene's complexity. The `rsm_1m` group times pass
 //! 1 (the RSM, 1024x1024) for that room. The `kernel` group times the Cornell frame with
-//! every version of the sampled loop this CPU supports ([`rsm_reference::gather::kernel::Isa`]),
+//! every version of the sampled loop this CPU supports (`Isa`),
 //! to check on a new machine which one `Isa::detect` should pick. The `exhaustive` group
 //! times the study's exhaustive sums `D` and `Dr`. The closed room has more pixels to gather than the
 //! Cornell box (its camera sees no background); `scenes/large` is the Cornell box itself
@@ -19,12 +19,12 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 
 use rsm_reference::gather::Gatherer;
-use rsm_reference::gather::kernel::Isa;
 use rsm_reference::progress::Progress;
 use rsm_reference::render::camera_gbuffer;
 use rsm_reference::rsm::Rsm;
 use rsm_reference::scene::{Scene, file, generate};
 use rsm_reference::settings::{Estimator, Settings};
+use rsm_reference::testing::Isa;
 
 fn frame(c: &mut Criterion, name: &str, (mut scene, settings): (Scene, Settings)) {
     scene.camera.width = 1280;

@@ -15,13 +15,13 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 
 use rsm_reference::gather::Gatherer;
-use rsm_reference::gather::interpolate::{Interpolated, interpolate};
 use rsm_reference::image::Image;
 use rsm_reference::progress::Progress;
 use rsm_reference::render::camera_gbuffer;
 use rsm_reference::rsm::Rsm;
 use rsm_reference::scene::file;
 use rsm_reference::settings::{Estimator, InterpolationSettings};
+use rsm_reference::testing::{Interpolated, interpolate};
 
 /// `eps` of the relative MSE, (W/(m^2 sr))^2.
 const EPS: f64 = 1e-2;

@@ -10,11 +10,11 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::Vec3;
 use rayon::prelude::*;
 
-use rsm_reference::random::uniform_f64;
 use rsm_reference::scene::generate::closed_room;
 use rsm_reference::scene::{Light, Scene, file};
+use rsm_reference::testing::cosine_hemisphere;
+use rsm_reference::testing::uniform_f64;
 use rsm_reference::trace::SceneBvh;
-use rsm_reference::trace::sampling::cosine_hemisphere;
 
 struct Rays {
     camera: Vec<(Vec3, Vec3)>,

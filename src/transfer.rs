@@ -43,8 +43,10 @@ pub fn geometry_term(x: Vec3, n: Vec3, x_p: Vec3, n_p: Vec3, min_distance_sq: f3
 }
 
 /// Whether two points `squared_distance` (m^2) apart count as the same point
-/// ([`COINCIDENT_DISTANCE`]).
+/// ([`COINCIDENT_DISTANCE`]). The path tracer's rule (the gather applies the distance
+/// inside its loops).
 #[inline]
+#[cfg_attr(not(feature = "trace"), allow(dead_code))]
 pub fn coincident(squared_distance: f32) -> bool {
     squared_distance <= COINCIDENT_DISTANCE * COINCIDENT_DISTANCE
 }

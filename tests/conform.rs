@@ -14,12 +14,12 @@ use rsm_reference::conform::{
     self, ConformInput, Density, PatternSharing, PixelMoments, SampledEstimator, TestOptions,
 };
 use rsm_reference::export;
-use rsm_reference::gather::vpl;
 use rsm_reference::image::{Image, exr};
 use rsm_reference::progress::Progress;
 use rsm_reference::render;
 use rsm_reference::scene::{Light, Scene, file};
 use rsm_reference::settings::{Estimator, Settings, SingularityGuard};
+use rsm_reference::testing::geometry_term;
 
 use sampler::{Bug, Pattern, Warp};
 
@@ -147,13 +147,7 @@ fn a_field_of_identical_texels_has_the_closed_form_moments() {
             if c.min_element() < margin || c.max_element() > size - margin {
                 continue;
             }
-            let g = f64::from(vpl::geometry_term(
-                rec.position[k],
-                rec.normal[k],
-                p0,
-                n0,
-                0.0,
-            ));
+            let g = f64::from(geometry_term(rec.position[k], rec.normal[k], p0, n0, 0.0));
             if g == 0.0 {
                 continue;
             }

@@ -231,8 +231,8 @@ fn the_frames_a_half_percent_scale_error_needs() {
         },
     );
     let se1 = o.global.standard_error;
-    let z = conform::stats::normal_quantile_upper(0.01 / 4.0)
-        + conform::stats::normal_quantile_upper(0.01);
+    let z = rsm_reference::testing::normal_quantile_upper(0.01 / 4.0)
+        + rsm_reference::testing::normal_quantile_upper(0.01);
     let frames = ((z * se1 / 0.005).powi(2)).ceil().max(1.0) as u64;
     println!("one frame: global standard error {se1:.3e}; a 0.5% error needs {frames} frame(s)");
     let case = Case {

@@ -429,7 +429,7 @@ fn a_point_lights_cube_map_is_exported_as_an_n_by_6n_strip() {
     assert_eq!(flux.pixels, out.frame.rsms[0].flux);
     // Most receivers' discs cross a face edge: the bit-exact test above covers the
     // re-projection, not only the in-face lookups.
-    let cube = rsm_reference::gather::cube::CubeGather::new(&out.frame.rsms[0].frame);
+    let cube = rsm_reference::testing::CubeGather::new(&out.frame.rsms[0].frame);
     let g = &out.frame.gbuffer;
     let r = out.pattern.radius_texels;
     let crossing = (0..g.triangle.len())

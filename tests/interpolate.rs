@@ -9,9 +9,6 @@ use std::sync::atomic::AtomicBool;
 use glam::Vec3;
 use rsm_reference::Error;
 use rsm_reference::gather::Gatherer;
-use rsm_reference::gather::interpolate::{
-    Interpolated, interpolate, progress_units, sample_coordinates,
-};
 use rsm_reference::progress::Progress;
 use rsm_reference::raster::{NO_TRIANGLE, SurfaceBuffer};
 use rsm_reference::render::camera_gbuffer;
@@ -20,6 +17,7 @@ use rsm_reference::scene::{Light, Material, Scene, SpotLight, Triangle};
 use rsm_reference::settings::{
     Estimator, GatherSettings, InterpolationSettings, Settings, SingularityGuard,
 };
+use rsm_reference::testing::{Interpolated, interpolate, progress_units, sample_coordinates};
 
 fn p(x: f32, y: f32, z: f32) -> Vec3 {
     Vec3::new(x, y, z)

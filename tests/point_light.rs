@@ -10,7 +10,6 @@ use std::f64::consts::PI;
 
 use glam::Vec3;
 use rsm_reference::gather::Gatherer;
-use rsm_reference::gather::cube::CubeGather;
 use rsm_reference::progress::Progress;
 use rsm_reference::raster::NO_TRIANGLE;
 use rsm_reference::render::camera_gbuffer;
@@ -19,6 +18,7 @@ use rsm_reference::scene::generate::closed_room;
 use rsm_reference::scene::{Light, PointLight, Scene};
 use rsm_reference::settings::{Estimator, GatherSettings, ShadowSettings, SingularityGuard};
 use rsm_reference::shading::direct::direct_image;
+use rsm_reference::testing::CubeGather;
 
 const SIGMAS: f64 = 4.5;
 
@@ -281,7 +281,7 @@ fn exhaustive_map_sums_all_six_faces() {
             if rsm.triangle[p] == NO_TRIANGLE {
                 continue;
             }
-            let gt = f64::from(rsm_reference::gather::vpl::geometry_term(
+            let gt = f64::from(rsm_reference::testing::geometry_term(
                 x,
                 n,
                 rsm.position[p],

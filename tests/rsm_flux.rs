@@ -5,8 +5,9 @@ mod common;
 use std::f64::consts::PI;
 
 use glam::Vec3;
-use rsm_reference::rsm::{Rsm, frame::rectangle_solid_angle};
+use rsm_reference::rsm::Rsm;
 use rsm_reference::scene::{DirectionalLight, Light, MapRegion, SpotLight};
+use rsm_reference::testing::rectangle_solid_angle;
 
 fn spot(beam_deg: f32, cutoff_deg: f32) -> SpotLight {
     SpotLight {

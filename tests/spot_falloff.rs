@@ -8,10 +8,10 @@ mod common;
 use std::f64::consts::PI;
 
 use glam::Vec3;
-use rsm_reference::random::uniform_f64;
 use rsm_reference::rsm::Rsm;
 use rsm_reference::scene::{Light, SpotFalloff, SpotLight};
-use rsm_reference::trace::sampling::SpotCone;
+use rsm_reference::testing::SpotCone;
+use rsm_reference::testing::uniform_f64;
 
 /// Beam and cutoff half-angles (degrees): ordinary, a narrow ring, a beam of zero, equal
 /// angles for the linear falloff, and one whose ring is so thin (`cos b - cos c < 0.001`)

@@ -14,8 +14,8 @@ use rsm_reference::scene::texture::srgb_to_linear;
 use rsm_reference::scene::{
     DirectionalLight, Light, MapRegion, Material, Scene, Texture, Textures, Triangle,
 };
+use rsm_reference::testing::SurfacePoint;
 use rsm_reference::trace::SceneBvh;
-use rsm_reference::trace::surface::SurfacePoint;
 
 /// A `cells x cells` checker of two 8-bit sRGB colours, one texel per cell.
 fn checker(cells: u32, a: [u8; 3], b: [u8; 3]) -> (Vec<u8>, Texture) {

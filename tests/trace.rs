@@ -4,7 +4,7 @@
 //! truth run for each light type (spot, directional, point).
 //!
 //! Tolerances come from the estimates' own noise: two quantities `a, b` with standard
-//! errors `se_a, se_b` (from the two-halves estimate, see `rsm_reference::trace::estimate`)
+//! errors `se_a, se_b` (from the two-halves estimate, see `rsm_reference::trace::Estimate`)
 //! must satisfy `|a - b| < 4.5 sqrt(se_a^2 + se_b^2)`, a 4.5-sigma bound (false alarm rate
 //! about 7e-6 per comparison for Gaussian noise).
 

@@ -5,10 +5,11 @@
 mod common;
 
 use glam::{DVec3, Vec3};
-use rsm_reference::random::uniform_f32;
 use rsm_reference::scene::generate::closed_room;
 use rsm_reference::scene::{Triangle, file};
-use rsm_reference::trace::bvh::{BuildOptions, SceneBvh};
+use rsm_reference::testing::BuildOptions;
+use rsm_reference::testing::uniform_f32;
+use rsm_reference::trace::SceneBvh;
 
 /// A uniform unit direction from two uniforms.
 fn sphere_dir(u1: f32, u2: f32) -> Vec3 {

@@ -6,11 +6,11 @@ use std::collections::HashMap;
 
 use glam::Vec3;
 use rsm_reference::progress::Progress;
-use rsm_reference::random::uniform_f32;
 use rsm_reference::raster::NO_TRIANGLE;
 use rsm_reference::render::camera_gbuffer;
 use rsm_reference::scene::{Camera, Light, Material, Scene, SpotLight, Textures, Triangle};
 use rsm_reference::settings::SingularityGuard;
+use rsm_reference::testing::uniform_f32;
 use rsm_reference::trace::{
     SceneBvh, direct_traced, true_one_bounce, unoccluded_one_bounce_camera_side,
 };

@@ -11,7 +11,7 @@ use rsm_reference::error::{Error, Result};
 use rsm_reference::progress::Progress;
 use rsm_reference::study::decomposition::{self, StudySettings};
 use rsm_reference::study::report;
-use rsm_reference::trace::estimate::MAX_SPP;
+use rsm_reference::trace::MAX_SPP;
 
 use super::{
     GatherArgs, GuardArgs, JsonArgs, MapArgs, Overrides, SceneArgs, TevArgs, Uses, check_exposure,

@@ -10,9 +10,9 @@
 
 pub mod input;
 pub mod moments;
-pub mod radial;
+pub(crate) mod radial;
 pub mod report;
-pub mod stats;
+pub(crate) mod stats;
 pub mod verdict;
 
 use std::path::{Path, PathBuf};

@@ -22,12 +22,12 @@
 //! truncation error the study reports. Pixels are independent; each one's sum runs in a
 //! fixed order, so the image is bit-identical for any thread count.
 
-pub mod cube;
-pub mod disc;
-pub mod interpolate;
-pub mod kernel;
-pub mod pattern;
-pub mod vpl;
+pub(crate) mod cube;
+pub(crate) mod disc;
+pub(crate) mod interpolate;
+pub(crate) mod kernel;
+pub(crate) mod pattern;
+pub(crate) mod vpl;
 
 use std::f32::consts::PI;
 
@@ -168,9 +168,10 @@ impl<'a> Gatherer<'a> {
         }
     }
 
-    /// Forces the version of the SIMD loops (default [`kernel::Isa::detect`]); every
+    /// Forces the version of the SIMD loops (default: the best the CPU supports); every
     /// version gives the same bits, so this only changes the speed (benchmarks use it to
     /// compare the versions on one machine). A version the CPU lacks runs the portable loop.
+    #[doc(hidden)]
     pub fn with_isa(mut self, isa: kernel::Isa) -> Gatherer<'a> {
         self.isa = isa;
         self

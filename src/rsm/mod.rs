@@ -44,10 +44,10 @@
 //! convex tessellated sphere would light itself. With face normals a convex mesh never
 //! does, exactly.
 
-pub mod cube;
-pub mod faces;
-pub mod frame;
-pub mod shadow;
+pub(crate) mod cube;
+pub(crate) mod faces;
+pub(crate) mod frame;
+pub(crate) mod shadow;
 
 use glam::Vec3;
 use rayon::prelude::*;

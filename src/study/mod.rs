@@ -2,13 +2,14 @@
 //! difference FLIP ([`flip`]) that `rsm compare` reports, and that the error study uses;
 //! the error study itself ([`decomposition`], [`report`]), the ground truth alone
 //! ([`reference`](mod@reference)), parameter sweeps of it
-//! ([`sweep`]) and their plots ([`plot`]); [`html`] escapes the reports' text. All but
-//! [`metrics`], [`flip`] and [`html`] need the `trace` feature (default).
+//! ([`sweep`]) and their plots ([`plot`]); `html` escapes the reports' text. All but
+//! [`metrics`] and [`flip`] need the `trace` feature (default).
 
 #[cfg(feature = "trace")]
 pub mod decomposition;
 pub mod flip;
-pub mod html;
+#[cfg(feature = "trace")]
+pub(crate) mod html;
 #[cfg(feature = "trace")]
 pub mod merge;
 pub mod metrics;

@@ -29,16 +29,16 @@
 //! (isotropic; light-side samples uniform over the sphere) or a directional light, which for the ground truth lights the *whole* scene (its map `region` is an RSM
 //! parameter, not part of the light).
 
-pub mod bvh;
-pub mod direct;
-pub mod estimate;
-pub mod light_side;
-pub mod one_bounce;
-pub mod sampling;
-pub mod surface;
+pub(crate) mod bvh;
+pub(crate) mod direct;
+pub(crate) mod estimate;
+pub(crate) mod light_side;
+pub(crate) mod one_bounce;
+pub(crate) mod sampling;
+pub(crate) mod surface;
 
 pub use bvh::{Hit, SceneBvh};
 pub use direct::{direct_traced, light_visibility};
-pub use estimate::{Estimate, RegionStat};
+pub use estimate::{Estimate, MAX_SPP, RegionStat};
 pub use light_side::{true_one_bounce_light_side, unoccluded_one_bounce};
 pub use one_bounce::{true_one_bounce, unoccluded_one_bounce_camera_side};

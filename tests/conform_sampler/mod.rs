@@ -11,10 +11,8 @@ use std::f32::consts::PI;
 use glam::Vec3;
 use rsm_reference::conform::ConformInput;
 use rsm_reference::image::Image;
-use rsm_reference::random::{hash3, uniform_f64};
 use rsm_reference::rsm::MapKind;
-use rsm_reference::rsm::cube;
-use rsm_reference::rsm::faces;
+use rsm_reference::testing::{hash3, plane_direction, project, texel_of_direction, uniform_f64};
 
 /// Where the sample points come from.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -102,7 +100,7 @@ pub fn frame(
                 let side = size as f32;
                 // The home plane and the centre (texels).
                 let (face, centre) = if light.frame.kind == MapKind::Cube {
-                    match cube::project(&light.frame, x) {
+                    match project(&light.frame, x) {
                         Some((f, st)) => (Some(f), st * side),
                         None => continue,
                     }
@@ -174,10 +172,8 @@ pub fn frame(
                                     + s as usize
                             } else {
                                 let (u, v) = (2.0 * s / side - 1.0, 2.0 * t / side - 1.0);
-                                let Some(i) = faces::texel_of_direction(
-                                    faces::plane_direction(f, u, v),
-                                    size,
-                                ) else {
+                                let Some(i) = texel_of_direction(plane_direction(f, u, v), size)
+                                else {
                                     continue;
                                 };
                                 let m = u.abs().max(v.abs());
