@@ -6,6 +6,8 @@
 //! user and that nothing was written: after the run, the case's directory holds exactly the
 //! input files it started with (no output, no temporary `.NAME.tmp-*` file).
 
+mod common;
+
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -1193,14 +1195,7 @@ fn run_case(case: &Case, env: &[(&str, &str)], fifos: &[&str]) -> Option<String>
         std::fs::write(root.join("scene.toml"), SCENE.replace("box.obj", "meshes")).expect("write");
     }
     let before = listing(root);
-    let out = Command::new(env!("CARGO_BIN_EXE_rsm"))
-        .args(&case.args)
-        .envs(env.iter().copied())
-        .current_dir(root)
-        .output()
-        .expect("run rsm");
-    let code = out.status.code().unwrap_or(-1);
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let (code, _, stderr) = common::rsm_env(&case.args, root, env);
     let after = listing(root);
     let mut problems = Vec::new();
     if code != case.code {
@@ -1266,18 +1261,9 @@ fn degenerate_triangles_are_skipped_and_counted() {
     std::fs::write(root.join("box.mtl"), MTL).expect("write");
     let mut args = render_args(&["--json"]);
     args.extend(["--threads".into(), "1".into()]);
-    let out = Command::new(env!("CARGO_BIN_EXE_rsm"))
-        .args(&args)
-        .current_dir(root)
-        .output()
-        .expect("run");
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let (code, stdout, stderr) = common::rsm(&args, root);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).expect("json");
     assert_eq!(v["skipped_triangles"], 3);
     assert_eq!(v["parameters"]["triangles"], 4);
 }

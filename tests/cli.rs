@@ -5,9 +5,7 @@ use std::process::Command;
 
 mod common;
 
-const CORNELL_OBJ: &str = include_str!("../scenes/cornell/cornell.obj");
-
-use common::rsm;
+use common::{CORNELL_OBJ, rsm, scene_dir};
 
 /// The scene file of these tests: 64x48 pixels, one spot light, a 32^2 RSM, 16 samples.
 fn scene() -> String {
@@ -15,15 +13,6 @@ fn scene() -> String {
 }
 
 const MTL: &str = "newmtl white\nKd 0.7 0.7 0.7\n";
-
-/// Writes a scene directory with `scene.toml` (from `scene`), `box.obj` and `box.mtl`.
-fn scene_dir(scene: &str, obj: &str, mtl: &str) -> tempfile::TempDir {
-    let dir = tempfile::tempdir().expect("tempdir");
-    std::fs::write(dir.path().join("scene.toml"), scene).expect("write");
-    std::fs::write(dir.path().join("box.obj"), obj).expect("write");
-    std::fs::write(dir.path().join("box.mtl"), mtl).expect("write");
-    dir
-}
 
 const OBJ: &str = "mtllib box.mtl\nusemtl white\nv 0 0 0\nv 0.556 0 0\nv 0.556 0 0.559\nv 0 0 0.559\nf 1 2 3\nf 1 3 4\n";
 

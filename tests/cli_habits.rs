@@ -10,17 +10,7 @@ use common::rsm;
 
 /// A scene file of 48x36 pixels on the shipped Cornell box's geometry.
 fn scene_dir() -> tempfile::TempDir {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let obj = include_str!("../scenes/cornell/cornell.obj");
-    std::fs::write(dir.path().join("box.obj"), obj).expect("write");
-    let mtl = include_str!("../scenes/cornell/cornell.mtl");
-    std::fs::write(dir.path().join("cornell.mtl"), mtl).expect("write");
-    std::fs::write(
-        dir.path().join("scene.toml"),
-        common::scene_toml(48, 36, "", 32, 8),
-    )
-    .expect("write");
-    dir
+    common::cornell_dir(&common::scene_toml(48, 36, "", 32, 8))
 }
 
 fn json(text: &str) -> serde_json::Value {

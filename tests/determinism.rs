@@ -4,7 +4,6 @@
 
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::process::Command;
 
 mod common;
 
@@ -46,27 +45,12 @@ fn scene() -> String {
 /// Runs `rsm ARGS --threads T --out o` in a fresh directory holding the scene (the
 /// built-in Cornell box's OBJ and MTL); returns the hashes of everything under `o`.
 fn run(args: &[&str], threads: &str) -> BTreeMap<String, u64> {
-    let dir = tempfile::tempdir().expect("tempdir");
+    let dir = common::cornell_dir(&scene());
     let root = dir.path();
-    std::fs::write(root.join("scene.toml"), scene()).expect("write");
-    let obj = include_str!("../scenes/cornell/cornell.obj").replace("cornell.mtl", "box.mtl");
-    std::fs::write(root.join("box.obj"), obj).expect("write");
-    std::fs::write(
-        root.join("box.mtl"),
-        include_str!("../scenes/cornell/cornell.mtl"),
-    )
-    .expect("write");
-    let out = Command::new(env!("CARGO_BIN_EXE_rsm"))
-        .args(args)
-        .args(["scene.toml", "--out", "o", "--json", "--threads", threads])
-        .current_dir(root)
-        .output()
-        .expect("run rsm");
-    assert!(
-        out.status.success(),
-        "rsm {args:?} --threads {threads}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let mut all = args.to_vec();
+    all.extend(["scene.toml", "--out", "o", "--json", "--threads", threads]);
+    let (code, _, stderr) = common::rsm(&all, root);
+    assert_eq!(code, 0, "rsm {args:?} --threads {threads}: {stderr}");
     let h = hashes(&root.join("o"));
     assert!(!h.is_empty(), "rsm {args:?} wrote nothing");
     h

@@ -1,7 +1,7 @@
 //! The error study: the terms add up, the noise floors are where they belong, and the
 //! `study` and `reference` commands write what they claim.
 
-use std::process::Command;
+mod common;
 
 use rsm_reference::progress::Progress;
 use rsm_reference::scene::file;
@@ -66,7 +66,7 @@ fn the_terms_add_up_to_the_total_and_carry_their_noise() {
 #[test]
 fn study_and_reference_commands_write_their_files() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let common = [
+    let tiny = [
         "--width",
         "32",
         "--height",
@@ -81,18 +81,14 @@ fn study_and_reference_commands_write_their_files() {
         "--threads",
         "2",
     ];
-    let out = Command::new(env!("CARGO_BIN_EXE_rsm"))
-        .args(["study", "--out", "s"])
-        .args(common)
-        .current_dir(dir.path())
-        .output()
-        .expect("run");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let study: Vec<&str> = ["study", "--out", "s"]
+        .iter()
+        .chain(&tiny)
+        .copied()
+        .collect();
+    let (code, stdout, stderr) = common::rsm(&study, dir.path());
+    assert_eq!(code, 0, "{stderr}");
+    let summary: serde_json::Value = serde_json::from_str(&stdout).expect("json");
     let terms = summary["metrics"]["terms"].as_array().expect("terms");
     assert_eq!(terms.len(), 7);
     let exr =
@@ -133,18 +129,15 @@ fn study_and_reference_commands_write_their_files() {
         Some(7)
     );
 
-    let out = Command::new(env!("CARGO_BIN_EXE_rsm"))
-        .args(["reference", "--out", "r"])
-        // `reference` does not offer the gather's `--samples` (the pair at 6..8).
-        .args(common[..6].iter().chain(&common[8..]))
-        .current_dir(dir.path())
-        .output()
-        .expect("run");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    // `reference` does not offer the gather's `--samples` (the pair at 6..8).
+    let reference: Vec<&str> = ["reference", "--out", "r"]
+        .iter()
+        .chain(&tiny[..6])
+        .chain(&tiny[8..])
+        .copied()
+        .collect();
+    let (code, stdout, stderr) = common::rsm(&reference, dir.path());
+    assert_eq!(code, 0, "{stderr}");
     let exr =
         rsm_reference::image::exr::read_channels(&dir.path().join("r/reference.exr")).expect("exr");
     for layer in [
@@ -164,7 +157,7 @@ fn study_and_reference_commands_write_their_files() {
             "{layer} missing from reference.exr"
         );
     }
-    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let summary: serde_json::Value = serde_json::from_str(&stdout).expect("json");
     assert!(summary["mean"]["T"][0].as_f64().expect("T") > 0.0);
     assert!(summary["standard_error"]["T"][0].as_f64().expect("se") > 0.0);
 }
@@ -172,13 +165,9 @@ fn study_and_reference_commands_write_their_files() {
 #[test]
 fn too_few_reference_samples_are_refused() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let out = Command::new(env!("CARGO_BIN_EXE_rsm"))
-        .args(["study", "--out", "s", "--spp", "1"])
-        .current_dir(dir.path())
-        .output()
-        .expect("run");
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--spp"));
+    let (code, _, stderr) = common::rsm(&["study", "--out", "s", "--spp", "1"], dir.path());
+    assert_eq!(code, 2);
+    assert!(stderr.contains("--spp"));
     assert!(!dir.path().join("s").exists());
 }
 

@@ -10,26 +10,9 @@ use common::rsm;
 /// The Cornell box at 40x29 pixels (29 rows: bands of unequal height) with a second light,
 /// a point light, so that the per-light sums are merged too.
 fn scene_dir() -> tempfile::TempDir {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let d = dir.path();
-    std::fs::write(
-        d.join("box.obj"),
-        include_str!("../scenes/cornell/cornell.obj"),
-    )
-    .expect("write");
-    std::fs::write(
-        d.join("cornell.mtl"),
-        include_str!("../scenes/cornell/cornell.mtl"),
-    )
-    .expect("write");
     let point =
         "[[light]]\ntype = \"point\"\nposition = [0.3, 0.4, 0.25]\nintensity = [0.2, 0.2, 0.2]\n";
-    std::fs::write(
-        d.join("scene.toml"),
-        common::scene_toml(40, 29, point, 16, 4),
-    )
-    .expect("write");
-    dir
+    common::cornell_dir(&common::scene_toml(40, 29, point, 16, 4))
 }
 
 fn bytes(path: &Path) -> Vec<u8> {

@@ -2,6 +2,7 @@
 //! and the runner of the `rsm` program.
 #![allow(dead_code)]
 
+use std::ffi::OsStr;
 use std::path::Path;
 use std::process::Command;
 
@@ -131,9 +132,19 @@ pub fn open_box(side: f32, height: f32) -> (Vec<Triangle>, Vec<Material>) {
 
 /// Runs the `rsm` program with `args` in `dir`: its exit status (-1 when killed by a
 /// signal), stdout and stderr.
-pub fn rsm(args: &[&str], dir: &Path) -> (i32, String, String) {
+pub fn rsm<S: AsRef<OsStr>>(args: &[S], dir: &Path) -> (i32, String, String) {
+    rsm_env(args, dir, &[])
+}
+
+/// [`rsm`] with the environment variables `env` set for the run.
+pub fn rsm_env<S: AsRef<OsStr>>(
+    args: &[S],
+    dir: &Path,
+    env: &[(&str, &str)],
+) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_rsm"))
         .args(args)
+        .envs(env.iter().copied())
         .current_dir(dir)
         .output()
         .expect("run rsm");
@@ -181,5 +192,29 @@ size = {rsm_size}
 [gather]
 samples = {samples}
 "#
+    )
+}
+
+/// The shipped Cornell box's OBJ (it names `cornell.mtl`) and MTL.
+pub const CORNELL_OBJ: &str = include_str!("../../scenes/cornell/cornell.obj");
+/// See [`CORNELL_OBJ`].
+pub const CORNELL_MTL: &str = include_str!("../../scenes/cornell/cornell.mtl");
+
+/// A fresh directory holding `scene.toml` (the text `scene`), `box.obj` and `box.mtl`.
+pub fn scene_dir(scene: &str, obj: &str, mtl: &str) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().expect("tempdir");
+    std::fs::write(dir.path().join("scene.toml"), scene).expect("write");
+    std::fs::write(dir.path().join("box.obj"), obj).expect("write");
+    std::fs::write(dir.path().join("box.mtl"), mtl).expect("write");
+    dir
+}
+
+/// A fresh directory holding `scene.toml` (the text `scene`, usually [`scene_toml`]) and
+/// the shipped Cornell box's geometry as the `box.obj` it names.
+pub fn cornell_dir(scene: &str) -> tempfile::TempDir {
+    scene_dir(
+        scene,
+        &CORNELL_OBJ.replace("mtllib cornell.mtl", "mtllib box.mtl"),
+        CORNELL_MTL,
     )
 }
