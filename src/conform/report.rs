@@ -201,27 +201,11 @@ pub fn to_json(info: &RunInfo, outcome: &Outcome, verdict: Verdict, maps: &[Path
 pub fn write_maps(dir: &Path, width: u32, height: u32, outcome: &Outcome) -> Result<Vec<PathBuf>> {
     ensure_dir(dir)?;
     let z = dir.join("z.exr");
-    exr::write_layers(
-        &z,
-        width,
-        height,
-        &[exr::Layer {
-            name: "z",
-            channels: exr::Channels::Depth(&outcome.z),
-        }],
-    )?;
+    exr::write_layers(&z, width, height, &[exr::Layer::depth("z", &outcome.z)])?;
     let zp = dir.join("z.png");
     png::write_error_map(&zp, &outcome.z, width, height, 5.0)?;
     let p = dir.join("pvalue.exr");
-    exr::write_layers(
-        &p,
-        width,
-        height,
-        &[exr::Layer {
-            name: "p",
-            channels: exr::Channels::Depth(&outcome.p),
-        }],
-    )?;
+    exr::write_layers(&p, width, height, &[exr::Layer::depth("p", &outcome.p)])?;
     let lp: Vec<f32> = outcome
         .p
         .iter()

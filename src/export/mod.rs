@@ -157,30 +157,12 @@ pub fn export(
         g.width,
         g.height,
         &[
-            exr::Layer {
-                name: "position",
-                channels: exr::Channels::Xyz(&g.position),
-            },
-            exr::Layer {
-                name: "normal",
-                channels: exr::Channels::Xyz(&g.normal),
-            },
-            exr::Layer {
-                name: "albedo",
-                channels: exr::Channels::Rgb(&g.albedo),
-            },
-            exr::Layer {
-                name: "depth",
-                channels: exr::Channels::Depth(&depth),
-            },
-            exr::Layer {
-                name: "ndc_depth",
-                channels: exr::Channels::Depth(&g.ndc_depth),
-            },
-            exr::Layer {
-                name: "coverage",
-                channels: exr::Channels::Depth(&coverage),
-            },
+            exr::Layer::xyz("position", &g.position),
+            exr::Layer::xyz("normal", &g.normal),
+            exr::Layer::rgb("albedo", &g.albedo),
+            exr::Layer::depth("depth", &depth),
+            exr::Layer::depth("ndc_depth", &g.ndc_depth),
+            exr::Layer::depth("coverage", &coverage),
         ],
     )?;
 

@@ -40,10 +40,7 @@ pub fn write_frame(frame: &Frame, dir: &Path, exposure: f32) -> Result<WrittenFi
     ];
     let exr_layers: Vec<exr::Layer> = layers
         .iter()
-        .map(|(name, img)| exr::Layer {
-            name,
-            channels: exr::Channels::Rgb(&img.pixels),
-        })
+        .map(|(name, img)| exr::Layer::rgb(name, &img.pixels))
         .collect();
     exr::write_layers(&render_exr, w, h, &exr_layers)?;
     let mut previews = Vec::new();
@@ -96,22 +93,10 @@ pub fn write_rsm(path: &Path, rsm: &Rsm) -> Result<()> {
         n,
         rows,
         &[
-            exr::Layer {
-                name: "position",
-                channels: exr::Channels::Xyz(&rsm.position),
-            },
-            exr::Layer {
-                name: "normal",
-                channels: exr::Channels::Xyz(&rsm.normal),
-            },
-            exr::Layer {
-                name: "flux",
-                channels: exr::Channels::Rgb(&rsm.flux),
-            },
-            exr::Layer {
-                name: "depth",
-                channels: exr::Channels::Depth(&rsm.depth),
-            },
+            exr::Layer::xyz("position", &rsm.position),
+            exr::Layer::xyz("normal", &rsm.normal),
+            exr::Layer::rgb("flux", &rsm.flux),
+            exr::Layer::depth("depth", &rsm.depth),
         ],
     )
 }
