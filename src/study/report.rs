@@ -62,32 +62,17 @@ pub fn write_study(
     let mut layers: Vec<exr::Layer> = Vec::new();
     let quantities = images.quantities();
     for (name, img) in &quantities {
-        layers.push(exr::Layer {
-            name,
-            channels: exr::Channels::Rgb(&img.pixels),
-        });
+        layers.push(exr::Layer::rgb(name, &img.pixels));
     }
-    layers.push(exr::Layer {
-        name: "direct",
-        channels: exr::Channels::Rgb(&images.direct.pixels),
-    });
-    layers.push(exr::Layer {
-        name: "direct_traced",
-        channels: exr::Channels::Rgb(&images.direct_traced.pixels),
-    });
-    layers.push(exr::Layer {
-        name: "T_se",
-        channels: exr::Channels::Rgb(&t_se.pixels),
-    });
-    layers.push(exr::Layer {
-        name: "U_se",
-        channels: exr::Channels::Rgb(&u_se.pixels),
-    });
+    layers.push(exr::Layer::rgb("direct", &images.direct.pixels));
+    layers.push(exr::Layer::rgb(
+        "direct_traced",
+        &images.direct_traced.pixels,
+    ));
+    layers.push(exr::Layer::rgb("T_se", &t_se.pixels));
+    layers.push(exr::Layer::rgb("U_se", &u_se.pixels));
     for ((_, _, img), name) in differences.iter().zip(&layer_names) {
-        layers.push(exr::Layer {
-            name,
-            channels: exr::Channels::Rgb(&img.pixels),
-        });
+        layers.push(exr::Layer::rgb(name, &img.pixels));
     }
     // With several lights, each light's quantities and terms as `lightL.NAME` layers.
     let mut light_layers: Vec<(String, Image)> = Vec::new();
@@ -110,10 +95,7 @@ pub fn write_study(
         }
     }
     for (name, img) in &light_layers {
-        layers.push(exr::Layer {
-            name,
-            channels: exr::Channels::Rgb(&img.pixels),
-        });
+        layers.push(exr::Layer::rgb(name, &img.pixels));
     }
     let exr_path = dir.join("study.exr");
     exr::write_layers(&exr_path, w, h, &layers)?;
