@@ -62,6 +62,7 @@ use crate::study::{flip, metrics};
 mod hints;
 pub mod layers;
 mod load;
+mod measure;
 mod verdict;
 
 pub use load::{LoadedImage, is_exr, load_image, load_mask, load_pair, to_display};
@@ -645,164 +646,49 @@ pub fn compare(candidate: &Image, reference: &Image, options: &CompareOptions) -
     let selected: Vec<bool> = mask.map_or_else(|| vec![true; n], <[bool]>::to_vec);
     let (a, b) = (candidate, reference);
 
-    let relative_mse = metrics::relative_mse(a, b, options.eps, mask)?;
-    let compared_pixels = metrics::used_pixels(a, b, mask)?;
-    let max_abs_error = metrics::max_abs_error(a, b, mask)?;
-    let mean_error = metrics::mean_error(a, b, mask)?;
-    let mean_abs_error = metrics::mean_abs_error(a, b, mask)?;
-    let rmse = metrics::rmse(a, b, mask)?;
-    // Means over the compared pixels only (finite in both), so that they are comparable.
-    let compared: Vec<bool> = (0..n)
-        .map(|k| selected[k] && a.pixels[k].is_finite() && b.pixels[k].is_finite())
-        .collect();
-    let candidate_mean = metrics::mean(a, Some(&compared))?;
-    let reference_mean = metrics::mean(b, Some(&compared))?;
-    let sum_ref: f64 = reference_mean.iter().sum();
-    let mean_ratio = (sum_ref != 0.0).then(|| candidate_mean.iter().sum::<f64>() / sum_ref);
-
-    let nonfinite = |img: &Image| -> Result<NonFinite> {
-        let all = metrics::nonfinite_pixels(img, mask)?;
-        Ok(NonFinite {
-            count: all.len(),
-            first: all
-                .iter()
-                .take(options.max_locations)
-                .map(|&(i, j)| [i, j])
-                .collect(),
-        })
-    };
-    let candidate_nonfinite = nonfinite(a)?;
-    let reference_nonfinite = nonfinite(b)?;
-
-    // Per-pixel tolerance, and the signed error for the map.
-    let w = a.width as usize;
-    let mut pixels_over = 0usize;
-    let mut first_over = Vec::new();
-    let mut max_tolerance_ratio = 0.0f64;
-    let mut signed_error = vec![0.0f32; n];
-    let mut zero_where_lit = 0usize;
-    let mut lit = 0usize;
-    let mut channel_abs_error = [0.0f64; 3];
-    for k in 0..n {
-        let (p, q) = (a.pixels[k], b.pixels[k]);
-        if !(p.is_finite() && q.is_finite()) {
-            signed_error[k] = f32::NAN;
-            continue;
-        }
-        let (pc, qc) = (p.to_array(), q.to_array());
-        let mut worst = 0.0f64;
-        let mut over = false;
-        let mut ratio = 0.0f64;
-        let mut abs_c = [0.0f64; 3];
-        for c in 0..3 {
-            let d = f64::from(pc[c]) - f64::from(qc[c]);
-            abs_c[c] = d.abs();
-            if d.abs() > worst.abs() {
-                worst = d;
-            }
-            let allowed = tol.abs + tol.rel * f64::from(qc[c]).abs();
-            if d.abs() > allowed {
-                over = true;
-            }
-            let r = if d == 0.0 {
-                0.0
-            } else if allowed > 0.0 {
-                d.abs() / allowed
-            } else {
-                f64::INFINITY
-            };
-            ratio = ratio.max(r);
-        }
-        signed_error[k] = worst as f32;
-        if !selected[k] {
-            continue;
-        }
-        max_tolerance_ratio = max_tolerance_ratio.max(ratio);
-        for (total, e) in channel_abs_error.iter_mut().zip(abs_c) {
-            *total += e;
-        }
-        if over {
-            pixels_over += 1;
-            if first_over.len() < options.max_locations {
-                first_over.push([(k % w) as u32, (k / w) as u32]);
-            }
-        }
-        if q.max_element() > 0.0 {
-            lit += 1;
-            if p == glam::Vec3::ZERO {
-                zero_where_lit += 1;
-            }
-        }
-    }
-    let fraction_over = if compared_pixels == 0 {
-        0.0
-    } else {
-        pixels_over as f64 / compared_pixels as f64
-    };
+    let m = measure::measure(a, b, selected, options)?;
 
     let flip = match options.flip {
         None => None,
-        Some(f) => Some(flip_report(a, b, &selected, options.domain, f)?),
+        Some(f) => Some(flip_report(a, b, &m.map.selected, options.domain, f)?),
     };
 
     let (checks, failures) = verdict::judge(
         &options.thresholds,
         verdict::Measured {
-            relative_mse,
-            max_abs_error: max_abs_error.map_or(0.0, |m| m.value),
-            mean_abs_error,
-            rmse,
+            relative_mse: m.errors.relative_mse,
+            max_abs_error: m.errors.max_abs_error.map_or(0.0, |e| e.value),
+            mean_abs_error: m.errors.mean_abs_error,
+            rmse: m.errors.rmse,
             flip: flip.as_ref().map(|f| f.mean),
-            fraction_over,
-            compared_pixels,
-            candidate_nonfinite: &candidate_nonfinite,
+            fraction_over: m.over.fraction_over,
+            compared_pixels: m.coverage.compared_pixels,
+            candidate_nonfinite: &m.coverage.candidate_nonfinite,
         },
     )?;
     let passed = failures.is_empty();
 
     let hints = hints::hints(&hints::Signs {
-        mean_ratio,
-        compared_pixels,
-        mean_abs_error,
+        mean_ratio: m.means.mean_ratio,
+        compared_pixels: m.coverage.compared_pixels,
+        mean_abs_error: m.errors.mean_abs_error,
         passed: passed && options.gate != Gate::ReportOnly,
-        candidate_mean,
-        reference_mean,
-        channel_abs_error,
-        lit,
-        zero_where_lit,
-        reference_nonfinite: reference_nonfinite.count,
+        candidate_mean: m.means.candidate_mean,
+        reference_mean: m.means.reference_mean,
+        channel_abs_error: m.channel_abs_error,
+        lit: m.lit,
+        zero_where_lit: m.zero_where_lit,
+        reference_nonfinite: m.coverage.reference_nonfinite.count,
     });
 
     Ok(Report {
         width: a.width,
         height: a.height,
         domain: options.domain,
-        coverage: Coverage {
-            compared_pixels,
-            masked_out: selected.iter().filter(|&&s| !s).count(),
-            candidate_nonfinite,
-            reference_nonfinite,
-        },
-        means: Means {
-            candidate_mean,
-            reference_mean,
-            mean_ratio,
-        },
-        errors: Errors {
-            mean_error,
-            mean_abs_error,
-            rmse,
-            relative_mse,
-            relative_mse_eps: options.eps,
-            max_abs_error,
-        },
-        over: OverTolerance {
-            pixel_tolerance: tol,
-            pixels_over,
-            fraction_over,
-            first_over,
-            max_tolerance_ratio,
-        },
+        coverage: m.coverage,
+        means: m.means,
+        errors: m.errors,
+        over: m.over,
         flip,
         verdict: Verdict {
             checks,
@@ -811,10 +697,7 @@ pub fn compare(candidate: &Image, reference: &Image, options: &CompareOptions) -
             passed,
             gate: options.gate.clone(),
         },
-        map: ErrorMap {
-            signed_error,
-            selected,
-        },
+        map: m.map,
     })
 }
 
