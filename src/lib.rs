@@ -125,8 +125,9 @@ pub use settings::{Estimator, Settings, SingularityGuard};
 pub use study::decomposition::{StudySettings, render_study};
 
 /// Internals that the crate's own integration tests and benchmarks reach: the SIMD loop's
-/// versions, brute-force twins and closed forms the tests check the stages against, the
-/// random numbers and samplers. Not part of the API: no documentation, no stability.
+/// versions, brute-force twins and closed forms the tests check the stages against (some,
+/// such as `texel_irradiance`, only the unit tests call), the random numbers and samplers.
+/// Not part of the API: no documentation, no stability.
 #[doc(hidden)]
 pub mod testing {
     pub use crate::conform::stats::{normal_quantile_upper, student_t_quantile_two_sided};
