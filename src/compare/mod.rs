@@ -62,6 +62,7 @@ use crate::study::{flip, metrics};
 mod hints;
 pub mod layers;
 mod load;
+mod measure;
 mod verdict;
 
 pub use load::{LoadedImage, is_exr, load_image, load_mask, load_pair, to_display};
@@ -333,6 +334,10 @@ pub struct Check {
 }
 
 /// The result of [`compare`]; serialises to the JSON `rsm compare --json` writes.
+///
+/// The fields are grouped by what they say ([`Coverage`], [`Means`], [`Errors`],
+/// [`OverTolerance`], [`Verdict`]); the JSON is flat, each group's fields at the top level
+/// in this order.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Report {
     /// Image width in pixels.
@@ -341,6 +346,31 @@ pub struct Report {
     pub height: u32,
     /// What the values are.
     pub domain: Domain,
+    /// Which pixels were compared, and the non-finite ones.
+    #[serde(flatten)]
+    pub coverage: Coverage,
+    /// The two images' means.
+    #[serde(flatten)]
+    pub means: Means,
+    /// The error metrics over the compared pixels.
+    #[serde(flatten)]
+    pub errors: Errors,
+    /// The per-pixel tolerance and the pixels over it.
+    #[serde(flatten)]
+    pub over: OverTolerance,
+    /// FLIP, when computed.
+    pub flip: Option<FlipReport>,
+    /// The checks, the failures, the hints and the verdict.
+    #[serde(flatten)]
+    pub verdict: Verdict,
+    /// What [`write_error_map`] draws (not in the JSON).
+    #[serde(skip)]
+    pub map: ErrorMap,
+}
+
+/// Which pixels a [`Report`] compared.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Coverage {
     /// Pixels the metrics used (selected, finite in both images).
     pub compared_pixels: usize,
     /// Pixels the mask left out.
@@ -349,12 +379,23 @@ pub struct Report {
     pub candidate_nonfinite: NonFinite,
     /// The reference's non-finite pixels inside the mask (left out).
     pub reference_nonfinite: NonFinite,
+}
+
+/// The means of a [`Report`]'s two images over the compared pixels.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Means {
     /// The candidate's mean per channel over the compared pixels.
     pub candidate_mean: [f64; 3],
     /// The reference's mean per channel over the compared pixels.
     pub reference_mean: [f64; 3],
     /// `sum(candidate_mean) / sum(reference_mean)` (`null` when the latter is 0).
     pub mean_ratio: Option<f64>,
+}
+
+/// The error metrics of a [`Report`], candidate `a` against reference `b`, over the
+/// compared pixels.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Errors {
     /// `mean(a - b)`.
     pub mean_error: f64,
     /// `mean(abs(a - b))`.
@@ -367,6 +408,11 @@ pub struct Report {
     pub relative_mse_eps: f64,
     /// The largest absolute error and where (`null` when nothing was compared).
     pub max_abs_error: Option<metrics::MaxError>,
+}
+
+/// The per-pixel tolerance of a [`Report`] and the compared pixels over it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct OverTolerance {
     /// The per-pixel tolerance used.
     pub pixel_tolerance: PixelTolerance,
     /// Compared pixels over the tolerance.
@@ -377,8 +423,11 @@ pub struct Report {
     pub first_over: Vec<[u32; 2]>,
     /// The largest `abs(a - b) / (abs + rel * abs(b))` over compared channels.
     pub max_tolerance_ratio: f64,
-    /// FLIP, when computed.
-    pub flip: Option<FlipReport>,
+}
+
+/// The verdict of a [`Report`], with the checks it came from and the hints.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Verdict {
     /// Each threshold set, with its verdict.
     pub checks: Vec<Check>,
     /// Why the comparison failed, one sentence each (empty when it passed).
@@ -390,12 +439,15 @@ pub struct Report {
     pub passed: bool,
     /// Which gate decided the verdict.
     pub gate: Gate,
+}
+
+/// Per pixel, what [`write_error_map`] draws.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ErrorMap {
     /// Per pixel, the signed difference `a - b` of the channel whose absolute difference is
-    /// largest; NaN where a value is not finite. For [`write_error_map`].
-    #[serde(skip)]
+    /// largest; NaN where a value is not finite.
     pub signed_error: Vec<f32>,
-    /// Per pixel, whether the mask selects it. For [`write_error_map`].
-    #[serde(skip)]
+    /// Per pixel, whether the mask selects it.
     pub selected: Vec<bool>,
 }
 
@@ -403,7 +455,7 @@ impl Report {
     /// Whether the comparison passed: every check passed, no non-finite candidate pixel
     /// inside the mask, at least one pixel compared.
     pub fn passed(&self) -> bool {
-        self.passed
+        self.verdict.passed
     }
 
     /// The report as pretty-printed JSON.
@@ -420,26 +472,26 @@ impl Report {
         };
         s += &format!(
             "compared {} of {} pixels ({}x{}, {unit}); {} masked out\n",
-            self.compared_pixels,
+            self.coverage.compared_pixels,
             self.width as usize * self.height as usize,
             self.width,
             self.height,
-            self.masked_out
+            self.coverage.masked_out
         );
         let m = |v: [f64; 3]| format!("({:.6e}, {:.6e}, {:.6e})", v[0], v[1], v[2]);
-        s += &format!("  mean candidate   {}\n", m(self.candidate_mean));
-        s += &format!("  mean reference   {}\n", m(self.reference_mean));
-        if let Some(r) = self.mean_ratio {
+        s += &format!("  mean candidate   {}\n", m(self.means.candidate_mean));
+        s += &format!("  mean reference   {}\n", m(self.means.reference_mean));
+        if let Some(r) = self.means.mean_ratio {
             s += &format!("  mean ratio       {r:.6}\n");
         }
-        s += &format!("  mean error       {:.6e}\n", self.mean_error);
-        s += &format!("  mean abs error   {:.6e}\n", self.mean_abs_error);
-        s += &format!("  RMSE             {:.6e}\n", self.rmse);
+        s += &format!("  mean error       {:.6e}\n", self.errors.mean_error);
+        s += &format!("  mean abs error   {:.6e}\n", self.errors.mean_abs_error);
+        s += &format!("  RMSE             {:.6e}\n", self.errors.rmse);
         s += &format!(
             "  relative MSE     {:.6e} (eps {})\n",
-            self.relative_mse, self.relative_mse_eps
+            self.errors.relative_mse, self.errors.relative_mse_eps
         );
-        if let Some(e) = &self.max_abs_error {
+        if let Some(e) = &self.errors.max_abs_error {
             s += &format!(
                 "  max abs error    {:.6e} at pixel ({}, {}) channel {}: candidate {:e}, reference {:e}\n",
                 e.value,
@@ -452,12 +504,12 @@ impl Report {
         }
         s += &format!(
             "  over tolerance   {} pixels ({:.4}%) with |a-b| > {:e} + {:e} |b|; worst ratio {:.3e}{}\n",
-            self.pixels_over,
-            100.0 * self.fraction_over,
-            self.pixel_tolerance.abs,
-            self.pixel_tolerance.rel,
-            self.max_tolerance_ratio,
-            locations(&self.first_over)
+            self.over.pixels_over,
+            100.0 * self.over.fraction_over,
+            self.over.pixel_tolerance.abs,
+            self.over.pixel_tolerance.rel,
+            self.over.max_tolerance_ratio,
+            locations(&self.over.first_over)
         );
         if let Some(f) = &self.flip {
             let how = match f.exposure {
@@ -469,21 +521,21 @@ impl Report {
                 f.mean, f.pixels_per_degree
             );
         }
-        if self.candidate_nonfinite.count > 0 {
+        if self.coverage.candidate_nonfinite.count > 0 {
             s += &format!(
                 "  NaN/inf          {} candidate pixels{}\n",
-                self.candidate_nonfinite.count,
-                locations(&self.candidate_nonfinite.first)
+                self.coverage.candidate_nonfinite.count,
+                locations(&self.coverage.candidate_nonfinite.first)
             );
         }
-        if self.reference_nonfinite.count > 0 {
+        if self.coverage.reference_nonfinite.count > 0 {
             s += &format!(
                 "  NaN/inf          {} reference pixels (left out){}\n",
-                self.reference_nonfinite.count,
-                locations(&self.reference_nonfinite.first)
+                self.coverage.reference_nonfinite.count,
+                locations(&self.coverage.reference_nonfinite.first)
             );
         }
-        for c in &self.checks {
+        for c in &self.verdict.checks {
             s += &format!(
                 "  check {:<18} {:.6e} <= {:e}: {}\n",
                 c.metric,
@@ -492,10 +544,10 @@ impl Report {
                 if c.passed { "pass" } else { "FAIL" }
             );
         }
-        for h in &self.hints {
+        for h in &self.verdict.hints {
             s += &format!("  hint: {h}\n");
         }
-        match &self.gate {
+        match &self.verdict.gate {
             Gate::Explicit => {}
             Gate::Default { description } => {
                 s += &format!("  gate: default (docs/validation.md): {description}\n");
@@ -505,10 +557,10 @@ impl Report {
                 return s;
             }
         }
-        if self.passed {
+        if self.verdict.passed {
             s += "PASS\n";
         } else {
-            s += &format!("FAIL: {}\n", self.failures.join("; "));
+            s += &format!("FAIL: {}\n", self.verdict.failures.join("; "));
         }
         s
     }
@@ -594,164 +646,58 @@ pub fn compare(candidate: &Image, reference: &Image, options: &CompareOptions) -
     let selected: Vec<bool> = mask.map_or_else(|| vec![true; n], <[bool]>::to_vec);
     let (a, b) = (candidate, reference);
 
-    let relative_mse = metrics::relative_mse(a, b, options.eps, mask)?;
-    let compared_pixels = metrics::used_pixels(a, b, mask)?;
-    let max_abs_error = metrics::max_abs_error(a, b, mask)?;
-    let mean_error = metrics::mean_error(a, b, mask)?;
-    let mean_abs_error = metrics::mean_abs_error(a, b, mask)?;
-    let rmse = metrics::rmse(a, b, mask)?;
-    // Means over the compared pixels only (finite in both), so that they are comparable.
-    let compared: Vec<bool> = (0..n)
-        .map(|k| selected[k] && a.pixels[k].is_finite() && b.pixels[k].is_finite())
-        .collect();
-    let candidate_mean = metrics::mean(a, Some(&compared))?;
-    let reference_mean = metrics::mean(b, Some(&compared))?;
-    let sum_ref: f64 = reference_mean.iter().sum();
-    let mean_ratio = (sum_ref != 0.0).then(|| candidate_mean.iter().sum::<f64>() / sum_ref);
-
-    let nonfinite = |img: &Image| -> Result<NonFinite> {
-        let all = metrics::nonfinite_pixels(img, mask)?;
-        Ok(NonFinite {
-            count: all.len(),
-            first: all
-                .iter()
-                .take(options.max_locations)
-                .map(|&(i, j)| [i, j])
-                .collect(),
-        })
-    };
-    let candidate_nonfinite = nonfinite(a)?;
-    let reference_nonfinite = nonfinite(b)?;
-
-    // Per-pixel tolerance, and the signed error for the map.
-    let w = a.width as usize;
-    let mut pixels_over = 0usize;
-    let mut first_over = Vec::new();
-    let mut max_tolerance_ratio = 0.0f64;
-    let mut signed_error = vec![0.0f32; n];
-    let mut zero_where_lit = 0usize;
-    let mut lit = 0usize;
-    let mut channel_abs_error = [0.0f64; 3];
-    for k in 0..n {
-        let (p, q) = (a.pixels[k], b.pixels[k]);
-        if !(p.is_finite() && q.is_finite()) {
-            signed_error[k] = f32::NAN;
-            continue;
-        }
-        let (pc, qc) = (p.to_array(), q.to_array());
-        let mut worst = 0.0f64;
-        let mut over = false;
-        let mut ratio = 0.0f64;
-        let mut abs_c = [0.0f64; 3];
-        for c in 0..3 {
-            let d = f64::from(pc[c]) - f64::from(qc[c]);
-            abs_c[c] = d.abs();
-            if d.abs() > worst.abs() {
-                worst = d;
-            }
-            let allowed = tol.abs + tol.rel * f64::from(qc[c]).abs();
-            if d.abs() > allowed {
-                over = true;
-            }
-            let r = if d == 0.0 {
-                0.0
-            } else if allowed > 0.0 {
-                d.abs() / allowed
-            } else {
-                f64::INFINITY
-            };
-            ratio = ratio.max(r);
-        }
-        signed_error[k] = worst as f32;
-        if !selected[k] {
-            continue;
-        }
-        max_tolerance_ratio = max_tolerance_ratio.max(ratio);
-        for (total, e) in channel_abs_error.iter_mut().zip(abs_c) {
-            *total += e;
-        }
-        if over {
-            pixels_over += 1;
-            if first_over.len() < options.max_locations {
-                first_over.push([(k % w) as u32, (k / w) as u32]);
-            }
-        }
-        if q.max_element() > 0.0 {
-            lit += 1;
-            if p == glam::Vec3::ZERO {
-                zero_where_lit += 1;
-            }
-        }
-    }
-    let fraction_over = if compared_pixels == 0 {
-        0.0
-    } else {
-        pixels_over as f64 / compared_pixels as f64
-    };
+    let m = measure::measure(a, b, selected, options)?;
 
     let flip = match options.flip {
         None => None,
-        Some(f) => Some(flip_report(a, b, &selected, options.domain, f)?),
+        Some(f) => Some(flip_report(a, b, &m.map.selected, options.domain, f)?),
     };
 
     let (checks, failures) = verdict::judge(
         &options.thresholds,
         verdict::Measured {
-            relative_mse,
-            max_abs_error: max_abs_error.map_or(0.0, |m| m.value),
-            mean_abs_error,
-            rmse,
+            relative_mse: m.errors.relative_mse,
+            max_abs_error: m.errors.max_abs_error.map_or(0.0, |e| e.value),
+            mean_abs_error: m.errors.mean_abs_error,
+            rmse: m.errors.rmse,
             flip: flip.as_ref().map(|f| f.mean),
-            fraction_over,
-            compared_pixels,
-            candidate_nonfinite: &candidate_nonfinite,
+            fraction_over: m.over.fraction_over,
+            compared_pixels: m.coverage.compared_pixels,
+            candidate_nonfinite: &m.coverage.candidate_nonfinite,
         },
     )?;
     let passed = failures.is_empty();
 
     let hints = hints::hints(&hints::Signs {
-        mean_ratio,
-        compared_pixels,
-        mean_abs_error,
+        mean_ratio: m.means.mean_ratio,
+        compared_pixels: m.coverage.compared_pixels,
+        mean_abs_error: m.errors.mean_abs_error,
         passed: passed && options.gate != Gate::ReportOnly,
-        candidate_mean,
-        reference_mean,
-        channel_abs_error,
-        lit,
-        zero_where_lit,
-        reference_nonfinite: reference_nonfinite.count,
+        candidate_mean: m.means.candidate_mean,
+        reference_mean: m.means.reference_mean,
+        channel_abs_error: m.channel_abs_error,
+        lit: m.lit,
+        zero_where_lit: m.zero_where_lit,
+        reference_nonfinite: m.coverage.reference_nonfinite.count,
     });
 
     Ok(Report {
         width: a.width,
         height: a.height,
         domain: options.domain,
-        compared_pixels,
-        masked_out: selected.iter().filter(|&&s| !s).count(),
-        candidate_nonfinite,
-        reference_nonfinite,
-        candidate_mean,
-        reference_mean,
-        mean_ratio,
-        mean_error,
-        mean_abs_error,
-        rmse,
-        relative_mse,
-        relative_mse_eps: options.eps,
-        max_abs_error,
-        pixel_tolerance: tol,
-        pixels_over,
-        fraction_over,
-        first_over,
-        max_tolerance_ratio,
+        coverage: m.coverage,
+        means: m.means,
+        errors: m.errors,
+        over: m.over,
         flip,
-        checks,
-        failures,
-        hints,
-        passed,
-        gate: options.gate.clone(),
-        signed_error,
-        selected,
+        verdict: Verdict {
+            checks,
+            failures,
+            hints,
+            passed,
+            gate: options.gate.clone(),
+        },
+        map: m.map,
     })
 }
 
@@ -827,7 +773,7 @@ fn flip_report(
 /// without pixels.
 pub fn write_error_map(report: &Report, path: &Path, max: Option<f32>) -> Result<f32> {
     let n = report.width as usize * report.height as usize;
-    if n == 0 || report.signed_error.len() != n || report.selected.len() != n {
+    if n == 0 || report.map.signed_error.len() != n || report.map.selected.len() != n {
         return Err(Error::Image {
             path: path.to_path_buf(),
             message: "the report holds no error map".into(),
@@ -838,7 +784,7 @@ pub fn write_error_map(report: &Report, path: &Path, max: Option<f32>) -> Result
             value,
             rule: "set by --error-map-max".into(),
         },
-        None => legend::robust_scale(&report.signed_error, &report.selected),
+        None => legend::robust_scale(&report.map.signed_error, &report.map.selected),
     };
     let unit = match report.domain {
         Domain::Linear => "linear units (radiance: W/(m^2 sr))",
@@ -854,8 +800,8 @@ pub fn write_error_map(report: &Report, path: &Path, max: Option<f32>) -> Result
     }
     .write_png(
         path,
-        &report.signed_error,
-        &report.selected,
+        &report.map.signed_error,
+        &report.map.selected,
         report.width,
         report.height,
     )?;

@@ -34,6 +34,7 @@ const SHIPPED: &[u8; 2 * 64 * 64 * 2] = include_bytes!("bluenoise64.bin");
 pub const SIDE: usize = 64;
 
 /// The Gaussian's standard deviation used to make the shipped texture, texels.
+#[cfg_attr(not(test), allow(dead_code))] // the generator's test regenerates the table
 pub const SIGMA: f64 = 1.5;
 
 /// A tiled blue-noise texture of two channels, each a permutation of the ranks
@@ -97,6 +98,7 @@ impl BlueNoise {
 /// The void-and-cluster ranks of a `side x side` texture (`side^2 <= 65536`) with a
 /// Gaussian of standard deviation `sigma` texels, from `seed` (see the module
 /// documentation). Row-major, rows from the top; a permutation of `0 .. side^2`.
+#[cfg_attr(not(test), allow(dead_code))] // run by the test that regenerates the table
 pub fn void_and_cluster(side: usize, sigma: f64, seed: u64) -> Vec<u16> {
     let n = side * side;
     assert!(n > 0 && n <= 1 << 16, "side {side} out of range");

@@ -99,12 +99,9 @@ impl AliasTable {
         self.threshold.len()
     }
 
-    /// Whether the table is empty (never, for a table [`AliasTable::new`] made).
-    pub fn is_empty(&self) -> bool {
-        self.threshold.is_empty()
-    }
-
     /// The index drawn by `u` in `[0, 1)` (see the module documentation).
+    /// (The gather draws through the packed columns; this is their twin in the tests.)
+    #[cfg_attr(not(test), allow(dead_code))]
     #[inline]
     pub fn sample(&self, u: f64) -> usize {
         let n = self.threshold.len();

@@ -222,11 +222,6 @@ impl RotatedHammersley {
         self.u.len()
     }
 
-    /// Whether the set is empty.
-    pub fn is_empty(&self) -> bool {
-        self.u.is_empty()
-    }
-
     /// The rotation of `pixel`.
     pub fn rotation(&self, pixel: [u32; 2]) -> (f64, f64) {
         self.rotation.of(pixel)
