@@ -315,7 +315,7 @@ fn rsm_memory(v: Value) -> Option<String> {
 }
 
 /// Every parameter of [`Settings`], in the scene file's order.
-pub const PARAMETERS: [Parameter; 14] = [
+pub const PARAMETERS: [Parameter; 15] = [
     Parameter {
         key: "rsm.size",
         name: "rsm-size",
@@ -526,6 +526,24 @@ pub const PARAMETERS: [Parameter; 14] = [
         doc: "how many of the four surrounding samples must be suitable to interpolate",
         get: |s| Value::Int(u64::from(s.interpolation.min_suitable)),
         put: |s, v| s.interpolation.min_suitable = as_u32(v),
+        explain: None,
+    },
+    Parameter {
+        key: "gltf.luminous_efficacy",
+        name: "luminous-efficacy",
+        flag: false,
+        unit: "lm/W",
+        default: Value::Real(683.0),
+        kind: Kind::Real(Interval {
+            min: 0.0,
+            min_open: true,
+            max: f32::INFINITY,
+            max_open: true,
+        }),
+        doc: "luminous efficacy that turns a glTF light's candela into W/sr and lux into \
+              W/m^2 (divided by it); 683 lm/W is that of 555 nm light, which defines the candela",
+        get: |s| Value::Real(s.gltf.luminous_efficacy),
+        put: |s, v| s.gltf.luminous_efficacy = as_f32(v),
         explain: None,
     },
 ];
@@ -847,6 +865,18 @@ pub struct Settings {
     pub shadow: ShadowSettings,
     /// Screen-space interpolation of the gather ([`crate::gather::interpolate`]).
     pub interpolation: InterpolationSettings,
+    /// Reading glTF files ([`crate::scene::gltf`]): the units of their lights.
+    pub gltf: GltfSettings,
+}
+
+/// The parameters of reading glTF files: the conversion of `KHR_lights_punctual`'s
+/// photometric units. The scene loader applies it to each glTF light as it loads the scene
+/// (a scene file's `[gltf]` table; a glTF file loaded directly uses the default).
+#[derive(Clone, Debug, PartialEq)]
+pub struct GltfSettings {
+    /// Luminous efficacy, lm/W: a glTF light's candela become `cd / luminous_efficacy`
+    /// W/sr, its lux `lx / luminous_efficacy` W/m^2. Default 683.
+    pub luminous_efficacy: f32,
 }
 
 impl Settings {
@@ -895,6 +925,9 @@ impl Settings {
                 normal_threshold_degrees: 0.0,
                 distance_threshold: 0.0,
                 min_suitable: 0,
+            },
+            gltf: GltfSettings {
+                luminous_efficacy: 0.0,
             },
         };
         for p in &PARAMETERS {

@@ -29,7 +29,8 @@ use rsm_reference::settings::{Parameter, Settings, SingularityGuard, Value as Se
 /// The scene file and the camera's size: every command that renders takes them.
 #[derive(Args, Debug, Default, Clone)]
 pub struct SceneArgs {
-    /// The scene file (TOML). Default: the built-in Cornell box.
+    /// The scene file (TOML), or a glTF file (.gltf, .glb) with its camera and lights.
+    /// Default: the built-in Cornell box.
     #[arg(value_name = "SCENE")]
     pub file: Option<PathBuf>,
     /// Image width in pixels (overrides camera.width).
@@ -293,7 +294,13 @@ pub fn load(
     writes: Writes<'_>,
 ) -> Result<(Scene, Settings, OutputGuard)> {
     let (mut scene, mut settings, inputs) = match file {
-        Some(path) => file::load_scene_with_inputs(path).map_err(|e| command_hint(e, path))?,
+        Some(path) => {
+            let loaded = file::load_scene_full(path).map_err(|e| command_hint(e, path))?;
+            for w in &loaded.warnings {
+                complain!("warning: {w}");
+            }
+            (loaded.scene, loaded.settings, loaded.inputs)
+        }
         None => {
             let (scene, settings) = file::builtin_cornell()?;
             (scene, settings, Vec::new())

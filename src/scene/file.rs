@@ -24,7 +24,11 @@
 //!                          # (width x height at most 8192 x 8192 pixels)
 //!
 //! [[mesh]]                 # zero or more (a scene needs a mesh or a shape)
-//! file = "cornell.obj"     # an OBJ file (see `scene::mesh`), relative to the scene file
+//! file = "cornell.obj"     # an OBJ file (see `scene::mesh`), or a glTF file (`.gltf` or
+//!                          # `.glb`, see `scene::gltf`), relative to the scene file
+//! lights = true            # glTF only: whether the file's KHR_lights_punctual lights
+//!                          # join the [[light]] tables' (after them); default true. Its
+//!                          # cameras are ignored: [camera] is the scene's
 //!
 //! [[shape]]                # zero or more: procedural geometry (see `scene::shape`),
 //!                          # added after the meshes, in file order
@@ -42,7 +46,8 @@
 //! #                  default 32; smooth shading normals)
 //! # All shapes together make at most 64 million triangles.
 //!
-//! [[light]]                # one or more; `type` is "spot", "directional" or "point"
+//! [[light]]                # one or more (none when a glTF mesh brings its lights);
+//!                          # `type` is "spot", "directional" or "point"
 //! type = "spot"
 //! position = [0.278, 0.538, 0.28]  # metres
 //! direction = [0, -1, 0]   # the cone's axis (normalised on load; non-zero) ...
@@ -105,7 +110,15 @@
 //!                          # diagonal, [0, infinity); default 0.05
 //! min_suitable = 3         # suitable samples (of 4) needed to interpolate, 1..=4;
 //!                          # default 3
+//!
+//! [gltf]                   # optional: reading the glTF meshes' lights
+//! luminous_efficacy = 683  # lm/W: candela / efficacy = W/sr, lux / efficacy = W/m^2,
+//!                          # (0, infinity); default 683
 //! ```
+//!
+//! A glTF file given in place of the scene file (`rsm render model.glb`) is a scene of its
+//! own: its geometry, its first camera and its lights ([`load_gltf_scene`]), with the
+//! default settings.
 //!
 //! The scene must hold at least one non-degenerate triangle, and no spot or point light may lie on
 //! a surface (within [`light_on_surface_tolerance`] of a triangle: 1 micrometre, or 16
@@ -124,10 +137,12 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use crate::error::{Error, Result};
+use crate::scene::gltf;
 use crate::scene::mesh::{self, LoadedMesh};
 use crate::scene::shape::{MAX_SHAPE_TRIANGLES, Shape};
 use crate::scene::{
-    Camera, DirectionalLight, Light, MapRegion, Material, PointLight, Scene, SpotFalloff, SpotLight,
+    Camera, DirectionalLight, Light, MapRegion, Material, PointLight, PunctualLight, Scene,
+    SpotFalloff, SpotLight,
 };
 use crate::settings::{Kind, PARAMETERS, Parameter, Settings, Value};
 
@@ -146,7 +161,7 @@ const CORNELL_MTL: &str = include_str!("../../scenes/cornell/cornell.mtl");
 /// Errors: [`Error::Read`] when the file cannot be read, [`Error::Scene`] when it is
 /// malformed or a value is out of range, the errors of [`mesh::load_obj`] for its meshes.
 pub fn load_scene(path: &Path) -> Result<(Scene, Settings)> {
-    load_scene_with_inputs(path).map(|(scene, settings, _)| (scene, settings))
+    load_scene_full(path).map(|l| (l.scene, l.settings))
 }
 
 /// [`load_scene`], and the files it read: the scene file, then every mesh's
@@ -156,23 +171,143 @@ pub fn load_scene(path: &Path) -> Result<(Scene, Settings)> {
 ///
 /// Errors: as [`load_scene`].
 pub fn load_scene_with_inputs(path: &Path) -> Result<(Scene, Settings, Vec<PathBuf>)> {
+    load_scene_full(path).map(|l| (l.scene, l.settings, l.inputs))
+}
+
+/// A scene loaded, with everything the loader learnt beside it.
+#[derive(Clone, Debug)]
+pub struct LoadedScene {
+    /// The scene.
+    pub scene: Scene,
+    /// The settings the file sets (the defaults for the rest).
+    pub settings: Settings,
+    /// The files read, as opened (see [`load_scene_with_inputs`]).
+    pub inputs: Vec<PathBuf>,
+    /// What the loader read but ignored (a glTF material's metallic terms, a light's
+    /// `range`, ...), one line each, for the program to print as warnings.
+    pub warnings: Vec<String>,
+}
+
+/// [`load_scene_with_inputs`], and the loader's warnings. A path ending in `.gltf` or
+/// `.glb` is loaded as a glTF scene ([`load_gltf_scene`]); anything else as a TOML scene
+/// file.
+///
+/// Errors: as [`load_scene`], and [`load_gltf_scene`]'s.
+pub fn load_scene_full(path: &Path) -> Result<LoadedScene> {
+    if gltf::is_gltf_path(path) {
+        return load_gltf_scene(path);
+    }
     let text = mesh::read_text(path)?;
     let dir = path.parent().unwrap_or(Path::new(""));
     // The textures of all meshes together stay within the run's memory limit.
     let texture_bytes = std::cell::Cell::new(crate::settings::memory_limit()?.bytes);
-    let (scene, settings, mut inputs) =
-        parse_scene(&text, &path.display().to_string(), &|file: &str| {
-            mesh::load_obj_within(&dir.join(file), &texture_bytes)
-        })?;
-    inputs.insert(0, path.to_path_buf());
-    Ok((scene, settings, inputs))
+    let mut loaded = parse_scene(&text, &path.display().to_string(), &|file: &str| {
+        let mesh_path = dir.join(file);
+        if gltf::is_gltf_path(&mesh_path) {
+            let g = gltf::load_gltf_within(&mesh_path, &texture_bytes)?;
+            let mut mesh = g.mesh;
+            if g.camera.is_some() {
+                mesh.warnings.push(format!(
+                    "{}: its camera is ignored: the scene file's [camera] is the scene's",
+                    mesh_path.display()
+                ));
+            }
+            Ok(mesh)
+        } else {
+            mesh::load_obj_within(&mesh_path, &texture_bytes)
+        }
+    })?;
+    loaded.inputs.insert(0, path.to_path_buf());
+    Ok(loaded)
+}
+
+/// Loads a glTF file (`.gltf` or `.glb`, [`gltf::load_gltf`]) as a scene of its own: its
+/// geometry and materials, its first camera (at the default image size, or the height its
+/// `aspectRatio` gives), and its `KHR_lights_punctual` lights converted with the default
+/// luminous efficacy (`gltf.luminous_efficacy`; a scene file that names the glTF file in
+/// `[[mesh]]` can set another). The settings are the defaults.
+///
+/// Errors: those of [`gltf::load_gltf`]; [`Error::Scene`] naming the file when it has no
+/// camera or no light (saying what to add), no non-degenerate triangle, a light out of
+/// range, or a light on a surface.
+pub fn load_gltf_scene(path: &Path) -> Result<LoadedScene> {
+    let source = path.display().to_string();
+    let scene_error = |message: String| Error::Scene {
+        file: source.clone(),
+        message,
+    };
+    let texture_bytes = std::cell::Cell::new(crate::settings::memory_limit()?.bytes);
+    let g = gltf::load_gltf_within(path, &texture_bytes)?;
+    let settings = Settings::default();
+    let camera = g.camera.ok_or_else(|| {
+        scene_error(
+            "the glTF file has no camera: add a node with a perspective camera, or name the \
+             file in a scene file's [[mesh]] table beside a [camera] table"
+                .to_owned(),
+        )
+    })?;
+    let mut geometry = g.mesh;
+    let lights = convert_punctual(&geometry.lights, &settings, &scene_error)?;
+    if lights.is_empty() {
+        return Err(scene_error(
+            "the glTF file has no light: add a KHR_lights_punctual light (spot, point or \
+             directional) to a node, or name the file in a scene file's [[mesh]] table beside \
+             [[light]] tables"
+                .to_owned(),
+        ));
+    }
+    if geometry.triangles.is_empty() {
+        return Err(scene_error(format!(
+            "empty scene: the glTF file holds no non-degenerate triangle ({} degenerate skipped)",
+            geometry.skipped
+        )));
+    }
+    check_lights_off_surfaces(&lights, &geometry.triangles).map_err(scene_error)?;
+    let warnings = std::mem::take(&mut geometry.warnings);
+    Ok(LoadedScene {
+        scene: Scene {
+            source: source.clone(),
+            triangles: geometry.triangles,
+            materials: geometry.materials,
+            textures: geometry.textures,
+            camera,
+            lights,
+            skipped_triangles: geometry.skipped,
+        },
+        settings,
+        inputs: geometry.inputs,
+        warnings,
+    })
+}
+
+/// The glTF lights in radiometric units (`gltf.luminous_efficacy` of `settings`), each
+/// range-checked; an error names the light's origin.
+fn convert_punctual(
+    lights: &[PunctualLight],
+    settings: &Settings,
+    scene_error: &dyn Fn(String) -> Error,
+) -> Result<Vec<Light>> {
+    lights
+        .iter()
+        .map(|l| {
+            let light = l.radiometric(settings.gltf.luminous_efficacy);
+            light.validate(&l.origin).map_err(|e| match e {
+                Error::Parameter { field, message } => scene_error(format!(
+                    "{field}: {message} (after dividing by gltf.luminous_efficacy = {} lm/W)",
+                    settings.gltf.luminous_efficacy
+                )),
+                other => other,
+            })?;
+            Ok(light)
+        })
+        .collect()
 }
 
 /// The Cornell box embedded in the program (`scenes/cornell/`): the geometry Cornell
 /// University published, in metres, lit by a spot light under the ceiling.
 /// Its [`Scene::source`] is [`BUILTIN_CORNELL_SOURCE`]; its settings are the defaults.
 pub fn builtin_cornell() -> Result<(Scene, Settings)> {
-    let (scene, settings, _) = parse_scene(CORNELL_TOML, BUILTIN_CORNELL_SOURCE, &|file: &str| {
+    let loaded = parse_scene(CORNELL_TOML, BUILTIN_CORNELL_SOURCE, &|file: &str| {
         if file != "cornell.obj" {
             return Err(Error::Scene {
                 file: BUILTIN_CORNELL_SOURCE.to_owned(),
@@ -199,7 +334,7 @@ pub fn builtin_cornell() -> Result<(Scene, Settings)> {
             },
         )
     })?;
-    Ok((scene, settings))
+    Ok((loaded.scene, loaded.settings))
 }
 
 // ---------------------------------------------------------------------------------------
@@ -227,6 +362,8 @@ struct SceneDoc {
     shadow: SettingsTable,
     #[serde(default)]
     interpolation: SettingsTable,
+    #[serde(default)]
+    gltf: SettingsTable,
 }
 
 #[derive(Deserialize)]
@@ -244,6 +381,7 @@ struct CameraDoc {
 #[serde(deny_unknown_fields)]
 struct MeshDoc {
     file: String,
+    lights: Option<bool>,
 }
 
 #[derive(Deserialize)]
@@ -393,17 +531,17 @@ pub fn parse_scene_text(
     source: &str,
     load_mesh: &dyn Fn(&str) -> Result<LoadedMesh>,
 ) -> Result<(Scene, Settings)> {
-    parse_scene(text, source, load_mesh).map(|(scene, settings, _)| (scene, settings))
+    parse_scene(text, source, load_mesh).map(|l| (l.scene, l.settings))
 }
 
 /// Parses a scene document. `source` names it in messages and becomes [`Scene::source`];
 /// `load_mesh` loads the mesh named by a `[[mesh]]` table's `file`. Returns the scene, the
-/// settings and the meshes' [`LoadedMesh::inputs`].
+/// settings, the meshes' [`LoadedMesh::inputs`] and their warnings.
 pub(crate) fn parse_scene(
     text: &str,
     source: &str,
     load_mesh: &dyn Fn(&str) -> Result<LoadedMesh>,
-) -> Result<(Scene, Settings, Vec<PathBuf>)> {
+) -> Result<LoadedScene> {
     let scene_error = |message: String| Error::Scene {
         file: source.to_owned(),
         message,
@@ -449,7 +587,11 @@ pub(crate) fn parse_scene(
             "no [[mesh]] or [[shape]] table: a scene needs geometry".to_owned(),
         ));
     }
-    if doc.light.is_empty() {
+    let gltf_lights = doc
+        .mesh
+        .iter()
+        .any(|m| gltf::is_gltf_path(Path::new(&m.file)) && m.lights != Some(false));
+    if doc.light.is_empty() && !gltf_lights {
         return Err(scene_error(
             "no [[light]] table: a scene needs at least one light".to_owned(),
         ));
@@ -467,6 +609,7 @@ pub(crate) fn parse_scene(
         ("gather", doc.gather),
         ("shadow", doc.shadow),
         ("interpolation", doc.interpolation),
+        ("gltf", doc.gltf),
     ];
     let settings = read_settings(text, tables).map_err(scene_error)?;
 
@@ -477,7 +620,26 @@ pub(crate) fn parse_scene(
                 "mesh[{i}].file: the file name is empty"
             )));
         }
-        geometry.append(load_mesh(&m.file)?)?;
+        let is_gltf = gltf::is_gltf_path(Path::new(&m.file));
+        if m.lights.is_some() && !is_gltf {
+            return Err(scene_error(format!(
+                "mesh[{i}].lights: only a glTF file (.gltf, .glb) has lights; {:?} is not one",
+                m.file
+            )));
+        }
+        let mut loaded = load_mesh(&m.file)?;
+        if m.lights == Some(false) {
+            loaded.lights.clear();
+        }
+        geometry.append(loaded)?;
+    }
+    lights.extend(convert_punctual(&geometry.lights, &settings, &scene_error)?);
+    if lights.is_empty() {
+        return Err(scene_error(
+            "no light: the scene has no [[light]] table and its glTF meshes define no \
+             KHR_lights_punctual light"
+                .to_owned(),
+        ));
     }
     geometry.append(shapes(doc.shape).map_err(|e| match e {
         Error::Parameter { .. } => in_file(e),
@@ -491,8 +653,8 @@ pub(crate) fn parse_scene(
     }
     check_lights_off_surfaces(&lights, &geometry.triangles).map_err(scene_error)?;
 
-    Ok((
-        Scene {
+    Ok(LoadedScene {
+        scene: Scene {
             source: source.to_owned(),
             triangles: geometry.triangles,
             materials: geometry.materials,
@@ -502,8 +664,9 @@ pub(crate) fn parse_scene(
             skipped_triangles: geometry.skipped,
         },
         settings,
-        geometry.inputs,
-    ))
+        inputs: geometry.inputs,
+        warnings: geometry.warnings,
+    })
 }
 
 /// The settings of the tables `[rsm]`, `[gather]`, ... of a scene document (each with its

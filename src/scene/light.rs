@@ -337,3 +337,28 @@ impl Light {
         Ok(())
     }
 }
+
+/// A light as a glTF file gives it (`KHR_lights_punctual`): in photometric units, before
+/// the conversion to radiometric ones ([`PunctualLight::radiometric`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PunctualLight {
+    /// Where it came from, for messages: `<file>: KHR_lights_punctual light 0 "lamp" (node 3)`.
+    pub origin: String,
+    /// The light with its `intensity` in candela (spot, point) or its `irradiance` in lux
+    /// (directional), the glTF `color` times `intensity`, per channel.
+    pub photometric: Light,
+}
+
+impl PunctualLight {
+    /// The light in radiometric units: candela (lm/sr) to W/sr and lux (lm/m^2) to W/m^2,
+    /// each channel divided by `luminous_efficacy` (lm/W).
+    pub fn radiometric(&self, luminous_efficacy: f32) -> Light {
+        let mut light = self.photometric.clone();
+        match &mut light {
+            Light::Spot(s) => s.intensity /= luminous_efficacy,
+            Light::Point(p) => p.intensity /= luminous_efficacy,
+            Light::Directional(d) => d.irradiance /= luminous_efficacy,
+        }
+        light
+    }
+}

@@ -64,7 +64,7 @@ use std::sync::Arc;
 use glam::{Vec2, Vec3};
 
 use crate::error::{Error, Result};
-use crate::scene::{Material, Texture, Textures, Triangle};
+use crate::scene::{Material, PunctualLight, Texture, Textures, Triangle};
 
 /// The name of the material given to faces that have none.
 pub const DEFAULT_MATERIAL_NAME: &str = "default";
@@ -77,7 +77,7 @@ pub const DEFAULT_ALBEDO: f32 = 0.5;
 /// longest edge.
 pub const DEGENERATE_RELATIVE_AREA: f32 = 1e-12;
 
-/// The triangles and materials of one OBJ file.
+/// The triangles and materials of one OBJ file (or glTF file, [`crate::scene::gltf`]).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct LoadedMesh {
     /// The non-degenerate triangles, in file order; [`Triangle::material`] indexes
@@ -96,6 +96,12 @@ pub struct LoadedMesh {
     /// textures ([`load_obj`]); empty for a mesh held in memory. A run refuses to write
     /// an output over any of them ([`crate::image::atomic::OutputGuard`]).
     pub inputs: Vec<PathBuf>,
+    /// The lights the file defines, in photometric units (a glTF file's
+    /// `KHR_lights_punctual` lights, [`crate::scene::gltf`]; OBJ files have none).
+    pub lights: Vec<PunctualLight>,
+    /// What the loader read but ignored, one line each, for the program to print (a glTF
+    /// material's metallic-roughness terms, ...); empty for OBJ files.
+    pub warnings: Vec<String>,
 }
 
 impl LoadedMesh {
@@ -129,6 +135,8 @@ impl LoadedMesh {
         self.materials.extend(other.materials);
         self.skipped += other.skipped;
         self.inputs.extend(other.inputs);
+        self.lights.extend(other.lights);
+        self.warnings.extend(other.warnings);
         Ok(())
     }
 }

@@ -9,6 +9,7 @@
 pub mod camera;
 pub mod file;
 pub mod generate;
+pub mod gltf;
 pub mod light;
 pub mod mesh;
 pub mod shape;
@@ -20,7 +21,9 @@ use std::sync::Arc;
 use glam::{Vec2, Vec3};
 
 pub use camera::Camera;
-pub use light::{DirectionalLight, Light, MapRegion, PointLight, SpotFalloff, SpotLight};
+pub use light::{
+    DirectionalLight, Light, MapRegion, PointLight, PunctualLight, SpotFalloff, SpotLight,
+};
 pub use texture::Texture;
 
 /// A diffuse material.

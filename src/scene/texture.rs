@@ -210,7 +210,49 @@ impl Texture {
         let is_png = reader.format() == Some(image::ImageFormat::Png);
         let image = reader.decode().map_err(|e| e.to_string())?;
         if is_png {
-            check_palette_indices(path)?;
+            let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
+            check_palette_indices(std::io::BufReader::new(file))?;
+        }
+        Texture::from_image(&image)
+    }
+
+    /// [`Texture::load_within`] for an image held in memory (a glTF file's embedded or
+    /// `data:` image): PNG or JPEG by content, refused before decoding when it would take
+    /// more than `available` bytes. Errors as [`Texture::load_within`]'s.
+    pub fn decode_within(bytes: &[u8], available: u64) -> Result<Texture, String> {
+        if bytes.is_empty() {
+            return Err("the image is empty (0 bytes)".to_owned());
+        }
+        let reader = || {
+            ImageReader::new(std::io::Cursor::new(bytes))
+                .with_guessed_format()
+                .map_err(|e| e.to_string())
+        };
+        let mut decoder = reader()?;
+        if decoder.format().is_none() {
+            return Err("not a PNG or JPEG image (unrecognised content)".to_owned());
+        }
+        let (width, height) = reader()?.into_dimensions().map_err(|e| e.to_string())?;
+        let needed = (u64::from(width) * u64::from(height))
+            .saturating_mul(TEXTURE_BYTES_PER_TEXEL + TEXTURE_DECODE_BYTES_PER_TEXEL);
+        if needed > available {
+            return Err(format!(
+                "decoding its {width}x{height} texels would need about {}, beyond the {} \
+                 left of the run's memory limit after the textures loaded before it (set {} \
+                 in GiB to change the limit)",
+                crate::settings::format_bytes(needed),
+                crate::settings::format_bytes(available),
+                crate::settings::MEMORY_LIMIT_ENV
+            ));
+        }
+        let mut limits = image::Limits::default();
+        limits.max_image_width = Some(MAX_TEXTURE_SIDE);
+        limits.max_image_height = Some(MAX_TEXTURE_SIDE);
+        decoder.limits(limits);
+        let is_png = decoder.format() == Some(image::ImageFormat::Png);
+        let image = decoder.decode().map_err(|e| e.to_string())?;
+        if is_png {
+            check_palette_indices(std::io::Cursor::new(bytes))?;
         }
         Texture::from_image(&image)
     }
@@ -273,11 +315,10 @@ impl Texture {
 }
 
 /// For a palette (indexed) PNG, an error naming the first pixel whose index lies beyond
-/// the palette (`PLTE`'s entries); `Ok` for any other PNG. The file is read again, rows
-/// decoded without expansion.
-fn check_palette_indices(path: &Path) -> Result<(), String> {
-    let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
-    let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
+/// the palette (`PLTE`'s entries); `Ok` for any other PNG. The file is read again (from
+/// `source`), rows decoded without expansion.
+fn check_palette_indices<R: std::io::BufRead + std::io::Seek>(source: R) -> Result<(), String> {
+    let mut decoder = png::Decoder::new(source);
     decoder.set_transformations(png::Transformations::IDENTITY);
     let mut reader = decoder.read_info().map_err(|e| e.to_string())?;
     let info = reader.info();
