@@ -692,3 +692,45 @@ fn the_program_renders_a_gltf_file_directly() {
     assert_mentions(&stderr, &["warning:", "range 5 m is ignored"]);
     assert!(Path::new(&out_dir.join("render.exr")).is_file());
 }
+
+#[test]
+fn a_named_camera_is_chosen_and_several_cameras_are_warned_about() {
+    let mut doc = document(&TRIANGLE);
+    doc["cameras"].as_array_mut().expect("cameras").push(
+        json!({"name": "side", "type": "perspective", "perspective": {"yfov": 0.5, "znear": 0.1}}),
+    );
+    doc["nodes"].as_array_mut().expect("nodes").push(
+        json!({"name": "side rig", "camera": 1, "translation": [3.0, 0.0, 0.0],
+                     "rotation": Quat::from_rotation_y(std::f32::consts::FRAC_PI_2).to_array()}),
+    );
+    doc["scenes"][0]["nodes"] = json!([0, 1, 2, 3]);
+    let (_dir, path) = write("two.gltf", &doc);
+    let first = file::load_gltf_scene(&path, None).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(first.scene.camera.eye, Vec3::new(0.0, 0.0, 3.0));
+    assert!(
+        first
+            .warnings
+            .iter()
+            .any(|w| w.contains("2 cameras; using the first")),
+        "{:?}",
+        first.warnings
+    );
+    for name in ["side", "side rig"] {
+        let s = file::load_gltf_scene(&path, Some(name)).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(s.scene.camera.eye, Vec3::new(3.0, 0.0, 0.0));
+        assert_eq!((s.scene.camera.width, s.scene.camera.height), (640, 480));
+    }
+    let message = match file::load_gltf_scene(&path, Some("top")) {
+        Ok(_) => panic!("found a camera that is not there"),
+        Err(e) => e.to_string(),
+    };
+    assert_mentions(
+        &message,
+        &[
+            "two.gltf",
+            "\"top\"",
+            "camera 0 (on node 1 \"eye\")",
+            "camera 1 \"side\" (on node 3 \"side rig\")",
+        ],
+    );
+}

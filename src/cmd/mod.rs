@@ -23,7 +23,7 @@ use rsm_reference::image::atomic::{self, OutputGuard};
 use rsm_reference::image::tev::{self, Tev};
 use rsm_reference::progress::{Progress, Stages};
 use rsm_reference::render as pipeline;
-use rsm_reference::scene::{Light, Scene, file};
+use rsm_reference::scene::{Light, Scene, file, gltf};
 use rsm_reference::settings::{Parameter, Settings, SingularityGuard, Value as Setting};
 
 /// The scene file and the camera's size: every command that renders takes them.
@@ -39,6 +39,10 @@ pub struct SceneArgs {
     /// Image height in pixels (overrides camera.height).
     #[arg(long)]
     pub height: Option<u32>,
+    /// A glTF scene's camera to render from: the camera's or its node's name (default:
+    /// the first camera in node order).
+    #[arg(long, value_name = "NAME")]
+    pub camera: Option<String>,
     /// Worker threads (default: one per core). Results do not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
@@ -215,6 +219,8 @@ pub struct Overrides {
     pub width: Option<u32>,
     /// `--height` (camera.height).
     pub height: Option<u32>,
+    /// `--camera`: the glTF camera to use.
+    pub camera: Option<String>,
     /// The settings' flags given, each with its declaration and value.
     pub settings: Vec<(&'static Parameter, Setting)>,
 }
@@ -257,6 +263,7 @@ impl Overrides {
         Ok(Overrides {
             width: scene.width,
             height: scene.height,
+            camera: scene.camera.clone(),
             settings,
         })
     }
@@ -268,7 +275,10 @@ impl Overrides {
 
     /// Whether any override was given (a flag of the scene or of a setting).
     pub fn any(&self) -> bool {
-        self.width.is_some() || self.height.is_some() || !self.settings.is_empty()
+        self.width.is_some()
+            || self.height.is_some()
+            || self.camera.is_some()
+            || !self.settings.is_empty()
     }
 }
 
@@ -295,13 +305,33 @@ pub fn load(
 ) -> Result<(Scene, Settings, OutputGuard)> {
     let (mut scene, mut settings, inputs) = match file {
         Some(path) => {
-            let loaded = file::load_scene_full(path).map_err(|e| command_hint(e, path))?;
+            let loaded = if gltf::is_gltf_path(path) {
+                file::load_gltf_scene(path, o.camera.as_deref())
+            } else if o.camera.is_some() {
+                Err(Error::parameter(
+                    "--camera",
+                    format!(
+                        "chooses a glTF file's camera; {} is a scene file, whose [camera] \
+                         table is the camera",
+                        path.display()
+                    ),
+                ))
+            } else {
+                file::load_scene_full(path)
+            }
+            .map_err(|e| command_hint(e, path))?;
             for w in &loaded.warnings {
                 complain!("warning: {w}");
             }
             (loaded.scene, loaded.settings, loaded.inputs)
         }
         None => {
+            if o.camera.is_some() {
+                return Err(Error::parameter(
+                    "--camera",
+                    "chooses a glTF file's camera; the built-in Cornell box has its own",
+                ));
+            }
             let (scene, settings) = file::builtin_cornell()?;
             (scene, settings, Vec::new())
         }

@@ -195,7 +195,7 @@ pub struct LoadedScene {
 /// Errors: as [`load_scene`], and [`load_gltf_scene`]'s.
 pub fn load_scene_full(path: &Path) -> Result<LoadedScene> {
     if gltf::is_gltf_path(path) {
-        return load_gltf_scene(path);
+        return load_gltf_scene(path, None);
     }
     let text = mesh::read_text(path)?;
     let dir = path.parent().unwrap_or(Path::new(""));
@@ -206,7 +206,7 @@ pub fn load_scene_full(path: &Path) -> Result<LoadedScene> {
         if gltf::is_gltf_path(&mesh_path) {
             let g = gltf::load_gltf_within(&mesh_path, &texture_bytes)?;
             let mut mesh = g.mesh;
-            if g.camera.is_some() {
+            if !g.cameras.is_empty() {
                 mesh.warnings.push(format!(
                     "{}: its camera is ignored: the scene file's [camera] is the scene's",
                     mesh_path.display()
@@ -225,12 +225,13 @@ pub fn load_scene_full(path: &Path) -> Result<LoadedScene> {
 /// geometry and materials, its first camera (at the default image size, or the height its
 /// `aspectRatio` gives), and its `KHR_lights_punctual` lights converted with the default
 /// luminous efficacy (`gltf.luminous_efficacy`; a scene file that names the glTF file in
-/// `[[mesh]]` can set another). The settings are the defaults.
+/// `[[mesh]]` can set another). The settings are the defaults. `camera` names the camera
+/// to use instead of the first ([`gltf::LoadedGltf::camera`]).
 ///
-/// Errors: those of [`gltf::load_gltf`]; [`Error::Scene`] naming the file when it has no
-/// camera or no light (saying what to add), no non-degenerate triangle, a light out of
-/// range, or a light on a surface.
-pub fn load_gltf_scene(path: &Path) -> Result<LoadedScene> {
+/// Errors: those of [`gltf::load_gltf`] and [`gltf::LoadedGltf::camera`];
+/// [`Error::Scene`] naming the file when it has no camera or no light (saying what to
+/// add), no non-degenerate triangle, a light out of range, or a light on a surface.
+pub fn load_gltf_scene(path: &Path, camera: Option<&str>) -> Result<LoadedScene> {
     let source = path.display().to_string();
     let scene_error = |message: String| Error::Scene {
         file: source.clone(),
@@ -239,7 +240,15 @@ pub fn load_gltf_scene(path: &Path) -> Result<LoadedScene> {
     let texture_bytes = std::cell::Cell::new(crate::settings::memory_limit()?.bytes);
     let g = gltf::load_gltf_within(path, &texture_bytes)?;
     let settings = Settings::default();
-    let camera = g.camera.ok_or_else(|| {
+    let mut warnings = Vec::new();
+    if g.cameras.len() > 1 && camera.is_none() {
+        warnings.push(format!(
+            "{source}: {} cameras; using the first, {} (choose another with --camera NAME)",
+            g.cameras.len(),
+            g.cameras[0].label
+        ));
+    }
+    let camera = g.camera(camera)?.ok_or_else(|| {
         scene_error(
             "the glTF file has no camera: add a node with a perspective camera, or name the \
              file in a scene file's [[mesh]] table beside a [camera] table"
@@ -263,7 +272,7 @@ pub fn load_gltf_scene(path: &Path) -> Result<LoadedScene> {
         )));
     }
     check_lights_off_surfaces(&lights, &geometry.triangles).map_err(scene_error)?;
-    let warnings = std::mem::take(&mut geometry.warnings);
+    warnings.append(&mut geometry.warnings);
     Ok(LoadedScene {
         scene: Scene {
             source: source.clone(),

@@ -30,11 +30,13 @@
 //!   Everything else (metallic factor and texture, normal, occlusion and emissive maps and
 //!   factor, alpha mode, a sampler's clamp or mirror addressing, material extensions) is
 //!   ignored, and listed in one warning per material naming it.
-//! * **Camera.** The first node with a camera, in traversal order: `perspective` with `yfov`
+//! * **Camera.** The first node with a camera, in traversal order, or the one named
+//!   (`rsm render model.glb --camera NAME`: the camera's or its node's name; see
+//!   [`LoadedGltf::camera`]): `perspective` with `yfov`
 //!   (radians, converted to the vertical field of view) and `aspectRatio` (the image is
 //!   [`Camera::DEFAULT_WIDTH`] wide and `width / aspectRatio` high, rounded; without it
 //!   [`Camera::DEFAULT_HEIGHT`]); the camera looks down its node's `-Z` with `+Y` up.
-//!   `znear`/`zfar` are ignored (the renderer clips at the scene's bounds). An
+//!   `znear`/`zfar` are ignored (the renderer clips at the scene's bounds). Choosing an
 //!   `orthographic` camera is an error.
 //! * **Lights** (`KHR_lights_punctual`), one per node that names one: `spot` (position and
 //!   `-Z` axis from the node; `innerConeAngle` is the beam angle, `outerConeAngle` the cutoff,
@@ -88,14 +90,70 @@ pub fn is_gltf_path(path: &Path) -> bool {
 
 /// A glTF file loaded: its geometry, materials and textures, with its lights in
 /// photometric units and its warnings ([`LoadedMesh::lights`], [`LoadedMesh::warnings`]),
-/// and its camera if it has one.
+/// and its cameras.
 #[derive(Clone, Debug)]
 pub struct LoadedGltf {
+    /// The file's name, for messages.
+    pub source: String,
     /// Triangles, materials, textures, lights, warnings and the files read.
     pub mesh: LoadedMesh,
-    /// The first camera in traversal order, at the default image size (see the module
-    /// documentation); `None` when the file has none.
-    pub camera: Option<Camera>,
+    /// Every node's camera, in traversal order.
+    pub cameras: Vec<GltfCamera>,
+}
+
+/// A camera of a glTF file, on its node.
+#[derive(Clone, Debug)]
+pub struct GltfCamera {
+    /// For messages: `camera 0 "main" (on node 3 "rig")`.
+    pub label: String,
+    /// The camera's name and its node's name, those it has: what `--camera` matches.
+    pub names: Vec<String>,
+    /// The camera at the default image size (see the module documentation), or why it
+    /// cannot be used (an orthographic camera, a field of view out of range).
+    pub camera: std::result::Result<Camera, String>,
+}
+
+impl LoadedGltf {
+    /// The camera named `name` (the camera's or its node's name), or with `None` the first
+    /// in traversal order; `Ok(None)` when the file has no camera and none is named.
+    ///
+    /// Errors: [`Error::Mesh`] naming the file when no camera has that name (listing
+    /// those there are) or the camera cannot be used.
+    pub fn camera(&self, name: Option<&str>) -> Result<Option<Camera>> {
+        let fail = |message: String| Error::Mesh {
+            file: self.source.clone(),
+            line: None,
+            message,
+        };
+        let chosen = match name {
+            None => self.cameras.first(),
+            Some(n) => Some(
+                self.cameras
+                    .iter()
+                    .find(|c| c.names.iter().any(|m| m == n))
+                    .ok_or_else(|| {
+                        let known: Vec<String> =
+                            self.cameras.iter().map(|c| c.label.clone()).collect();
+                        fail(format!(
+                            "no camera or camera node is named {n:?}; the cameras: {}",
+                            if known.is_empty() {
+                                "none".to_owned()
+                            } else {
+                                known.join(", ")
+                            }
+                        ))
+                    })?,
+            ),
+        };
+        match chosen {
+            None => Ok(None),
+            Some(c) => c
+                .camera
+                .clone()
+                .map(Some)
+                .map_err(|why| fail(format!("{}: {why}", c.label))),
+        }
+    }
 }
 
 /// Loads a glTF or `.glb` file; buffers and images it names by relative URI are read
@@ -301,11 +359,23 @@ impl Loader<'_> {
             )?;
         }
 
-        let mut camera = None;
+        let mut cameras = Vec::new();
         for p in &placed {
             if let Some(c) = p.node.camera() {
-                camera = Some(self.camera(&c, &p.node, p.world)?);
-                break;
+                cameras.push(GltfCamera {
+                    label: format!(
+                        "{} (on {})",
+                        object("camera", c.index(), c.name()),
+                        object("node", p.node.index(), p.node.name())
+                    ),
+                    names: c
+                        .name()
+                        .into_iter()
+                        .chain(p.node.name())
+                        .map(str::to_owned)
+                        .collect(),
+                    camera: self.camera(&c, p.world),
+                });
             }
         }
         for p in &placed {
@@ -316,7 +386,11 @@ impl Loader<'_> {
             }
         }
         out.warnings = warnings;
-        Ok(LoadedGltf { mesh: out, camera })
+        Ok(LoadedGltf {
+            source: self.name.to_owned(),
+            mesh: out,
+            cameras,
+        })
     }
 
     /// Every buffer's bytes: the `.glb` binary chunk, a `data:` URI or a file.
@@ -855,17 +929,12 @@ impl Loader<'_> {
         Ok(())
     }
 
-    /// The camera of a node placed by `world`.
-    fn camera(&self, c: &gltf::Camera<'_>, node: &gltf::Node<'_>, world: Mat4) -> Result<Camera> {
-        let what = format!(
-            "{} (on {})",
-            object("camera", c.index(), c.name()),
-            object("node", node.index(), node.name())
-        );
+    /// The camera `c` placed by `world`, or why it cannot be used.
+    fn camera(&self, c: &gltf::Camera<'_>, world: Mat4) -> std::result::Result<Camera, String> {
         let gltf::camera::Projection::Perspective(p) = c.projection() else {
-            return Err((self.fail)(format!(
-                "{what}: orthographic cameras are not supported; use a perspective camera"
-            )));
+            return Err(
+                "orthographic cameras are not supported; use a perspective camera".to_owned(),
+            );
         };
         let eye = world.transform_point3(Vec3::ZERO);
         let forward = world.transform_vector3(Vec3::NEG_Z).normalize_or_zero();
@@ -876,11 +945,7 @@ impl Loader<'_> {
                 .round()
                 .clamp(1.0, f64::from(u32::MAX))
                 as u32,
-            Some(a) => {
-                return Err((self.fail)(format!(
-                    "{what}: aspectRatio {a} must be positive"
-                )));
-            }
+            Some(a) => return Err(format!("aspectRatio {a} must be positive")),
             None => Camera::DEFAULT_HEIGHT,
         };
         let camera = Camera {
@@ -892,10 +957,8 @@ impl Loader<'_> {
             height,
         };
         camera.validate().map_err(|e| match e {
-            Error::Parameter { field, message } => {
-                (self.fail)(format!("{what}: {field}: {message}"))
-            }
-            other => other,
+            Error::Parameter { field, message } => format!("{field}: {message}"),
+            other => other.to_string(),
         })?;
         Ok(camera)
     }
