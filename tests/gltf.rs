@@ -734,3 +734,32 @@ fn a_named_camera_is_chosen_and_several_cameras_are_warned_about() {
         ],
     );
 }
+
+/// Every truncation and every byte set to one of five values, of the shipped Cornell box as a
+/// `.glb` load or fail with a message: never a panic (the loader turns one into the error
+/// "the glTF reader failed (panicked)", which would fail this test).
+#[test]
+fn cut_and_corrupted_glb_files_never_panic() {
+    let bytes = std::fs::read(root().join("fuzz/seeds/gltf/cornell.glb")).expect("seed");
+    let read = |_: &str| Err("no files".to_owned());
+    let budget = std::cell::Cell::new(1 << 28);
+    let check = |data: &[u8], what: &str| {
+        if let Err(e) = gltf::load_gltf_slice("cut.glb", data, &read, &budget) {
+            let m = e.to_string();
+            assert!(!m.contains("panicked"), "{what}: {m}");
+        }
+    };
+    let whole = gltf::load_gltf_slice("cornell.glb", &bytes, &read, &budget)
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(whole.mesh.triangles.len(), 30);
+    for n in 0..bytes.len() {
+        check(&bytes[..n], &format!("cut at {n}"));
+    }
+    for k in 0..bytes.len() {
+        for v in [0u8, 0x7f, 0xff, b'9', b'"'] {
+            let mut d = bytes.clone();
+            d[k] = v;
+            check(&d, &format!("byte {k} = {v}"));
+        }
+    }
+}

@@ -289,20 +289,14 @@ impl Loader<'_> {
         if bytes.is_empty() {
             return Err(fail("the file is empty (0 bytes)".to_owned()));
         }
-        let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| {
+        let gltf = gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| {
             fail(match e {
-                gltf::Error::Validation(list) => format!(
-                    "invalid glTF: {}",
-                    list.iter()
-                        .map(|(path, why)| format!("{path}: {why}"))
-                        .collect::<Vec<_>>()
-                        .join("; ")
-                ),
                 gltf::Error::Binary(b) => format!("invalid or truncated .glb: {b}"),
                 gltf::Error::Deserialize(d) => format!("invalid glTF JSON: {d}"),
                 other => format!("invalid glTF: {other}"),
             })
         })?;
+        validate(gltf.document.as_json()).map_err(|m| fail(format!("invalid glTF: {m}")))?;
         let doc = &gltf.document;
         let mut warnings = Vec::new();
         let ignored: Vec<&str> = doc
@@ -1054,6 +1048,39 @@ impl Loader<'_> {
             },
             warning,
         ))
+    }
+}
+
+/// The `gltf` crate's validation of the document (references in range, required fields,
+/// `extensionsRequired`), after the check it lacks: its validation of a primitive indexes
+/// the accessors by the `POSITION` attribute unchecked (and panics on a bad index), so
+/// every attribute's accessor index is checked first. The error lists what is wrong,
+/// by JSON path.
+fn validate(root: &gltf::json::Root) -> std::result::Result<(), String> {
+    use gltf::json::validation::Validate;
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            for (semantic, index) in &prim.attributes {
+                if index.value() >= root.accessors.len() {
+                    let name = semantic.to_string();
+                    return Err(format!(
+                        "meshes[{m}].primitives[{p}].attributes[\"{name}\"]: accessor {} does \
+                         not exist (the file has {} accessors)",
+                        index.value(),
+                        root.accessors.len()
+                    ));
+                }
+            }
+        }
+    }
+    let mut errors = Vec::new();
+    root.validate(root, gltf::json::Path::new, &mut |path, error| {
+        errors.push(format!("{}: {error}", path()));
+    });
+    if errors.is_empty() {
+        Ok(())
+    } else {
+        Err(errors.join("; "))
     }
 }
 
