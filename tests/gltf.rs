@@ -609,6 +609,22 @@ fn bad_gltf_files_are_refused_naming_the_file_and_the_object() {
             vec!["indices accessor 1", "index 2 is 7, beyond the 3 vertices"],
         ),
         (
+            "light on the surface",
+            edit(&|d| d["nodes"][2]["translation"] = json!([0.25, 0.25, 0.0])),
+            vec![
+                "KHR_lights_punctual light 0 \"bulb\" (on node 2 \"lamp\").position",
+                "lies on the surface",
+            ],
+        ),
+        (
+            "attribute of a missing accessor",
+            edit(&|d| d["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = json!(9)),
+            vec![
+                "meshes[0].primitives[0].attributes[\"POSITION\"]",
+                "accessor 9 does not exist",
+            ],
+        ),
+        (
             "invalid json",
             json!("not a glTF document"),
             vec!["scene.gltf", "invalid glTF"],

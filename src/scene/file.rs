@@ -271,7 +271,8 @@ pub fn load_gltf_scene(path: &Path, camera: Option<&str>) -> Result<LoadedScene>
             geometry.skipped
         )));
     }
-    check_lights_off_surfaces(&lights, &geometry.triangles).map_err(scene_error)?;
+    let name = |i: usize| geometry.lights[i].origin.clone();
+    check_lights_off_surfaces(&lights, &name, &geometry.triangles).map_err(scene_error)?;
     warnings.append(&mut geometry.warnings);
     Ok(LoadedScene {
         scene: Scene {
@@ -660,7 +661,12 @@ pub(crate) fn parse_scene(
             geometry.skipped
         )));
     }
-    check_lights_off_surfaces(&lights, &geometry.triangles).map_err(scene_error)?;
+    let tables = lights.len() - geometry.lights.len();
+    let name = |i: usize| match i.checked_sub(tables) {
+        Some(k) => geometry.lights[k].origin.clone(),
+        None => format!("light[{i}]"),
+    };
+    check_lights_off_surfaces(&lights, &name, &geometry.triangles).map_err(scene_error)?;
 
     Ok(LoadedScene {
         scene: Scene {
@@ -800,9 +806,10 @@ pub fn light_on_surface_tolerance(x: Vec3) -> f64 {
 }
 
 /// Refuses a spot or point light that lies on a triangle ([`light_on_surface_tolerance`]);
-/// the error is `light[i].position: ...`.
+/// the error is `<name(i)>.position: ...` (`light[i]`, or a glTF light's origin).
 fn check_lights_off_surfaces(
     lights: &[Light],
+    name: &dyn Fn(usize) -> String,
     triangles: &[crate::scene::Triangle],
 ) -> std::result::Result<(), String> {
     for (i, light) in lights.iter().enumerate() {
@@ -815,9 +822,10 @@ fn check_lights_off_surfaces(
             let d = point_triangle_distance(x, t.positions.map(|p| p.as_dvec3()));
             if d <= tolerance {
                 return Err(format!(
-                    "light[{i}].position: {} lies on the surface of triangle {k} \
+                    "{}.position: {} lies on the surface of triangle {k} \
                      (distance {d:.1e} m, within {tolerance:.1e} m): the light would sit \
                      inside a wall; move it off the surface",
+                    name(i),
                     position
                 ));
             }

@@ -608,7 +608,8 @@ impl Loader<'_> {
         let bytes = match image.source() {
             gltf::image::Source::View { view, .. } => {
                 let data = &buffers[view.buffer().index()];
-                data.get(view.offset()..view.offset() + view.length())
+                let end = view.offset().saturating_add(view.length());
+                data.get(view.offset()..end)
                     .ok_or_else(|| {
                         format!(
                             "buffer view {} lies outside its buffer ({} bytes)",
