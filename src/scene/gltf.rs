@@ -1,7 +1,8 @@
 //! glTF 2.0 files (`.gltf` with its buffers and images, or a binary `.glb`), loaded into
 //! the same triangle soup, diffuse materials, camera and lights as the OBJ and TOML scenes.
 //!
-//! The document is parsed and validated by the [`gltf`] crate; buffers and images are
+//! The document is parsed and validated by the [`gltf`] crate (after a check of the
+//! attributes' accessor indices, on which its validation would panic); buffers and images are
 //! resolved here (the `.glb` binary chunk, `data:` URIs in base64, files relative to the
 //! glTF file, percent-encoded names decoded), so that every file read is a checked input of
 //! the run and every error names the file and the glTF object.
@@ -14,9 +15,10 @@
 //!   mesh must have mode `TRIANGLES` (4); `POSITION` is required (`VEC3` of floats), `NORMAL`
 //!   optional (`VEC3` of floats; transformed by the inverse transpose of the world matrix and
 //!   normalised), `indices` optional (unsigned byte, short or int; without them the vertices
-//!   are taken three by three). A non-finite position or normal, an index beyond the
-//!   vertices, an accessor outside its buffer view or buffer, a sparse accessor or one without
-//!   a buffer view is an error naming the mesh, the primitive and the accessor. Degenerate
+//!   are taken three by three). A non-finite position, normal or texture coordinate, an
+//!   index beyond the vertices, an accessor outside its buffer view or buffer, a sparse
+//!   accessor or one without a buffer view is an error naming the mesh, the primitive and
+//!   the accessor. Degenerate
 //!   triangles follow the OBJ rule ([`mesh::face_normal`]): skipped and counted; shading
 //!   normals too (turned to the geometric normal's side, the geometric normal where none
 //!   is given or a normal is zero).
