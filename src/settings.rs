@@ -691,15 +691,24 @@ pub enum Estimator {
     ExhaustiveDisc,
     /// Every texel of the map, weight one: the converged RSM (`D` in `docs/definitions.md`).
     ExhaustiveMap,
+    /// Babylon.js's GIRSM gather: the paper's `xi1^2` weights unnormalised, a rotation per
+    /// receiver, texels moved back along their normals (`gather::variants`,
+    /// `docs/estimators.md`).
+    Babylon,
+    /// Fwog's RSM gather: Hammersley points, linear weights, the distance clamped at 1 cm
+    /// (`gather::variants`, `docs/estimators.md`).
+    Fwog,
 }
 
 impl Estimator {
     /// Every estimator, in documentation order.
-    pub const ALL: [Estimator; 4] = [
+    pub const ALL: [Estimator; 6] = [
         Estimator::Paper,
         Estimator::Unbiased,
         Estimator::ExhaustiveDisc,
         Estimator::ExhaustiveMap,
+        Estimator::Babylon,
+        Estimator::Fwog,
     ];
 
     /// The name used in scene files, on the command line and in outputs.
@@ -709,6 +718,8 @@ impl Estimator {
             Estimator::Unbiased => "unbiased",
             Estimator::ExhaustiveDisc => "exhaustive-disc",
             Estimator::ExhaustiveMap => "exhaustive-map",
+            Estimator::Babylon => "babylon",
+            Estimator::Fwog => "fwog",
         }
     }
 
@@ -723,7 +734,10 @@ impl Estimator {
 
     /// Whether this estimator uses the random sample pattern.
     pub fn is_sampled(self) -> bool {
-        matches!(self, Estimator::Paper | Estimator::Unbiased)
+        matches!(
+            self,
+            Estimator::Paper | Estimator::Unbiased | Estimator::Babylon | Estimator::Fwog
+        )
     }
 }
 

@@ -11,6 +11,8 @@
 //! * `exhaustive-disc`: every texel overlapping the disc of radius `R = r_max N` texels
 //!   around `(s N, t N)`, weighted by the exact overlap area ([`disc`]).
 //! * `exhaustive-map`: every texel of the map, weight one.
+//! * `babylon`, `fwog`: published engines' gathers on the same texels, each with its own
+//!   pattern and weights ([`variants`]).
 //!
 //! A point light's cube map: the receiver projects into the face its direction from the
 //! light falls in, and a disc crossing the face's edge is handled by re-projection into the
@@ -27,6 +29,7 @@ pub mod disc;
 pub mod interpolate;
 pub mod kernel;
 pub mod pattern;
+pub mod variants;
 pub mod vpl;
 
 use std::f32::consts::PI;
@@ -142,13 +145,22 @@ pub struct Gatherer<'a> {
 impl<'a> Gatherer<'a> {
     /// Prepares a gather over `rsm` with `settings`.
     pub fn new(rsm: &'a Rsm, settings: &GatherSettings) -> Gatherer<'a> {
-        let pattern = SamplePattern::new(
-            settings.samples,
-            settings.r_max,
-            rsm.size(),
-            settings.estimator,
-            settings.seed,
-        );
+        let pattern = match variants::Variant::of(settings.estimator) {
+            Some(v) => variants::pattern(
+                v,
+                settings.samples,
+                settings.r_max,
+                rsm.size(),
+                settings.seed,
+            ),
+            None => SamplePattern::new(
+                settings.samples,
+                settings.r_max,
+                rsm.size(),
+                settings.estimator,
+                settings.seed,
+            ),
+        };
         let d = settings.guard.min_distance();
         let planes = RsmPlanes::new(rsm);
         let compact = (settings.estimator == Estimator::ExhaustiveMap)
@@ -195,6 +207,9 @@ impl<'a> Gatherer<'a> {
     pub fn irradiance(&self, x: Vec3, n: Vec3) -> Vec3 {
         match self.settings.estimator {
             Estimator::ExhaustiveMap => self.exhaustive_map(x, n),
+            estimator if variants::Variant::of(estimator).is_some() => {
+                self.variant(estimator, x, n)
+            }
             estimator => {
                 if let Some(cube) = &self.cube {
                     let Some((face, centre)) = cube.home(x) else {
@@ -236,6 +251,37 @@ impl<'a> Gatherer<'a> {
                 }
             }
         }
+    }
+
+    fn variant(&self, estimator: Estimator, x: Vec3, n: Vec3) -> Vec3 {
+        let Some(variant) = variants::Variant::of(estimator) else {
+            return Vec3::ZERO;
+        };
+        let (home, centre) = match &self.cube {
+            Some(cube) => {
+                let Some((face, centre)) = cube.home(x) else {
+                    return Vec3::ZERO;
+                };
+                (Some((cube, face)), centre)
+            }
+            None => {
+                let Some(st) = self.rsm.frame.project(x) else {
+                    return Vec3::ZERO;
+                };
+                (None, st * self.planes.size as f32)
+            }
+        };
+        variants::irradiance(
+            variant,
+            &self.planes,
+            &self.pattern,
+            self.settings.seed,
+            home,
+            x,
+            n,
+            centre,
+            self.min_distance_sq,
+        )
     }
 
     fn sampled(&self, x: Vec3, n: Vec3, centre: Vec2) -> Vec3 {
