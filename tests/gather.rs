@@ -252,3 +252,78 @@ fn unbiased_converges_to_the_exhaustive_disc_and_paper_does_not() {
         "the paper's weights are biased; the test must see it"
     );
 }
+
+/// The published variants (`gather::variants`) on the constant field, through the
+/// gatherer: every sample lands in the map (the disc of 9.6 texels around the map's
+/// centre), so `fwog` gives `c pi R^2 (K - 1) / K` (the Hammersley weights' sum) and
+/// `babylon` gives `c' sum_k w_k`, with `c'` the texel's contribution after Babylon moves
+/// it 0.1 m back along its normal.
+#[test]
+fn the_published_variants_on_a_constant_field() {
+    let scene = box_scene();
+    let (rsm, x, n, c) = constant_field(&scene);
+    let radius = 0.15f64 * 64.0;
+    let k = 400.0;
+    let g = Gatherer::new(&rsm, &settings(Estimator::Fwog, 400, 3));
+    let e = f64::from(g.irradiance(x, n).x);
+    let exact = c * PI * radius * radius * (k - 1.0) / k;
+    assert!(
+        (e / exact - 1.0).abs() < 400.0 * 6e-8,
+        "fwog: {e} vs {exact}"
+    );
+    let xp = Vec3::new(0.2, 1.0, 0.1);
+    let np = -Vec3::Y;
+    let moved = closed_form(x, n, xp - np * 0.1, np, 1e-3);
+    for seed in [0, 1, 2] {
+        let g = Gatherer::new(&rsm, &settings(Estimator::Babylon, 400, seed));
+        let total: f64 = g.pattern().weights.iter().map(|&w| f64::from(w)).sum();
+        let e = f64::from(g.irradiance(x, n).x);
+        let exact = moved * total;
+        assert!(
+            (e / exact - 1.0).abs() < 400.0 * 6e-8,
+            "babylon: {e} vs {exact}"
+        );
+        // The weights sum to the disc's area only in expectation: within a few standard
+        // deviations of one pattern's sum (`3 pi R^2 / K * sum xi1^2`, `Var xi1^2 = 4/45`).
+        let sd = 3.0 * PI * radius * radius / k * (k * 4.0 / 45.0).sqrt();
+        assert!((total - PI * radius * radius).abs() < 4.0 * sd, "{total}");
+    }
+}
+
+/// The variants' images are bit-identical for one and two threads and on a rerun. The
+/// camera is inside the box and the disc covers the map (`r_max` = 1), so that the walls
+/// light the floor.
+#[test]
+fn the_published_variants_are_deterministic() {
+    let mut scene = box_scene();
+    scene.camera = common::camera(Vec3::new(0.0, 1.0, 0.9), Vec3::new(0.0, 0.3, -0.6), 32, 24);
+    let wide = |estimator, seed| GatherSettings {
+        r_max: 1.0,
+        ..settings(estimator, 64, seed)
+    };
+    use rsm_reference::progress::Progress;
+    let rsm = Rsm::render(&scene, &scene.lights[0], 64);
+    let gbuffer = rsm_reference::render::camera_gbuffer(&scene);
+    for estimator in [Estimator::Babylon, Estimator::Fwog] {
+        let image = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                Gatherer::new(&rsm, &wide(estimator, 5))
+                    .radiance_image(&gbuffer, &Progress::none())
+                    .unwrap()
+            })
+        };
+        let one = image(1);
+        assert!(one == image(2), "{estimator}: 1 and 2 threads differ");
+        assert!(one == image(1), "{estimator}: a rerun differs");
+        assert!(one.mean().max_element() > 0.0, "{estimator}: no light");
+        // Another seed changes Babylon's pattern and rotation, not Fwog's Hammersley set.
+        let other = Gatherer::new(&rsm, &wide(estimator, 6))
+            .radiance_image(&gbuffer, &Progress::none())
+            .unwrap();
+        assert_eq!(one == other, estimator == Estimator::Fwog, "{estimator}");
+    }
+}

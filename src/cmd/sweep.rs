@@ -35,9 +35,10 @@ pub struct SweepArgs {
     #[arg(long, default_value = "out/sweep")]
     pub out: PathBuf,
     /// A parameter to vary and its values, NAME=V1,V2,... (repeatable; the sweep is the
-    /// cartesian product). NAME is one of samples, rsm-size, r-max, estimator (paper,
-    /// unbiased), seed, interp-factor, interp-normal (degrees), interp-distance (fraction
-    /// of the scene's diagonal), interp-min. Default: samples=16,64,256,1024.
+    /// cartesian product). NAME is one of samples, rsm-size, r-max, estimator (any sampled
+    /// one: paper, unbiased, babylon, fwog, ...), seed, interp-factor, interp-normal (degrees), interp-distance (fraction
+    /// of the scene's diagonal), interp-min. Default: samples=16,64,256,1024. Besides
+    /// sweep.csv, the sweep writes the estimator table (estimators.csv, estimators.md).
     #[arg(long = "vary", value_name = "NAME=V1,V2,...")]
     pub vary: Vec<String>,
     /// Ground-truth samples per pixel for T and U (at least 2).
@@ -161,6 +162,7 @@ pub fn run(args: &SweepArgs, progress: &Progress) -> Result<()> {
         "outputs": {
             "csv": path_str(&files.csv),
             "report": path_str(&files.report),
+            "estimators": files.table.iter().map(|p| path_str(p)).collect::<Vec<_>>(),
             "plots": files.plots.iter().map(|p| path_str(p)).collect::<Vec<_>>(),
         },
     }))?;
@@ -186,6 +188,9 @@ pub fn run(args: &SweepArgs, progress: &Progress) -> Result<()> {
     }
     say!("sweep took {seconds:.1} s; wrote:");
     say!("  {}", files.csv.display());
+    for t in &files.table {
+        say!("  {}", t.display());
+    }
     say!("  {}", files.report.display());
     say!(
         "  {} plot files in {}",

@@ -218,7 +218,15 @@ pub fn irradiance(
         let Some((k, density)) = lookup(planes, cube, centre + o) else {
             continue;
         };
-        let (x_p, n_p, f) = planes.texel(k);
+        // One cache line per texel read ([`super::kernel::PackedTexel`]).
+        let Some(t) = planes.packed.get(k) else {
+            continue;
+        };
+        let (x_p, n_p, f) = (
+            Vec3::from_array(t.position),
+            Vec3::from_array(t.normal),
+            Vec3::from_array(t.flux_over_pi),
+        );
         let g = geometry_term(x, n, x_p - n_p * shift, n_p, guard_sq);
         let wg = f64::from(w / density) * f64::from(g);
         sum[0] += wg * f64::from(f.x);

@@ -83,7 +83,7 @@
 //!                          # (0, 2]; default 0.1
 //! estimator = "unbiased"   # how the gather weights the texels (exhaustive =
 //!                          # exhaustive-map): paper, unbiased, exhaustive-disc,
-//!                          # exhaustive-map; default unbiased
+//!                          # exhaustive-map, babylon, fwog; default unbiased
 //! seed = 0                 # seed of the sample pattern, 0..=2^63-1; default 0
 //! min_distance = 0.01      # optional: the singularity guard's minimum distance, metres,
 //!                          # (0, infinity); default none (absent: no guard)

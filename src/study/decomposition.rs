@@ -175,6 +175,21 @@ pub struct TermMetrics {
     pub noise_floor: f64,
 }
 
+/// A sampled quantity against `T` after the best single scale factor: structure and scale
+/// apart (an engine's own intensity scale moves the factor, not the scaled error).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ScaleFit {
+    /// The quantity scaled: `S` or `I`.
+    pub quantity: String,
+    /// `s* = sum X T / sum X^2` over the covered pixels' channels (`argmin_s sum (s X -
+    /// T)^2`; [`metrics::best_scale`]); 0 when `X` is zero everywhere.
+    pub factor: f64,
+    /// The relative MSE of `s* X` against `T` (the study's `eps`).
+    pub relative_mse: f64,
+    /// The RMSE of `s* X` against `T`, W/m^2/sr.
+    pub rmse: f64,
+}
+
 /// A study's numbers.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct StudyMetrics {
@@ -186,6 +201,8 @@ pub struct StudyMetrics {
     pub u_standard_error: f64,
     /// The error terms, in the order of the decomposition, then the totals.
     pub terms: Vec<TermMetrics>,
+    /// `S` and `I` against `T` after the best single scale factor.
+    pub scale_fits: Vec<ScaleFit>,
     /// The `eps` of the relative MSE.
     pub relative_eps: f64,
     /// The exposure (stops) of the tone mapping used for FLIP and the previews.
@@ -788,11 +805,33 @@ impl StudyImages {
                 terms,
             });
         }
+        let mut scale_fits = Vec::with_capacity(2);
+        for (name, x) in [("S", &self.s), ("I", &self.i)] {
+            let factor = metrics::best_scale(x, &self.t.mean, m)?.unwrap_or(0.0);
+            let scaled = Image {
+                width: x.width,
+                height: x.height,
+                pixels: x.pixels.iter().map(|p| *p * factor as f32).collect(),
+            };
+            scale_fits.push(ScaleFit {
+                quantity: name.to_string(),
+                factor,
+                relative_mse: metrics::scaled_relative_mse(
+                    x,
+                    &self.t.mean,
+                    factor,
+                    settings.relative_eps,
+                    m,
+                )?,
+                rmse: metrics::rmse(&scaled, &self.t.mean, m)?,
+            });
+        }
         Ok(StudyMetrics {
             means,
             t_standard_error: t_se,
             u_standard_error: u_se,
             terms,
+            scale_fits,
             relative_eps: settings.relative_eps,
             exposure,
             recomputed_fraction: self.recomputed_fraction,

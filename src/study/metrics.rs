@@ -231,6 +231,51 @@ pub fn relative_mse(a: &Image, b: &Image, eps: f64, mask: Option<&[bool]>) -> Re
     }))
 }
 
+/// The best single scale factor of `a` against `b`: `s* = argmin_s sum (s a - b)^2 =
+/// sum a b / sum a^2` over the used channel values (sums in f64), which separates an
+/// image's structure from its overall intensity (an engine's own scale); `None` when
+/// `a` is zero on every used value.
+///
+/// # Errors
+///
+/// See the [module documentation](self).
+pub fn best_scale(a: &Image, b: &Image, mask: Option<&[bool]>) -> Result<Option<f64>> {
+    check_pair(a, b, mask)?;
+    let (mut ab, mut aa) = (0.0f64, 0.0f64);
+    for (_, p, q) in pairs(a, b, mask) {
+        let (p, q) = (channels(p), channels(q));
+        for c in 0..3 {
+            ab += p[c] * q[c];
+            aa += p[c] * p[c];
+        }
+    }
+    Ok((aa > 0.0).then(|| ab / aa))
+}
+
+/// [`relative_mse`] of `scale * a` against `b`: `mean((scale a - b)^2 / (b^2 + eps))`.
+///
+/// # Errors
+///
+/// As [`relative_mse`].
+pub fn scaled_relative_mse(
+    a: &Image,
+    b: &Image,
+    scale: f64,
+    eps: f64,
+    mask: Option<&[bool]>,
+) -> Result<f64> {
+    check_pair(a, b, mask)?;
+    if !(eps.is_finite() && eps > 0.0) {
+        return Err(Error::parameter(
+            "eps",
+            format!("{eps} must be positive and finite"),
+        ));
+    }
+    Ok(mean_of(a, b, mask, |p, q| {
+        (scale * p - q) * (scale * p - q) / (q * q + eps)
+    }))
+}
+
 /// The largest `abs(a - b)` over the used channel values and where it is (the first in
 /// row-major, then channel, order on ties); `None` when no pixel is used.
 ///
@@ -301,6 +346,46 @@ mod tests {
 
     fn close(a: f64, b: f64) {
         assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{a} vs {b}");
+    }
+
+    /// a = [(1,2,3), (0,0,0)], b = [(1,1,1), (2,0,0)]: sum ab = 1 + 2 + 3 = 6,
+    /// sum aa = 14, so s* = 3/7; scaled residuals (3/7 - 1, 6/7 - 1, 9/7 - 1, -2, 0, 0)
+    /// over b^2 + eps with eps = 1.
+    #[test]
+    fn best_scale_is_the_least_squares_factor() {
+        let (a, b) = pair();
+        let s = best_scale(&a, &b, None).unwrap().unwrap();
+        close(s, 3.0 / 7.0);
+        let r = [3.0 / 7.0 - 1.0, 6.0 / 7.0 - 1.0, 9.0 / 7.0 - 1.0];
+        let expected = (r.iter().map(|v| v * v / 2.0).sum::<f64>() + 4.0 / 5.0) / 6.0;
+        close(scaled_relative_mse(&a, &b, s, 1.0, None).unwrap(), expected);
+        // It is the minimum: any other factor does worse in the squared error.
+        let sq = |k: f64| {
+            a.pixels
+                .iter()
+                .zip(&b.pixels)
+                .flat_map(|(p, q)| {
+                    (0..3).map(move |c| (k * f64::from(p[c]) - f64::from(q[c])).powi(2))
+                })
+                .sum::<f64>()
+        };
+        assert!(sq(s) < sq(s * 1.01) && sq(s) < sq(s * 0.99));
+        // An exact multiple is found exactly and leaves nothing.
+        let twice = Image {
+            width: 2,
+            height: 1,
+            pixels: a.pixels.iter().map(|p| *p * 2.5).collect(),
+        };
+        close(best_scale(&a, &twice, None).unwrap().unwrap(), 2.5);
+        close(
+            scaled_relative_mse(&a, &twice, 2.5, 1e-2, None).unwrap(),
+            0.0,
+        );
+        // Nothing to scale: no factor.
+        let zero = img(2, 1, &[[0.0; 3], [0.0; 3]]);
+        assert_eq!(best_scale(&zero, &b, None).unwrap(), None);
+        // The mask selects the pixels: the second pixel alone has a = 0.
+        assert_eq!(best_scale(&a, &b, Some(&[false, true])).unwrap(), None);
     }
 
     #[test]

@@ -2,7 +2,7 @@
 //! difference FLIP ([`flip`]) that `rsm compare` reports, and that the error study uses;
 //! the error study itself ([`decomposition`], [`report`]), the ground truth alone
 //! ([`reference`](mod@reference)), parameter sweeps of it
-//! ([`sweep`]) and their plots ([`plot`]); [`html`] escapes the reports' text. All but
+//! ([`sweep`]), their plots ([`plot`]) and the estimator table ([`table`]); [`html`] escapes the reports' text. All but
 //! [`metrics`], [`flip`] and [`html`] need the `trace` feature (default).
 
 #[cfg(feature = "trace")]
@@ -20,3 +20,5 @@ pub mod reference;
 pub mod report;
 #[cfg(feature = "trace")]
 pub mod sweep;
+#[cfg(feature = "trace")]
+pub mod table;

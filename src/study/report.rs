@@ -14,6 +14,7 @@ use crate::study::decomposition::{StudyImages, StudyMetrics, StudySettings};
 use crate::study::flip;
 use crate::study::html::escape;
 use crate::study::sweep::{self, SweepResult};
+use crate::study::table;
 
 /// The paths [`write_study`] wrote.
 #[derive(Clone, Debug, Default)]
@@ -395,6 +396,25 @@ fn terms_table_html(m: &StudyMetrics, floors: &[(f64, f64)]) -> String {
     h
 }
 
+/// `S` and `I` against `T` after the best single scale factor.
+fn scale_fit_html(m: &StudyMetrics) -> String {
+    let mut h = String::from(
+        "<h2>Structure and scale</h2><p>Engines use their own intensity scales; the best          single factor <code>s* = sum X T / sum X<sup>2</sup></code> (least squares over the          covered pixels' channels) separates the scale from the structure: the error that          remains after it is what no intensity slider can fix.</p><table><tr>         <th>quantity</th><th>s*</th><th>relative MSE of s* X vs T</th><th>RMSE of s* X vs T</th></tr>",
+    );
+    for f in &m.scale_fits {
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td>{:.4}</td><td>{}</td><td>{}</td></tr>",
+            escape(&f.quantity),
+            f.factor,
+            fmt_value(f.relative_mse),
+            fmt_value(f.rmse)
+        );
+    }
+    h.push_str("</table>");
+    h
+}
+
 /// The split of each light of a scene with several (nothing for one light).
 fn per_light_html(m: &StudyMetrics) -> String {
     if m.per_light.is_empty() {
@@ -495,6 +515,7 @@ fn report_html(
     h.push_str(&images_html(figures, m.exposure));
     h.push_str("<h2>Error terms</h2>");
     h.push_str(&terms_table_html(m, floors));
+    h.push_str(&scale_fit_html(m));
     h.push_str(&noise_html(m));
     h.push_str(&per_light_html(m));
     h.push_str("<h2>Means</h2><table><tr><th>quantity</th><th>mean R, G, B</th></tr>");
@@ -595,6 +616,9 @@ pub struct SweepFiles {
     pub report: PathBuf,
     /// Every plot, SVG and PNG (`NAME.svg`, `NAME.png`).
     pub plots: Vec<PathBuf>,
+    /// The estimator table ([`crate::study::table`]): `estimators.csv` and
+    /// `estimators.md`.
+    pub table: [PathBuf; 2],
 }
 
 /// The previews [`write_study`] writes, `NAME.png` (see [`figures`]).
@@ -611,20 +635,24 @@ pub fn study_writes_file(name: &str) -> bool {
             .is_some_and(|stem| STUDY_PREVIEWS.contains(&stem) || stem.starts_with("error_"))
 }
 
-/// Whether [`write_sweep`] may write a file named `name`: `sweep.csv`, `report.html` and
-/// its plots (`cost` and `TERM_vs_PARAMETER`, each as `.svg` and `.png`). See
-/// [`study_writes_file`].
+/// Whether [`write_sweep`] may write a file named `name`: `sweep.csv`, `report.html`,
+/// the estimator table (`estimators.csv`, `estimators.md`) and its plots (`cost` and
+/// `TERM_vs_PARAMETER`, each as `.svg` and `.png`). See [`study_writes_file`].
 pub fn sweep_writes_file(name: &str) -> bool {
     let plot = |stem: &str| stem == "cost" || stem.contains("_vs_");
-    matches!(name, "sweep.csv" | "report.html")
-        || name.strip_suffix(".svg").is_some_and(plot)
+    matches!(
+        name,
+        "sweep.csv" | "report.html" | "estimators.csv" | "estimators.md"
+    ) || name.strip_suffix(".svg").is_some_and(plot)
         || name.strip_suffix(".png").is_some_and(plot)
 }
 
-/// Writes a sweep into `dir`: `sweep.csv`, each plot of [`sweep::plots`] as `NAME.svg` and
-/// `NAME.png`, and a self-contained `report.html` (the scene, the parameters, the last
-/// point's images side by side with one exposure, its metrics table, a table of every
-/// point, the plots inline as SVG, and the references' noise floor).
+/// Writes a sweep into `dir`: `sweep.csv`, the estimator table ([`table`]) as
+/// `estimators.csv` and `estimators.md`, each plot of [`sweep::plots`] as `NAME.svg` and
+/// `NAME.png`, and a self-contained `report.html` (the scene, the parameters, the
+/// estimator table, the last point's images side by side with one exposure, its metrics
+/// table, a table of every point, the plots inline as SVG, and the references' noise
+/// floor).
 pub fn write_sweep(
     result: &SweepResult,
     scene_name: &str,
@@ -634,6 +662,10 @@ pub fn write_sweep(
     atomic::ensure_dir(dir)?;
     let csv = dir.join("sweep.csv");
     write_bytes(&csv, sweep::csv_text(&result.rows).as_bytes())?;
+    let table_rows = table::rows(scene_name, &result.rows);
+    let table_files = [dir.join("estimators.csv"), dir.join("estimators.md")];
+    write_bytes(&table_files[0], table::csv_text(&table_rows).as_bytes())?;
+    write_bytes(&table_files[1], table::markdown(&table_rows).as_bytes())?;
     let plots = sweep::plots(&result.rows, &result.varies);
     let mut files = Vec::new();
     for p in &plots {
@@ -646,13 +678,18 @@ pub fn write_sweep(
     }
     let figures = figures(&result.last_images, &result.last_metrics)?;
     let floors = sweep::noise_floors(&result.last_images, result.last_metrics.relative_eps);
-    let html = sweep_html(result, scene_name, parameters, &figures, &floors, &plots);
+    let mut html = sweep_html(result, scene_name, parameters, &figures, &floors, &plots);
+    // The estimator table goes first, after the sweep's list of varied parameters.
+    if let Some(at) = html.find("</ul>") {
+        html.insert_str(at + "</ul>".len(), &table::html(&table_rows, escape));
+    }
     let report = dir.join("report.html");
     write_bytes(&report, html.as_bytes())?;
     Ok(SweepFiles {
         csv,
         report,
         plots: files,
+        table: table_files,
     })
 }
 

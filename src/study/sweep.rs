@@ -51,8 +51,8 @@ pub enum Parameter {
     RsmSize,
     /// `r-max`: the sampling disc's radius, a fraction of the map's side.
     RMax,
-    /// `estimator`: `paper` or `unbiased` (the exhaustive ones are `Dr` and `D`, computed
-    /// at every point anyway).
+    /// `estimator`: any sampled estimator (`paper`, `unbiased`, `babylon`, `fwog`, ...;
+    /// the exhaustive ones are `Dr` and `D`, computed at every point anyway).
     Estimator,
     /// `seed`: the sample pattern's seed. Plots average over it.
     Seed,
@@ -148,17 +148,19 @@ impl Parameter {
             Ok(Value::Estimator(e)) if !e.is_sampled() => Err(Error::parameter(
                 field(),
                 format!(
-                    "`{}` is not a sampled estimator; expected paper or unbiased (the \
+                    "`{}` is not a sampled estimator; expected one of {} (the \
                      exhaustive sums are Dr and D, computed at every point)",
-                    e.name()
+                    e.name(),
+                    sampled_names()
                 ),
             )),
             Ok(v) => Ok(v),
             Err(_) if self == Parameter::Estimator => Err(Error::parameter(
                 field(),
                 format!(
-                    "unknown estimator `{}`; expected paper or unbiased",
-                    text.trim()
+                    "unknown estimator `{}`; expected one of {}",
+                    text.trim(),
+                    sampled_names()
                 ),
             )),
             Err(message) => Err(Error::parameter(field(), message)),
@@ -222,6 +224,16 @@ impl Vary {
         }
         Ok(Vary { parameter, values })
     }
+}
+
+/// The sampled estimators' names, comma-separated.
+fn sampled_names() -> String {
+    let names: Vec<&str> = Estimator::ALL
+        .iter()
+        .filter(|e| e.is_sampled())
+        .map(|e| e.name())
+        .collect();
+    names.join(", ")
 }
 
 fn names_hint() -> String {
@@ -405,6 +417,34 @@ pub struct SweepTerm {
     pub rmse_floor: f64,
 }
 
+/// `S` against `T` after the best single scale factor, and against `D`: what the
+/// estimator table ([`crate::study::table`]) needs beside the error terms.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SampledFit {
+    /// `s* = sum S T / sum S^2` (0 when `S` is zero everywhere).
+    pub scale_factor: f64,
+    /// The relative MSE of `s* S` against `T`.
+    pub scaled_relative_mse: f64,
+    /// The relative MSE of `S` against `D` (the target of whole-map estimators).
+    pub relative_mse_vs_d: f64,
+}
+
+impl SampledFit {
+    const NAMES: [&'static str; 3] = [
+        "s_scale_factor",
+        "s_scaled_relative_mse",
+        "s_relative_mse_vs_d",
+    ];
+
+    fn values(&self) -> [f64; 3] {
+        [
+            self.scale_factor,
+            self.scaled_relative_mse,
+            self.relative_mse_vs_d,
+        ]
+    }
+}
+
 /// One row of `sweep.csv`: one point of the sweep.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SweepRow {
@@ -422,6 +462,8 @@ pub struct SweepRow {
     pub terms: Vec<SweepTerm>,
     /// The fraction of covered pixels the interpolation recomputed.
     pub recomputed_fraction: f64,
+    /// `S` after the best scale factor, and against `D`.
+    pub fit: SampledFit,
     /// Each stage's time.
     pub seconds: StageSeconds,
 }
@@ -602,6 +644,7 @@ pub fn run_sweep(
         if bar.has_viewer() {
             images.show_errors(&bar);
         }
+        let fit = sampled_fit(&images, &metrics, study.relative_eps)?;
         let floors = floors.get_or_insert_with(|| noise_floors(&images, study.relative_eps));
         let seconds = StageSeconds {
             direct_traced: refs.seconds[0],
@@ -615,7 +658,9 @@ pub fn run_sweep(
             i: interpolated.seconds,
             metrics: metrics_seconds,
         };
-        rows.push(row(index, config, base, study, &metrics, floors, seconds));
+        let mut r = row(index, config, base, study, &metrics, floors, seconds);
+        r.fit = fit;
+        rows.push(r);
         last = Some((images, metrics));
         bar.advance(1);
     }
@@ -630,6 +675,22 @@ pub fn run_sweep(
         last_images,
         last_metrics,
         last: last_config,
+    })
+}
+
+/// The point's [`SampledFit`] from its images and its metrics' scale fit of `S`.
+fn sampled_fit(images: &StudyImages, metrics: &StudyMetrics, eps: f64) -> Result<SampledFit> {
+    let mask = images.mask();
+    let s_fit = metrics.scale_fits.iter().find(|f| f.quantity == "S");
+    Ok(SampledFit {
+        scale_factor: s_fit.map_or(0.0, |f| f.factor),
+        scaled_relative_mse: s_fit.map_or(0.0, |f| f.relative_mse),
+        relative_mse_vs_d: crate::study::metrics::relative_mse(
+            &images.s,
+            &images.d,
+            eps,
+            Some(&mask),
+        )?,
     })
 }
 
@@ -675,6 +736,7 @@ fn row(
             })
             .collect(),
         recomputed_fraction: metrics.recomputed_fraction,
+        fit: SampledFit::default(),
         seconds,
     }
 }
@@ -711,6 +773,7 @@ pub fn csv_header(terms: &[&str]) -> Vec<String> {
         h.push(format!("{t}_{RMSE_FLOOR}"));
     }
     h.push("recomputed_fraction".into());
+    h.extend(SampledFit::NAMES.map(String::from));
     h.extend(StageSeconds::NAMES.iter().map(|n| format!("seconds_{n}")));
     h
 }
@@ -749,6 +812,7 @@ pub fn csv_text(rows: &[SweepRow]) -> String {
             }
         }
         f.push(format!("{:e}", r.recomputed_fraction));
+        f.extend(r.fit.values().iter().map(|v| format!("{v:e}")));
         f.extend(r.seconds.values().iter().map(|v| format!("{v:e}")));
         let _ = writeln!(out, "{}", f.join(","));
     }
@@ -841,6 +905,11 @@ pub fn parse_csv(text: &str) -> Result<Vec<SweepRow>> {
             });
         }
         let recomputed_fraction = num(next())?;
+        let fit = SampledFit {
+            scale_factor: num(next())?,
+            scaled_relative_mse: num(next())?,
+            relative_mse_vs_d: num(next())?,
+        };
         let mut secs = [0.0; 10];
         for s in &mut secs {
             *s = num(next())?;
@@ -853,6 +922,7 @@ pub fn parse_csv(text: &str) -> Result<Vec<SweepRow>> {
             reference_seed,
             terms: row_terms,
             recomputed_fraction,
+            fit,
             seconds: StageSeconds::from_values(secs),
         });
     }
