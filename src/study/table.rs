@@ -91,8 +91,9 @@ pub struct TableRow {
     pub gather_seconds: f64,
     /// The limits every disc estimator, every map estimator and every RSM converge to:
     /// `mean(Dr) / mean(T)`, `mean(D) / mean(T)` and `mean(U) / mean(T)` (from the error
-    /// terms' shares).
-    pub limits: [f64; 3],
+    /// terms' shares), and the FLIP of `U` against `T`: what even the converged RSM of a
+    /// fine map scores, visibility and the references' noise included.
+    pub limits: [f64; 4],
 }
 
 /// The sample count an estimator needs to reach [`FLIP_GOAL`] against `T`.
@@ -165,6 +166,7 @@ pub fn rows(scene: &str, sweep: &[SweepRow]) -> Vec<TableRow> {
             1.0 + dr,
             1.0 + dr - share("truncation"),
             1.0 + share("visibility"),
+            r.term("visibility").map_or(0.0, |t| t.metrics.flip),
         ];
         let values = [
             1.0 + total.metrics.share_of_t,
@@ -261,7 +263,7 @@ fn reach_of<'a>(reaches: &'a [Reach], r: &TableRow) -> Option<&'a Reach> {
 }
 
 /// The columns of `estimators.csv`.
-pub const CSV_COLUMNS: [&str; 18] = [
+pub const CSV_COLUMNS: [&str; 19] = [
     "scene",
     "estimator",
     "samples",
@@ -280,6 +282,7 @@ pub const CSV_COLUMNS: [&str; 18] = [
     "dr_share_of_t",
     "d_share_of_t",
     "u_share_of_t",
+    "u_flip_vs_t",
 ];
 
 /// `estimators.csv`: a header, then one line per row (no field holds a comma).
@@ -291,7 +294,7 @@ pub fn csv_text(rows: &[TableRow]) -> String {
         let reach = reach_of(&reaches, r).map(Reach::text).unwrap_or_default();
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{:e},{:e},{},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e},{:e}",
+            "{},{},{},{},{},{},{:e},{:e},{},{:e},{:e},{:e},{:e},{:e},{},{:e},{:e},{:e},{:e}",
             r.scene.replace(',', ";"),
             r.estimator.name(),
             r.samples,
@@ -309,7 +312,8 @@ pub fn csv_text(rows: &[TableRow]) -> String {
             reach,
             r.limits[0],
             r.limits[1],
-            r.limits[2]
+            r.limits[2],
+            r.limits[3]
         );
     }
     out
@@ -354,11 +358,12 @@ pub fn markdown(rows: &[TableRow]) -> String {
         .windows(2)
         .all(|w| (w[0].r_max, w[0].rsm_size) == (w[1].r_max, w[1].rsm_size));
     if let (true, Some(first)) = (uniform, rows.first()) {
-        let [dr, d, u] = first.limits;
+        let [dr, d, u, u_flip] = first.limits;
         let _ = writeln!(
             out,
             "`r_max` = {}, RSM {}x{}; means over {} seed(s) per row. What the estimators \
-             converge to, as a share of `mean(T)`: `Dr` {dr:.3}, `D` {d:.3} (`U` {u:.3}).\n",
+             converge to, as a share of `mean(T)`: `Dr` {dr:.3}, `D` {d:.3} (`U` {u:.3}); \
+             FLIP of `U` against `T`: {u_flip:.3}.\n",
             first.r_max, first.rsm_size, first.rsm_size, first.points
         );
     }
@@ -401,11 +406,11 @@ pub fn html(rows: &[TableRow], escape: impl Fn(&str) -> String) -> String {
     }
     h.push_str("</table></div>");
     if let Some(first) = rows.first() {
-        let [dr, d, u] = first.limits;
+        let [dr, d, u, u_flip] = first.limits;
         let _ = write!(
             h,
             "<p>What the estimators converge to, as a share of mean(T) (r_max {}, RSM {}): \
-             Dr {dr:.3}, D {d:.3}, U {u:.3}.</p>",
+             Dr {dr:.3}, D {d:.3}, U {u:.3}; FLIP of U against T: {u_flip:.3}.</p>",
             first.r_max, first.rsm_size
         );
     }
