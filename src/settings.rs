@@ -709,10 +709,10 @@ pub enum Estimator {
     ExhaustiveDisc,
     /// Every texel of the map, weight one: the converged RSM (`D` in `docs/definitions.md`).
     ExhaustiveMap,
-    /// A Hammersley point set mapped area-uniformly onto the disc, weight `pi R^2 / K`,
-    /// with a Cranley-Patterson rotation per pixel drawn from the seed
-    /// ([`crate::gather::lowdisc`]). Its expectation over seeds is
-    /// [`Estimator::ExhaustiveDisc`].
+    /// A Hammersley point set mapped onto the disc with the polar pattern's density (as
+    /// `unbiased`'s samples, weights `2 pi R^2 u' / K`), with a Cranley-Patterson rotation
+    /// per pixel drawn from the seed ([`crate::gather::lowdisc`]). Its expectation over
+    /// seeds is [`Estimator::ExhaustiveDisc`].
     Hammersley,
     /// The Hammersley set of [`Estimator::Hammersley`], rotated per pixel by a tiled
     /// blue-noise value shifted by the seed ([`crate::gather::bluenoise`]). Its expectation
@@ -723,11 +723,18 @@ pub enum Estimator {
     /// per-texel probability `p` ([`crate::gather::importance`]). Its expectation over
     /// seeds is [`Estimator::ExhaustiveMap`]: no disc, no truncation.
     FluxImportance,
+    /// Babylon.js's GIRSM gather: the paper's `xi1^2` weights unnormalised, a rotation per
+    /// receiver, texels moved back along their normals (`gather::variants`,
+    /// `docs/estimators.md`).
+    Babylon,
+    /// Fwog's RSM gather: Hammersley points, linear weights, the distance clamped at 1 cm
+    /// (`gather::variants`, `docs/estimators.md`).
+    Fwog,
 }
 
 impl Estimator {
     /// Every estimator, in documentation order.
-    pub const ALL: [Estimator; 7] = [
+    pub const ALL: [Estimator; 9] = [
         Estimator::Paper,
         Estimator::Unbiased,
         Estimator::ExhaustiveDisc,
@@ -735,6 +742,8 @@ impl Estimator {
         Estimator::Hammersley,
         Estimator::BlueNoise,
         Estimator::FluxImportance,
+        Estimator::Babylon,
+        Estimator::Fwog,
     ];
 
     /// The name used in scene files, on the command line and in outputs.
@@ -747,6 +756,8 @@ impl Estimator {
             Estimator::Hammersley => "hammersley",
             Estimator::BlueNoise => "blue-noise",
             Estimator::FluxImportance => "flux-importance",
+            Estimator::Babylon => "babylon",
+            Estimator::Fwog => "fwog",
         }
     }
 
@@ -767,7 +778,8 @@ impl Estimator {
 
     /// Whether this estimator reads the one sample pattern shared by every receiver
     /// ([`crate::gather::SamplePattern`], the export's `pattern.bin`): `paper` and
-    /// `unbiased`. The other sampled estimators draw their samples per pixel.
+    /// `unbiased`. The other sampled estimators draw their own samples (per pixel, or a
+    /// published variant's own pattern and weights).
     pub fn uses_shared_pattern(self) -> bool {
         matches!(self, Estimator::Paper | Estimator::Unbiased)
     }

@@ -119,8 +119,9 @@ pub fn export(
         return Err(crate::Error::parameter(
             "gather.estimator",
             format!(
-                "`{estimator}` draws its samples per pixel, which the export's one shared \
-                 pattern (pattern.bin) cannot describe; export with paper, unbiased, \
+                "`{estimator}` draws its own samples (per pixel, or with a published \
+                 variant's own weights and clamps), which the export's one shared pattern \
+                 (pattern.bin) cannot describe; export with paper, unbiased, \
                  exhaustive-disc or exhaustive-map"
             ),
         ));

@@ -15,6 +15,8 @@
 //!   ([`lowdisc`]; the blue-noise texture of [`bluenoise`]), read and summed as the shared
 //!   pattern is.
 //! * `flux-importance`: texels of the whole map drawn by flux ([`importance`]).
+//! * `babylon`, `fwog`: published engines' gathers on the same texels, each with its own
+//!   pattern and weights ([`variants`]).
 //!
 //! A point light's cube map: the receiver projects into the face its direction from the
 //! light falls in, and a disc crossing the face's edge is handled by re-projection into the
@@ -34,6 +36,7 @@ pub(crate) mod interpolate;
 pub(crate) mod kernel;
 pub(crate) mod lowdisc;
 pub(crate) mod pattern;
+pub(crate) mod variants;
 pub(crate) mod vpl;
 
 use std::f32::consts::PI;
@@ -151,13 +154,22 @@ pub struct Gatherer<'a> {
 impl<'a> Gatherer<'a> {
     /// Prepares a gather over `rsm` with `settings`.
     pub fn new(rsm: &'a Rsm, settings: &GatherSettings) -> Gatherer<'a> {
-        let pattern = SamplePattern::new(
-            settings.samples,
-            settings.r_max,
-            rsm.size(),
-            settings.estimator,
-            settings.seed,
-        );
+        let pattern = match variants::Variant::of(settings.estimator) {
+            Some(v) => variants::pattern(
+                v,
+                settings.samples,
+                settings.r_max,
+                rsm.size(),
+                settings.seed,
+            ),
+            None => SamplePattern::new(
+                settings.samples,
+                settings.r_max,
+                rsm.size(),
+                settings.estimator,
+                settings.seed,
+            ),
+        };
         let d = settings.guard.min_distance();
         let planes = RsmPlanes::new(rsm);
         let compact = (settings.estimator == Estimator::ExhaustiveMap)
@@ -254,6 +266,9 @@ impl<'a> Gatherer<'a> {
                 ),
                 None => Vec3::ZERO,
             },
+            estimator if variants::Variant::of(estimator).is_some() => {
+                self.variant(estimator, x, n)
+            }
             estimator => {
                 if let Some(cube) = &self.cube {
                     let Some((face, centre)) = cube.home(x) else {
@@ -303,6 +318,37 @@ impl<'a> Gatherer<'a> {
                 }
             }
         }
+    }
+
+    fn variant(&self, estimator: Estimator, x: Vec3, n: Vec3) -> Vec3 {
+        let Some(variant) = variants::Variant::of(estimator) else {
+            return Vec3::ZERO;
+        };
+        let (home, centre) = match &self.cube {
+            Some(cube) => {
+                let Some((face, centre)) = cube.home(x) else {
+                    return Vec3::ZERO;
+                };
+                (Some((cube, face)), centre)
+            }
+            None => {
+                let Some(st) = self.rsm.frame.project(x) else {
+                    return Vec3::ZERO;
+                };
+                (None, st * self.planes.size as f32)
+            }
+        };
+        variants::irradiance(
+            variant,
+            &self.planes,
+            &self.pattern,
+            self.settings.seed,
+            home,
+            x,
+            n,
+            centre,
+            self.min_distance_sq,
+        )
     }
 
     fn exhaustive_disc(&self, x: Vec3, n: Vec3, centre: Vec2) -> Vec3 {
