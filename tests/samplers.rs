@@ -11,7 +11,6 @@ use std::f64::consts::PI;
 use glam::Vec3;
 use rsm_reference::gather::Gatherer;
 use rsm_reference::gather::RsmPlanes;
-use rsm_reference::testing::{BlueNoiseRotation, FluxImportance, Rotation};
 use rsm_reference::image::Image;
 use rsm_reference::progress::Progress;
 use rsm_reference::raster::{NO_TRIANGLE, SurfaceBuffer};
@@ -20,6 +19,7 @@ use rsm_reference::rsm::Rsm;
 use rsm_reference::scene::generate::closed_room;
 use rsm_reference::scene::{Light, PointLight, Scene, SpotLight};
 use rsm_reference::settings::{Estimator, GatherSettings, SingularityGuard};
+use rsm_reference::testing::{BlueNoiseRotation, FluxImportance, Rotation};
 
 /// A false failure of one comparison has probability below 1e-5 (normal tails).
 const SIGMAS: f64 = 4.5;
