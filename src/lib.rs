@@ -69,6 +69,7 @@ pub mod error;
 pub mod export;
 pub mod gather;
 pub mod image;
+pub mod interop;
 pub mod progress;
 pub mod random;
 pub mod raster;

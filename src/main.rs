@@ -70,6 +70,16 @@ enum Command {
     /// several), gbuffer.exr (camera G-buffer with a coverage mask), pattern.bin and
     /// pattern.json (the sample pattern) and indirect.exr (S, linear radiance).
     Export(cmd::export::ExportArgs),
+    /// Write the scene for Mitsuba 3 (--format mitsuba) or pbrt-v4 (--format pbrt), to
+    /// check the ground truth with another renderer (docs/interop.md).
+    ///
+    /// Writes scene.xml (Mitsuba: path max_depth $max_depth, default 3; 2 is the direct
+    /// light) or scene.pbrt and direct.pbrt (pbrt: maxdepth 2 and 1), the meshes under
+    /// meshes/ and the textures under textures/. The renderer's image with one bounce minus
+    /// its direct light is `rsm reference --pixel-filter box`'s T. A spot light whose
+    /// falloff the renderer does not have is refused (Mitsuba: linear-angle, pbrt:
+    /// smoothstep-cos).
+    ExportScene(cmd::export_scene::ExportSceneArgs),
     /// Compare an image (EXR or 8-bit PNG) against a reference; exit 0 pass, 1 fail, 2
     /// unusable input, 3 when the report cannot be written.
     ///
@@ -128,6 +138,7 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Some(Command::Render(args)) => cmd::render::run(args, &progress),
         Some(Command::Export(args)) => cmd::export::run(args, &progress),
+        Some(Command::ExportScene(args)) => cmd::export_scene::run(args),
         Some(Command::Compare(args)) => match cmd::compare::run(args) {
             Ok(true) => Ok(()),
             Ok(false) => return ExitCode::from(1),
@@ -163,6 +174,7 @@ fn output_dir(cli: &Cli) -> Option<PathBuf> {
     match &cli.command {
         Some(Command::Render(a)) => Some(a.out.clone()),
         Some(Command::Export(a)) => Some(a.out_dir()),
+        Some(Command::ExportScene(a)) => Some(a.out.clone()),
         Some(Command::Reference(a)) => Some(a.out.clone()),
         Some(Command::Merge(a)) => Some(a.out.clone()),
         Some(Command::Study(a)) => Some(a.out.clone()),

@@ -130,6 +130,8 @@ pub enum Value {
     Real(f32),
     /// An estimator ([`Kind::Estimator`]).
     Estimator(Estimator),
+    /// A pixel filter ([`Kind::PixelFilter`]).
+    PixelFilter(PixelFilter),
     /// No value: an optional parameter left out ([`Kind::OptionalReal`]).
     Absent,
 }
@@ -140,28 +142,30 @@ impl std::fmt::Display for Value {
             Value::Int(v) => write!(f, "{v}"),
             Value::Real(v) => write!(f, "{v}"),
             Value::Estimator(e) => f.write_str(e.name()),
+            Value::PixelFilter(p) => f.write_str(p.name()),
             Value::Absent => f.write_str("none"),
         }
     }
 }
 
 impl Value {
-    /// The value as a number (for plots' axes); `None` for an estimator or no value.
+    /// The value as a number (for plots' axes); `None` for a name or no value.
     pub fn as_f64(self) -> Option<f64> {
         match self {
             Value::Int(v) => Some(v as f64),
             Value::Real(v) => Some(f64::from(v)),
-            Value::Estimator(_) | Value::Absent => None,
+            Value::Estimator(_) | Value::PixelFilter(_) | Value::Absent => None,
         }
     }
 
-    /// The value in JSON outputs: a number, an estimator's name, or 0 for no value (the
+    /// The value in JSON outputs: a number, a name, or 0 for no value (the
     /// guard's `min_distance` is 0 without a guard).
     pub fn json(self) -> serde_json::Value {
         match self {
             Value::Int(v) => serde_json::json!(v),
             Value::Real(v) => serde_json::json!(v),
             Value::Estimator(e) => serde_json::json!(e.name()),
+            Value::PixelFilter(p) => serde_json::json!(p.name()),
             Value::Absent => serde_json::json!(0.0f32),
         }
     }
@@ -225,6 +229,8 @@ pub enum Kind {
     OptionalReal(Interval),
     /// An estimator's name ([`Estimator::from_name`]).
     Estimator,
+    /// A pixel filter's name ([`PixelFilter::from_name`]).
+    PixelFilter,
 }
 
 impl std::fmt::Display for Kind {
@@ -236,6 +242,10 @@ impl std::fmt::Display for Kind {
             Kind::Real(i) | Kind::OptionalReal(i) => i.fmt(f),
             Kind::Estimator => {
                 let names: Vec<&str> = Estimator::ALL.iter().map(|e| e.name()).collect();
+                f.write_str(&names.join(", "))
+            }
+            Kind::PixelFilter => {
+                let names: Vec<&str> = PixelFilter::ALL.iter().map(|p| p.name()).collect();
                 f.write_str(&names.join(", "))
             }
         }
@@ -315,7 +325,7 @@ fn rsm_memory(v: Value) -> Option<String> {
 }
 
 /// Every parameter of [`Settings`], in the scene file's order.
-pub const PARAMETERS: [Parameter; 14] = [
+pub const PARAMETERS: [Parameter; 15] = [
     Parameter {
         key: "rsm.size",
         name: "rsm-size",
@@ -528,6 +538,24 @@ pub const PARAMETERS: [Parameter; 14] = [
         put: |s, v| s.interpolation.min_suitable = as_u32(v),
         explain: None,
     },
+    Parameter {
+        key: "reference.pixel_filter",
+        name: "pixel-filter",
+        flag: true,
+        unit: "name",
+        default: Value::PixelFilter(PixelFilter::Center),
+        kind: Kind::PixelFilter,
+        doc: "where the ground truth's receivers lie in a pixel: its centre (the G-buffer \
+              the RSM gathers at) or, box, over its whole area (as Mitsuba's and pbrt's \
+              box-filtered images)",
+        get: |s| Value::PixelFilter(s.reference.pixel_filter),
+        put: |s, v| {
+            if let Value::PixelFilter(p) = v {
+                s.reference.pixel_filter = p;
+            }
+        },
+        explain: None,
+    },
 ];
 
 impl Parameter {
@@ -586,6 +614,7 @@ impl Parameter {
             (Kind::Real(i) | Kind::OptionalReal(i), Value::Real(x)) => i.contains(x),
             (Kind::OptionalReal(_), Value::Absent) => true,
             (Kind::Estimator, Value::Estimator(_)) => true,
+            (Kind::PixelFilter, Value::PixelFilter(_)) => true,
             (_, other) => {
                 return Err(Error::parameter(
                     self.key,
@@ -634,6 +663,14 @@ impl Parameter {
                         self.kind
                     )
                 }),
+            Kind::PixelFilter => PixelFilter::from_name(text)
+                .map(Value::PixelFilter)
+                .ok_or_else(|| {
+                    format!(
+                        "unknown pixel filter `{text}`; expected one of {}",
+                        self.kind
+                    )
+                }),
         }
     }
 
@@ -643,6 +680,7 @@ impl Parameter {
             Kind::Int { .. } => "an integer",
             Kind::Real(_) | Kind::OptionalReal(_) => "a number",
             Kind::Estimator => "an estimator's name",
+            Kind::PixelFilter => "a pixel filter's name",
         }
     }
 
@@ -730,6 +768,61 @@ impl Estimator {
 impl std::fmt::Display for Estimator {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
+    }
+}
+
+/// Where the ground truth's receivers lie within a pixel (`reference.pixel_filter`).
+///
+/// The RSM gathers at the G-buffer's pixel centres, so a reference at the same points is
+/// the one to judge an RSM against. Other renderers average each pixel over its area
+/// (Mitsuba 3's and pbrt-v4's box filter); at geometric edges, where one pixel sees
+/// several surfaces, the two differ, and a reference meant to be compared with theirs
+/// must average too.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub enum PixelFilter {
+    /// The receiver is the point the pixel's centre sees (the camera G-buffer's). Default.
+    #[default]
+    Center,
+    /// Each sample's receiver is the first hit of its own camera ray through a uniformly
+    /// jittered point of the pixel's square: the references are averages over the pixel's
+    /// area (a box filter of one pixel's width), a sample whose ray escapes counting zero.
+    Box,
+}
+
+impl PixelFilter {
+    /// Every filter, in documentation order.
+    pub const ALL: [PixelFilter; 2] = [PixelFilter::Center, PixelFilter::Box];
+
+    /// The name used in scene files, on the command line and in outputs.
+    pub fn name(self) -> &'static str {
+        match self {
+            PixelFilter::Center => "center",
+            PixelFilter::Box => "box",
+        }
+    }
+
+    /// Parses a name written by [`PixelFilter::name`].
+    pub fn from_name(name: &str) -> Option<PixelFilter> {
+        PixelFilter::ALL.into_iter().find(|p| p.name() == name)
+    }
+}
+
+impl std::fmt::Display for PixelFilter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Parameters of the path-traced ground truth that the scene file can set.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReferenceSettings {
+    /// Where the receivers lie within a pixel. Declared as `reference.pixel_filter`.
+    pub pixel_filter: PixelFilter,
+}
+
+impl Default for ReferenceSettings {
+    fn default() -> Self {
+        Settings::declared().reference
     }
 }
 
@@ -847,6 +940,8 @@ pub struct Settings {
     pub shadow: ShadowSettings,
     /// Screen-space interpolation of the gather ([`crate::gather::interpolate`]).
     pub interpolation: InterpolationSettings,
+    /// The path-traced ground truth.
+    pub reference: ReferenceSettings,
 }
 
 impl Settings {
@@ -895,6 +990,9 @@ impl Settings {
                 normal_threshold_degrees: 0.0,
                 distance_threshold: 0.0,
                 min_suitable: 0,
+            },
+            reference: ReferenceSettings {
+                pixel_filter: PixelFilter::Center,
             },
         };
         for p in &PARAMETERS {
@@ -1009,6 +1107,7 @@ mod tests {
                 (inside, outside)
             }
             Kind::Estimator => (Estimator::ALL.map(Value::Estimator).to_vec(), vec![]),
+            Kind::PixelFilter => (PixelFilter::ALL.map(Value::PixelFilter).to_vec(), vec![]),
         }
     }
 

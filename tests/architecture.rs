@@ -13,6 +13,7 @@ const LAYERS: &[(&str, u32)] = &[
     ("transfer", 1),
     ("scene", 2),
     ("image", 2),
+    ("interop", 3),
     ("raster", 3),
     ("study::metrics", 3),
     ("study::flip", 3),

@@ -7,7 +7,7 @@ use rsm_reference::Error;
 use rsm_reference::scene::file::{self, BUILTIN_CORNELL_SOURCE};
 use rsm_reference::scene::{Camera, Light, Scene, SpotFalloff, SpotLight};
 use rsm_reference::settings::{
-    Estimator, Kind, PARAMETERS, Parameter, Settings, SingularityGuard, Value,
+    Estimator, Kind, PARAMETERS, Parameter, PixelFilter, Settings, SingularityGuard, Value,
 };
 
 /// Triangles in scenes/cornell/cornell.obj: 15 quads.
@@ -738,10 +738,12 @@ fn other_value(p: &Parameter) -> (Value, String) {
             Value::Real(x)
         }
         Kind::Estimator => Value::Estimator(Estimator::Paper),
+        Kind::PixelFilter => Value::PixelFilter(PixelFilter::Box),
     };
     let written = match v {
         Value::Real(x) => format!("{x:?}"),
         Value::Estimator(e) => format!("\"{}\"", e.name()),
+        Value::PixelFilter(f) => format!("\"{}\"", f.name()),
         other => other.to_string(),
     };
     assert_ne!(v, p.default, "{}", p.key);

@@ -6,6 +6,7 @@
 pub mod compare;
 pub mod conform;
 pub mod export;
+pub mod export_scene;
 pub mod merge;
 pub mod reference;
 pub mod render;
@@ -260,6 +261,22 @@ impl Overrides {
         })
     }
 
+    /// These overrides with the ground truth's flags (`--pixel-filter`) added.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Parameter`] naming the flag, for an unknown pixel filter.
+    pub fn with_truth(mut self, truth: &study::TruthArgs) -> Result<Overrides> {
+        if let Some(name) = truth.pixel_filter.as_deref() {
+            let p = declared("pixel-filter")?;
+            let v = p
+                .parse(name)
+                .map_err(|m| Error::parameter("--pixel-filter", m))?;
+            self.settings.push((p, v));
+        }
+        Ok(self)
+    }
+
     /// Whether the flag `--NAME` (a parameter's command-line name) was given.
     pub fn sets(&self, name: &str) -> bool {
         self.settings.iter().any(|(p, _)| p.name == name)
@@ -320,9 +337,10 @@ pub fn load(
 
 /// The commands' names, for the hint when a scene file that does not exist looks like a
 /// mistyped command (`rsm stduy`: the default command reads it as a scene file).
-const COMMANDS: [&str; 8] = [
+const COMMANDS: [&str; 9] = [
     "render",
     "export",
+    "export-scene",
     "compare",
     "conform",
     "reference",

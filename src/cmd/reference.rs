@@ -53,7 +53,8 @@ pub struct ReferenceArgs {
 pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     let pool = thread_pool(args.scene.threads)?;
     let stages = stage_log(&reference::STAGES, &["write"]);
-    let overrides = Overrides::new(&args.scene, Some(&args.map), None, Some(&args.guard))?;
+    let overrides = Overrides::new(&args.scene, Some(&args.map), None, Some(&args.guard))?
+        .with_truth(&args.truth)?;
     let (scene, run_settings, guard) = stages.time("load", || {
         load(
             args.scene.file.as_deref(),
@@ -65,7 +66,7 @@ pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
         )
     })?;
     args.json.check(&guard)?;
-    let settings = args.truth.settings(args.exposure)?;
+    let settings = args.truth.settings(args.exposure, &run_settings)?;
     let tile = match &args.tile {
         // Its rows are checked against the frame by the run, before any work.
         Some(text) => Some(Tile::parse(text, "--tile")?),
@@ -85,13 +86,14 @@ pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
             Uses::MapsAndGuard,
         );
         say!(
-            "  reference  {} samples per pixel, seed {}",
+            "  reference  {} samples per pixel, seed {}, pixel filter {}",
             settings.spp,
-            settings.seed
+            settings.seed,
+            settings.pixel_filter
         );
     }
     let mut parameters = parameters_json(&scene, &run_settings, threads, Uses::MapsAndGuard);
-    parameters["reference"] = json!({ "spp": settings.spp, "seed": settings.seed });
+    parameters["reference"] = super::study::reference_json(&settings);
     let start = Instant::now();
     let run = pool.install(|| {
         reference::reference_run_tile(&scene, &run_settings, &settings, tile, &progress)

@@ -9,6 +9,7 @@ use serde_json::json;
 
 use rsm_reference::error::{Error, Result};
 use rsm_reference::progress::Progress;
+use rsm_reference::settings::Settings;
 use rsm_reference::study::decomposition::{self, StudySettings};
 use rsm_reference::study::report;
 use rsm_reference::trace::estimate::MAX_SPP;
@@ -29,6 +30,8 @@ pub struct TruthArgs {
     /// Seed of the ground truth's random numbers.
     #[arg(long, default_value_t = 1)]
     pub reference_seed: u64,
+    #[arg(long, value_name = "center|box", help = super::flag_help("pixel-filter"))]
+    pub pixel_filter: Option<String>,
 }
 
 impl Default for TruthArgs {
@@ -36,13 +39,15 @@ impl Default for TruthArgs {
         TruthArgs {
             spp: 64,
             reference_seed: 1,
+            pixel_filter: None,
         }
     }
 }
 
 impl TruthArgs {
-    /// The study's settings of these options, with the previews' `exposure` (stops).
-    pub fn settings(&self, exposure: Option<f32>) -> Result<StudySettings> {
+    /// The study's settings of these options, with the previews' `exposure` (stops) and
+    /// the run's pixel filter (`--pixel-filter` is applied to `run` by [`Overrides`]).
+    pub fn settings(&self, exposure: Option<f32>, run: &Settings) -> Result<StudySettings> {
         if self.spp < 2 || self.spp > MAX_SPP {
             return Err(Error::parameter(
                 "--spp",
@@ -54,9 +59,21 @@ impl TruthArgs {
             spp: self.spp,
             seed: self.reference_seed,
             exposure,
+            pixel_filter: run.reference.pixel_filter,
             ..StudySettings::default()
         })
     }
+}
+
+/// The ground truth's parameters as the outputs' JSON quotes them (`spp`, `seed`, and
+/// `pixel_filter` when it is not the default centre, so that the default's JSON is
+/// unchanged).
+pub fn reference_json(s: &StudySettings) -> serde_json::Value {
+    let mut v = json!({ "spp": s.spp, "seed": s.seed });
+    if s.pixel_filter != rsm_reference::settings::PixelFilter::Center {
+        v["pixel_filter"] = json!(s.pixel_filter.name());
+    }
+    v
 }
 
 /// Options of `rsm study`, and of `rsm` with no command.
@@ -94,7 +111,8 @@ pub fn run(args: &StudyArgs, progress: &Progress) -> Result<()> {
         Some(&args.map),
         Some(&args.gather),
         Some(&args.guard),
-    )?;
+    )?
+    .with_truth(&args.truth)?;
     let (scene, run_settings, guard) = stages.time("load", || {
         load(
             args.scene.file.as_deref(),
@@ -104,7 +122,7 @@ pub fn run(args: &StudyArgs, progress: &Progress) -> Result<()> {
         )
     })?;
     args.json.check(&guard)?;
-    let settings = args.truth.settings(args.exposure)?;
+    let settings = args.truth.settings(args.exposure, &run_settings)?;
     let threads = pool.current_num_threads();
     let quiet = args.json.on_stdout();
     let (progress, view) = args
@@ -125,7 +143,7 @@ pub fn run(args: &StudyArgs, progress: &Progress) -> Result<()> {
     let metrics = stages.time("metrics", || pool.install(|| images.metrics(&settings)))?;
     let seconds = start.elapsed().as_secs_f64();
     let mut parameters = parameters_json(&scene, &run_settings, threads, Uses::Gather);
-    parameters["reference"] = json!({ "spp": settings.spp, "seed": settings.seed });
+    parameters["reference"] = reference_json(&settings);
     let files = stages.time("write", || {
         report::write_study(
             &images,

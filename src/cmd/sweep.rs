@@ -101,8 +101,9 @@ pub fn run(args: &SweepArgs, progress: &Progress) -> Result<()> {
     let study = TruthArgs {
         spp: args.spp,
         reference_seed: args.reference_seed,
+        pixel_filter: None,
     }
-    .settings(None)?;
+    .settings(None, &base)?;
     let points = sweep::configurations(&base, &scene.lights, &varies)?.len();
     let threads = pool.current_num_threads();
     let quiet = args.json.on_stdout();
@@ -132,7 +133,7 @@ pub fn run(args: &SweepArgs, progress: &Progress) -> Result<()> {
     let seconds = start.elapsed().as_secs_f64();
     TevArgs::finish(view);
     let mut parameters = parameters_json(&scene, &base, threads, Uses::Gather);
-    parameters["reference"] = json!({ "spp": settings.study.spp, "seed": settings.study.seed });
+    parameters["reference"] = super::study::reference_json(&settings.study);
     parameters["vary"] = json!(
         settings
             .varies

@@ -206,9 +206,16 @@ impl Camera {
 
     /// The unit direction of the ray through the centre of pixel `(i, j)`.
     pub fn ray_direction(&self, i: u32, j: u32) -> Vec3 {
+        self.ray_direction_at(i as f32 + 0.5, j as f32 + 0.5)
+    }
+
+    /// The unit direction of the ray through the film point `(x, y)`, in pixels from the
+    /// image's top-left corner (pixel `(i, j)` covers `[i, i + 1) x [j, j + 1)`, its centre
+    /// at `(i + 0.5, j + 0.5)`).
+    pub fn ray_direction_at(&self, x: f32, y: f32) -> Vec3 {
         let tan_half = (0.5 * self.fov_y_degrees.to_radians()).tan();
-        let x = (2.0 * (i as f32 + 0.5) / self.width as f32 - 1.0) * tan_half * self.aspect();
-        let y = (1.0 - 2.0 * (j as f32 + 0.5) / self.height as f32) * tan_half;
+        let x = (2.0 * x / self.width as f32 - 1.0) * tan_half * self.aspect();
+        let y = (1.0 - 2.0 * y / self.height as f32) * tan_half;
         let w = self.forward();
         let u = w.cross(self.up).normalize();
         let v = u.cross(w);

@@ -105,6 +105,11 @@
 //!                          # diagonal, [0, infinity); default 0.05
 //! min_suitable = 3         # suitable samples (of 4) needed to interpolate, 1..=4;
 //!                          # default 3
+//!
+//! [reference]              # optional: the path-traced ground truth
+//! pixel_filter = "center"  # where its receivers lie in a pixel: center, box; default
+//!                          # center (box: averaged over the pixel's area, as Mitsuba and
+//!                          # pbrt filter; see `PixelFilter`)
 //! ```
 //!
 //! The scene must hold at least one non-degenerate triangle, and no spot or point light may lie on
@@ -227,6 +232,8 @@ struct SceneDoc {
     shadow: SettingsTable,
     #[serde(default)]
     interpolation: SettingsTable,
+    #[serde(default)]
+    reference: SettingsTable,
 }
 
 #[derive(Deserialize)]
@@ -467,6 +474,7 @@ pub(crate) fn parse_scene(
         ("gather", doc.gather),
         ("shadow", doc.shadow),
         ("interpolation", doc.interpolation),
+        ("reference", doc.reference),
     ];
     let settings = read_settings(text, tables).map_err(scene_error)?;
 
@@ -552,7 +560,7 @@ fn read_settings<const N: usize>(
 
 /// A TOML value as a value of parameter `p`'s kind (the range is checked by the caller):
 /// an integer for an integer, a float or an integer for a real (rounded to the nearest
-/// `f32`, as `as` rounds), a string for an estimator. `written` is the value's text in the
+/// `f32`, as `as` rounds), a string for an estimator or a pixel filter. `written` is the value's text in the
 /// document, for the message. The error is the message alone.
 fn toml_value(p: &Parameter, v: &toml::Value, written: &str) -> std::result::Result<Value, String> {
     let wrong = || {
@@ -572,7 +580,7 @@ fn toml_value(p: &Parameter, v: &toml::Value, written: &str) -> std::result::Res
         (Kind::Real(_) | Kind::OptionalReal(_), toml::Value::Integer(n)) => {
             Ok(Value::Real(*n as f32))
         }
-        (Kind::Estimator, toml::Value::String(name)) => p.parse(name),
+        (Kind::Estimator | Kind::PixelFilter, toml::Value::String(name)) => p.parse(name),
         _ => Err(wrong()),
     }
 }

@@ -38,7 +38,7 @@ use crate::render::camera_gbuffer;
 use crate::rsm::Rsm;
 use crate::scene::Scene;
 use crate::settings::{
-    Estimator, GatherSettings, InterpolationSettings, Settings, SingularityGuard,
+    Estimator, GatherSettings, InterpolationSettings, PixelFilter, Settings, SingularityGuard,
 };
 use crate::study::{flip, metrics};
 use crate::trace::{self, Estimate, SceneBvh};
@@ -55,6 +55,10 @@ pub struct StudySettings {
     /// Exposure in stops of the previews and of FLIP's tone mapping; `None` (the default)
     /// maps the mean luminance of `T` over the covered pixels to 0.18.
     pub exposure: Option<f32>,
+    /// Where the references' receivers lie in a pixel (the run's
+    /// [`crate::settings::ReferenceSettings::pixel_filter`]). Default
+    /// [`PixelFilter::Center`].
+    pub pixel_filter: PixelFilter,
 }
 
 impl Default for StudySettings {
@@ -64,6 +68,7 @@ impl Default for StudySettings {
             seed: 1,
             relative_eps: metrics::DEFAULT_RELATIVE_EPS,
             exposure: None,
+            pixel_filter: PixelFilter::Center,
         }
     }
 }
@@ -275,6 +280,10 @@ pub struct References {
     pub gbuffer: SurfaceBuffer,
     /// Ray-traced direct light (exact shadow rays), W/m^2/sr.
     pub direct_traced: Image,
+    /// With the box pixel filter, the ray-traced direct light as the Monte Carlo estimate
+    /// it then is (its mean is [`References::direct_traced`]), with its halves; `None` at
+    /// pixel centres, where it is exact.
+    pub direct_traced_estimate: Option<Estimate>,
     /// `U`: unoccluded one-bounce with its noise, W/m^2/sr (with the run's
     /// [`crate::settings::GatherSettings::guard`]).
     pub u: Estimate,
@@ -331,8 +340,13 @@ pub fn references_of_rows(
     let (w, h) = (gbuffer.width, gbuffer.height);
     let bvh = progress.timed("bvh", || SceneBvh::new(&scene.triangles));
     let rows = u64::from(h);
+    let filter = settings.pixel_filter;
     let mut refs = References {
         direct_traced: Image::new(w, h),
+        direct_traced_estimate: match filter {
+            PixelFilter::Center => None,
+            PixelFilter::Box => Some(Estimate::exact(Image::new(w, h))),
+        },
         u: Estimate::exact(Image::new(w, h)),
         t: Estimate::exact(Image::new(w, h)),
         gbuffer,
@@ -342,21 +356,33 @@ pub fn references_of_rows(
     let several = scene.lights.len() > 1;
     for (index, light) in scene.lights.iter().enumerate() {
         let g = &refs.gbuffer;
+        let seed = light_seed(settings.seed, index);
+        let receivers = trace::pixel::Receivers {
+            scene,
+            bvh: &bvh,
+            gbuffer: g,
+            filter,
+            seed,
+        };
         let clock = Instant::now();
         let bar = progress.stage("direct-rt", rows);
-        let direct_traced = trace::direct_traced(scene, &bvh, g, light, &bar);
+        let direct_traced = match filter {
+            PixelFilter::Center => {
+                trace::direct_traced(scene, &bvh, g, light, &bar).map(Estimate::exact)
+            }
+            PixelFilter::Box => {
+                trace::direct_traced_filtered(&receivers, light, settings.spp, &bar)
+            }
+        };
         bar.finish();
         let direct_traced = direct_traced?;
         let seconds = clock.elapsed().as_secs_f64();
         refs.seconds[0] += seconds;
         progress.record("direct-rt", seconds);
-        let seed = light_seed(settings.seed, index);
         let clock = Instant::now();
         let u = stage(progress, "U", rows, |p| {
-            trace::unoccluded_one_bounce_camera_side(
-                scene,
-                &bvh,
-                g,
+            trace::unoccluded_one_bounce_camera_side_filtered(
+                &receivers,
                 light,
                 settings.spp,
                 seed,
@@ -369,12 +395,15 @@ pub fn references_of_rows(
         progress.record("U", seconds);
         let clock = Instant::now();
         let t = stage(progress, "T", rows, |p| {
-            trace::true_one_bounce(scene, &bvh, g, light, settings.spp, seed, p)
+            trace::true_one_bounce_filtered(&receivers, light, settings.spp, seed, p)
         })?;
         let seconds = clock.elapsed().as_secs_f64();
         refs.seconds[2] += seconds;
         progress.record("T", seconds);
-        add(&mut refs.direct_traced, &direct_traced);
+        add(&mut refs.direct_traced, &direct_traced.mean);
+        if let Some(acc) = refs.direct_traced_estimate.as_mut() {
+            add_estimate(acc, &direct_traced);
+        }
         add_estimate(&mut refs.u, &u);
         add_estimate(&mut refs.t, &t);
         progress.show("direct_traced", w, h, &refs.direct_traced.pixels);

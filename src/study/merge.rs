@@ -146,6 +146,9 @@ pub struct MergedReference {
     pub u: Estimate,
     /// The ray-traced direct light.
     pub direct_traced: Image,
+    /// The ray-traced direct light with its halves, when the tiles hold them (the box
+    /// pixel filter).
+    pub direct_traced_estimate: Option<Estimate>,
     /// The shadow-mapped direct light.
     pub direct: Image,
     /// The manifest every tile shared (its `tile` is the first tile's).
@@ -159,13 +162,15 @@ impl MergedReference {
             t: &self.t,
             u: &self.u,
             direct_traced: &self.direct_traced,
+            direct_traced_estimate: self.direct_traced_estimate.as_ref(),
             direct: &self.direct,
         }
     }
 }
 
-/// The layers of `reference.exr` that are pasted (the `_se` layers follow from the halves).
-const LAYERS: [&str; 8] = [
+/// The layers of `reference.exr` that are pasted (the `_se` layers follow from the halves);
+/// the last two only when the tiles have them (the box pixel filter's direct light).
+const LAYERS: [&str; 10] = [
     "T",
     "T_a",
     "T_b",
@@ -174,7 +179,12 @@ const LAYERS: [&str; 8] = [
     "U_b",
     "direct_traced",
     "direct",
+    "direct_traced_a",
+    "direct_traced_b",
 ];
+
+/// How many of [`LAYERS`] every tile holds.
+const ALWAYS: usize = 8;
 
 /// Reads the tiles in `dirs` (any order) and pastes them into the frame.
 pub fn merge_reference_tiles(dirs: &[PathBuf]) -> Result<MergedReference> {
@@ -186,6 +196,9 @@ pub fn merge_reference_tiles(dirs: &[PathBuf]) -> Result<MergedReference> {
     let count = first.tile.count;
     let mut seen: Vec<Option<&Path>> = vec![None; count as usize];
     let mut planes: Vec<Vec<Vec3>> = vec![vec![Vec3::ZERO; w as usize * h as usize]; LAYERS.len()];
+    // Whether the tiles hold the direct light's halves: the first tile read decides, and
+    // every other tile must agree.
+    let mut halves: Option<bool> = None;
     for dir in dirs {
         let m = TileManifest::read(dir)?;
         let manifest = dir.join(MANIFEST);
@@ -228,7 +241,17 @@ pub fn merge_reference_tiles(dirs: &[PathBuf]) -> Result<MergedReference> {
             });
         }
         let offset = m.rows[0] as usize * w as usize;
-        for (plane, name) in planes.iter_mut().zip(LAYERS) {
+        let has = set.rgb_layers().contains(&"direct_traced_a");
+        if *halves.get_or_insert(has) != has {
+            return Err(Error::Image {
+                path: exr_path,
+                message: "the ray-traced direct light's halves (direct_traced_a) are in some \
+                          tiles but not in others: the tiles are not of one run"
+                    .into(),
+            });
+        }
+        let used = if has { LAYERS.len() } else { ALWAYS };
+        for (plane, name) in planes.iter_mut().zip(LAYERS).take(used) {
             let band = set.rgb(Some(name))?;
             plane[offset..offset + band.pixels.len()].copy_from_slice(&band.pixels);
         }
@@ -265,10 +288,19 @@ pub fn merge_reference_tiles(dirs: &[PathBuf]) -> Result<MergedReference> {
     let u = estimate();
     let direct_traced = next();
     let direct = next();
+    let (half_a, half_b) = (next(), next());
+    let direct_traced_estimate = (halves == Some(true)).then(|| Estimate {
+        mean: direct_traced.clone(),
+        half_a,
+        half_b,
+        n_a,
+        n_b,
+    });
     Ok(MergedReference {
         t,
         u,
         direct_traced,
+        direct_traced_estimate,
         direct,
         manifest: first,
     })

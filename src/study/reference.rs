@@ -82,7 +82,10 @@ pub fn reference_run_tile(
 pub struct ReferenceFiles {
     /// `reference.exr`: layers `T`, `T_a`, `T_b`, `T_se`, `U`, `U_a`, `U_b`, `U_se`,
     /// `direct_traced`, `direct` (linear radiance, W/m^2/sr; `_a`/`_b` the independent
-    /// half-sample images, `_se` the per-pixel standard error).
+    /// half-sample images, `_se` the per-pixel standard error); with the box pixel filter
+    /// also `direct_traced_a`, `direct_traced_b` and `direct_traced_se`, the ray-traced
+    /// direct light being a Monte Carlo estimate then. The shadow-mapped `direct` is at the
+    /// pixels' centres whatever the filter.
     pub exr: PathBuf,
     /// `T.png`, `U.png`, `direct_traced.png`: previews with one exposure.
     pub pngs: Vec<PathBuf>,
@@ -97,6 +100,9 @@ pub struct ReferenceImages<'a> {
     pub u: &'a Estimate,
     /// The ray-traced direct light.
     pub direct_traced: &'a Image,
+    /// With the box pixel filter, the ray-traced direct light's halves (its mean is
+    /// `direct_traced`): layers `direct_traced_a`, `direct_traced_b`, `direct_traced_se`.
+    pub direct_traced_estimate: Option<&'a Estimate>,
     /// The shadow-mapped direct light.
     pub direct: &'a Image,
 }
@@ -108,6 +114,7 @@ impl ReferenceRun {
             t: &self.references.t,
             u: &self.references.u,
             direct_traced: &self.references.direct_traced,
+            direct_traced_estimate: self.references.direct_traced_estimate.as_ref(),
             direct: &self.direct,
         }
     }
@@ -164,22 +171,24 @@ pub fn write_reference_exr(images: ReferenceImages<'_>, dir: &Path) -> Result<Pa
     let (w, h) = (t.mean.width, t.mean.height);
     let (t_se, u_se) = (t.standard_error(), u.standard_error());
     let path = dir.join("reference.exr");
-    exr::write_layers(
-        &path,
-        w,
-        h,
-        &[
-            exr::Layer::rgb("T", &t.mean.pixels),
-            exr::Layer::rgb("T_a", &t.half_a.pixels),
-            exr::Layer::rgb("T_b", &t.half_b.pixels),
-            exr::Layer::rgb("T_se", &t_se.pixels),
-            exr::Layer::rgb("U", &u.mean.pixels),
-            exr::Layer::rgb("U_a", &u.half_a.pixels),
-            exr::Layer::rgb("U_b", &u.half_b.pixels),
-            exr::Layer::rgb("U_se", &u_se.pixels),
-            exr::Layer::rgb("direct_traced", &images.direct_traced.pixels),
-            exr::Layer::rgb("direct", &images.direct.pixels),
-        ],
-    )?;
+    let direct_se = images.direct_traced_estimate.map(Estimate::standard_error);
+    let mut layers = vec![
+        exr::Layer::rgb("T", &t.mean.pixels),
+        exr::Layer::rgb("T_a", &t.half_a.pixels),
+        exr::Layer::rgb("T_b", &t.half_b.pixels),
+        exr::Layer::rgb("T_se", &t_se.pixels),
+        exr::Layer::rgb("U", &u.mean.pixels),
+        exr::Layer::rgb("U_a", &u.half_a.pixels),
+        exr::Layer::rgb("U_b", &u.half_b.pixels),
+        exr::Layer::rgb("U_se", &u_se.pixels),
+        exr::Layer::rgb("direct_traced", &images.direct_traced.pixels),
+        exr::Layer::rgb("direct", &images.direct.pixels),
+    ];
+    if let (Some(e), Some(se)) = (images.direct_traced_estimate, &direct_se) {
+        layers.push(exr::Layer::rgb("direct_traced_a", &e.half_a.pixels));
+        layers.push(exr::Layer::rgb("direct_traced_b", &e.half_b.pixels));
+        layers.push(exr::Layer::rgb("direct_traced_se", &se.pixels));
+    }
+    exr::write_layers(&path, w, h, &layers)?;
     Ok(path)
 }

@@ -17,6 +17,8 @@ use crate::progress::Progress;
 use crate::raster::SurfaceBuffer;
 use crate::scene::{Light, Scene};
 use crate::trace::bvh::SceneBvh;
+use crate::trace::estimate::{self, Estimate};
+use crate::trace::pixel::Receivers;
 use crate::trace::surface::{SurfacePoint, light_visible, shadowed_irradiance};
 
 /// The ray-traced direct radiance [W/m^2/sr] of `light` at every pixel of `gbuffer` (zero
@@ -38,6 +40,25 @@ pub fn direct_traced(
         width: gbuffer.width,
         height: gbuffer.height,
         pixels,
+    })
+}
+
+/// The ray-traced direct radiance [W/m^2/sr] of `light` averaged over each pixel's area
+/// ([`crate::trace::pixel`]'s box filter): `spp` jittered camera rays per pixel (at least
+/// 2, in two halves for the noise estimate), each shaded as [`direct_traced`] shades a
+/// receiver. With [`crate::settings::PixelFilter::Center`] the samples are all equal to
+/// [`direct_traced`]'s value (zero noise). Errors as [`crate::trace::true_one_bounce`].
+pub fn direct_traced_filtered(
+    receivers: &Receivers<'_>,
+    light: &Light,
+    spp: u32,
+    progress: &Progress,
+) -> Result<Estimate> {
+    let g = receivers.gbuffer;
+    estimate::render(g.width, g.height, spp, progress, |k, s| {
+        receivers.sample(k, s, |x| {
+            x.albedo * shadowed_irradiance(receivers.bvh, light, x) * FRAC_1_PI
+        })
     })
 }
 

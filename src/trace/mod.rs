@@ -13,6 +13,12 @@
 //! | [`unoccluded_one_bounce_camera_side`] | `U`, independently | cosine-sampled rays from `x`, every lit surface they cross ([`one_bounce`]) |
 //! | [`direct_traced`] | direct light | one exact shadow ray per receiver ([`direct`]) |
 //!
+//! Each has a `_filtered` twin ([`true_one_bounce_filtered`],
+//! [`unoccluded_one_bounce_camera_side_filtered`], [`direct_traced_filtered`]) that takes
+//! its receivers from [`pixel::Receivers`]: the G-buffer's pixel centres (the same
+//! bits), or, with the box pixel filter, each sample's own jittered camera ray, so that the
+//! images are averages over the pixels' areas.
+//!
 //! The Monte Carlo ones return an [`Estimate`]: the image, its two independent halves and,
 //! from them, its standard error per pixel and over any region ([`estimate`]). Randomness
 //! is a pure function of `(seed, pixel, sample, dimension)` ([`sampling`]): results are
@@ -34,11 +40,15 @@ pub mod direct;
 pub mod estimate;
 pub mod light_side;
 pub mod one_bounce;
+pub mod pixel;
 pub mod sampling;
 pub mod surface;
 
 pub use bvh::{Hit, SceneBvh};
-pub use direct::{direct_traced, light_visibility};
+pub use direct::{direct_traced, direct_traced_filtered, light_visibility};
 pub use estimate::{Estimate, RegionStat};
 pub use light_side::{true_one_bounce_light_side, unoccluded_one_bounce};
-pub use one_bounce::{true_one_bounce, unoccluded_one_bounce_camera_side};
+pub use one_bounce::{
+    true_one_bounce, true_one_bounce_filtered, unoccluded_one_bounce_camera_side,
+    unoccluded_one_bounce_camera_side_filtered,
+};

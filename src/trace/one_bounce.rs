@@ -34,8 +34,10 @@ use crate::error::Result;
 use crate::progress::Progress;
 use crate::raster::SurfaceBuffer;
 use crate::scene::{Light, Scene};
+use crate::settings::PixelFilter;
 use crate::trace::bvh::SceneBvh;
 use crate::trace::estimate::{self, Estimate};
+use crate::trace::pixel::Receivers;
 use crate::trace::sampling::{SampleStream, cosine_hemisphere};
 use crate::trace::surface::{SurfacePoint, shadowed_irradiance};
 
@@ -59,10 +61,37 @@ pub fn true_one_bounce(
     seed: u64,
     progress: &Progress,
 ) -> Result<Estimate> {
+    let receivers = Receivers {
+        scene,
+        bvh,
+        gbuffer,
+        filter: PixelFilter::Center,
+        seed,
+    };
+    true_one_bounce_filtered(&receivers, light, spp, seed, progress)
+}
+
+/// [`true_one_bounce`] at the receivers of `receivers` ([`crate::trace::pixel`]): with
+/// [`PixelFilter::Center`] exactly [`true_one_bounce`], with [`PixelFilter::Box`] `T`
+/// averaged over each pixel's area.
+pub fn true_one_bounce_filtered(
+    receivers: &Receivers<'_>,
+    light: &Light,
+    spp: u32,
+    seed: u64,
+    progress: &Progress,
+) -> Result<Estimate> {
+    let Receivers {
+        scene,
+        bvh,
+        gbuffer,
+        ..
+    } = *receivers;
     estimate::render(gbuffer.width, gbuffer.height, spp, progress, |k, s| {
-        let x = SurfacePoint::receiver(scene, gbuffer, k)?;
-        let rng = SampleStream::new(seed, TAG, gbuffer.frame_index(k), s);
-        Some(x.albedo * bounce_sample(scene, bvh, light, &x, rng.get(0), rng.get(1)))
+        receivers.sample(k, s, |x| {
+            let rng = SampleStream::new(seed, TAG, gbuffer.frame_index(k), s);
+            x.albedo * bounce_sample(scene, bvh, light, x, rng.get(0), rng.get(1))
+        })
     })
 }
 
@@ -140,11 +169,66 @@ pub fn unoccluded_one_bounce_camera_side(
     guard: crate::settings::SingularityGuard,
     progress: &Progress,
 ) -> Result<Estimate> {
+    let receivers = Receivers {
+        scene,
+        bvh,
+        gbuffer,
+        filter: PixelFilter::Center,
+        seed,
+    };
+    unoccluded_one_bounce_camera_side_filtered(&receivers, light, spp, seed, guard, progress)
+}
+
+/// [`unoccluded_one_bounce_camera_side`] at the receivers of `receivers`
+/// ([`crate::trace::pixel`]): with [`PixelFilter::Center`] exactly
+/// [`unoccluded_one_bounce_camera_side`], with [`PixelFilter::Box`] `U` averaged over each
+/// pixel's area.
+pub fn unoccluded_one_bounce_camera_side_filtered(
+    receivers: &Receivers<'_>,
+    light: &Light,
+    spp: u32,
+    seed: u64,
+    guard: crate::settings::SingularityGuard,
+    progress: &Progress,
+) -> Result<Estimate> {
+    let Receivers {
+        scene,
+        bvh,
+        gbuffer,
+        ..
+    } = *receivers;
     let d_min = guard.min_distance();
     let d_min_sq = d_min * d_min;
     estimate::render(gbuffer.width, gbuffer.height, spp, progress, |k, s| {
-        let x = SurfacePoint::receiver(scene, gbuffer, k)?;
-        let rng = SampleStream::new(seed, TAG_UNOCCLUDED, gbuffer.frame_index(k), s);
+        receivers.sample(k, s, |x| {
+            unoccluded_sample(
+                scene,
+                bvh,
+                light,
+                x,
+                seed,
+                d_min_sq,
+                gbuffer.frame_index(k),
+                s,
+            )
+        })
+    })
+}
+
+/// One sample of [`unoccluded_one_bounce_camera_side`] at receiver `x`.
+#[allow(clippy::too_many_arguments)]
+fn unoccluded_sample(
+    scene: &Scene,
+    bvh: &SceneBvh,
+    light: &Light,
+    x: &SurfacePoint,
+    seed: u64,
+    d_min_sq: f32,
+    pixel: usize,
+    s: u32,
+) -> Vec3 {
+    {
+        let rng = SampleStream::new(seed, TAG_UNOCCLUDED, pixel, s);
         let w = cosine_hemisphere(x.normal, rng.get(0), rng.get(1));
         let mut sum = Vec3::ZERO;
         bvh.for_each_hit(x.spawn(bvh), w, 0.0, f32::INFINITY, |hit| {
@@ -172,6 +256,6 @@ pub fn unoccluded_one_bounce_camera_side(
                 * shadowed_irradiance(bvh, light, &y)
                 * (guard_factor * std::f32::consts::FRAC_1_PI);
         });
-        Some(x.albedo * sum)
-    })
+        x.albedo * sum
+    }
 }
