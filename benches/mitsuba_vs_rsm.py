@@ -6,6 +6,8 @@ Mitsuba 3's `path` integrator at `max_depth` 3 (direct light plus one bounce, no
 roulette before depth 5) and with `rsm reference` (which computes more: `T`, the true
 one-bounce indirect light, `U`, the unoccluded one, and the ray-traced direct light), at
 the same image size and samples per pixel, and prints both wall times and their ratio.
+Both average over each pixel's area (Mitsuba's box filter, `rsm reference --pixel-filter
+box`).
 
 Noise: `rsm reference` writes each quantity's per-pixel standard error (`T_se`); for
 Mitsuba the script renders a second, independent image (another seed) and estimates the
@@ -23,8 +25,9 @@ LLVM 14 and 15 fail with "Cannot select: fminimum") and a release build of `rsm`
 
     python3 benches/mitsuba_vs_rsm.py [--spp 1024] [--size 256] [--threads N]
 
-Scope: scenes made of OBJ meshes with Lambertian `Kd` materials (no textures) and one
-spot light; the Mitsuba scene is built from the same files.
+Scope: any scene `rsm export-scene --format mitsuba` translates (docs/interop.md); the
+Mitsuba scene is that export, at `max_depth` 3. For the comparison of the images
+themselves, with tolerances from both renderers' noise, see tools/mitsuba_check.py.
 """
 
 import argparse
@@ -32,103 +35,26 @@ import json
 import math
 import os
 import subprocess
-import sys
 import tempfile
 import time
-import tomllib
 from pathlib import Path
 
 
-def split_obj_by_material(obj_path: Path, out_dir: Path):
-    """Writes one OBJ per `usemtl` group; returns [(path, Kd)]."""
-    kd = {}
-    lines = obj_path.read_text().splitlines()
-    mtl_name = None
-    for line in lines:
-        if line.startswith("mtllib"):
-            mtl_name = line.split(maxsplit=1)[1].strip()
-    if mtl_name:
-        current = None
-        for line in (obj_path.parent / mtl_name).read_text().splitlines():
-            parts = line.split()
-            if not parts:
-                continue
-            if parts[0] == "newmtl":
-                current = parts[1]
-            elif parts[0] == "Kd" and current is not None:
-                kd[current] = [float(v) for v in parts[1:4]]
-    vertices = [line for line in lines if line.startswith("v ")]
-    groups = {}
-    current = None
-    seen = 0  # vertices defined so far (negative indices are relative to it)
-    for line in lines:
-        if line.startswith("v "):
-            seen += 1
-        elif line.startswith("usemtl"):
-            current = line.split(maxsplit=1)[1].strip()
-        elif line.startswith("f "):
-            # Faces keep only their position indices, made absolute (all vertices are
-            # written to every part).
-            idx = [int(v.split("/")[0]) for v in line.split()[1:]]
-            idx = [i if i > 0 else seen + 1 + i for i in idx]
-            groups.setdefault(current, []).append("f " + " ".join(map(str, idx)))
-    shapes = []
-    for k, (name, faces) in enumerate(groups.items()):
-        path = out_dir / f"part{k}.obj"
-        path.write_text("\n".join(vertices + faces) + "\n")
-        shapes.append((path, kd.get(name, [0.5, 0.5, 0.5])))
-    return shapes
+def export_scene(rsm: str, scene_file: Path, size: int, work: Path) -> Path:
+    """The scene written for Mitsuba 3 by `rsm export-scene` (the one translation:
+    docs/interop.md); the path of its scene.xml."""
+    out = work / "mitsuba"
+    subprocess.run(
+        [rsm, "export-scene", str(scene_file), "--format", "mitsuba", "--out", str(out),
+         "--width", str(size), "--height", str(size), "--json"],
+        check=True, stdout=subprocess.DEVNULL,
+    )
+    return out / "scene.xml"
 
 
-def mitsuba_scene(mi, scene_file: Path, size: int, spp: int, work: Path, seed: int):
-    scene = tomllib.loads(scene_file.read_text())
-    cam = scene["camera"]
-    desc = {
-        "type": "scene",
-        "integrator": {"type": "path", "max_depth": 3, "rr_depth": 5},
-        "sensor": {
-            "type": "perspective",
-            "fov": cam["fov"],
-            "fov_axis": "y",
-            "to_world": mi.ScalarTransform4f().look_at(
-                origin=cam["eye"], target=cam["target"], up=cam["up"]
-            ),
-            "sampler": {"type": "independent", "sample_count": spp, "seed": seed},
-            "film": {
-                "type": "hdrfilm",
-                "width": size,
-                "height": size,
-                "rfilter": {"type": "box"},
-                "pixel_format": "rgb",
-            },
-        },
-    }
-    for m, mesh in enumerate(scene.get("mesh", [])):
-        for k, (path, kd) in enumerate(
-            split_obj_by_material(scene_file.parent / mesh["file"], work)
-        ):
-            desc[f"mesh{m}_{k}"] = {
-                "type": "obj",
-                "filename": str(path),
-                "face_normals": True,
-                "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": kd}},
-            }
-    lights = scene.get("light", [])
-    if len(lights) != 1 or lights[0].get("type") != "spot":
-        sys.exit("mitsuba_vs_rsm.py: the scene needs exactly one spot light")
-    light = lights[0]
-    p, d = light["position"], light["direction"]
-    up = [0.0, 0.0, 1.0] if abs(d[1]) > 0.9 else [0.0, 1.0, 0.0]
-    desc["light"] = {
-        "type": "spot",
-        "to_world": mi.ScalarTransform4f().look_at(
-            origin=p, target=[p[i] + d[i] for i in range(3)], up=up
-        ),
-        "intensity": {"type": "rgb", "value": light["intensity"]},
-        "cutoff_angle": light["cutoff_angle"],
-        "beam_width": light["beam_angle"],
-    }
-    return mi.load_dict(desc)
+def mitsuba_scene(mi, xml: Path, spp: int, seed: int):
+    """The exported scene at `max_depth` 3 (direct light plus one bounce)."""
+    return mi.load_file(str(xml), spp=spp, seed=seed, max_depth=3)
 
 
 def render_mitsuba(mi, dr, scene):
@@ -169,16 +95,19 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         # Warm-up (the LLVM variant compiles its kernels on the first render).
-        warm = mitsuba_scene(mi, scene_file, args.size, 4, work, 7)
+        xml = export_scene(args.rsm, scene_file, args.size, work)
+        warm = mitsuba_scene(mi, xml, 4, 7)
         compile_s, _ = render_mitsuba(mi, dr, warm)
-        a = mitsuba_scene(mi, scene_file, args.size, args.spp, work, 0)
+        a = mitsuba_scene(mi, xml, args.spp, 1_000_003)
         mitsuba_s, image_a = render_mitsuba(mi, dr, a)
-        b = mitsuba_scene(mi, scene_file, args.size, args.spp, work, 1)
+        # Seeds far apart: a renderer may seed its image blocks with seed + block index.
+        b = mitsuba_scene(mi, xml, args.spp, 2_000_029)
         _, image_b = render_mitsuba(mi, dr, b)
 
         out = work / "rsm"
         cmd = [
             args.rsm, "reference", str(scene_file), "--spp", str(args.spp),
+            "--pixel-filter", "box",
             "--width", str(args.size), "--height", str(args.size),
             "--threads", str(args.threads), "--out", str(out), "--json",
         ]
@@ -213,7 +142,7 @@ def main():
         "rsm_T_relative_noise": relative_noise(t_se, t, mask),
         "mitsuba_relative_noise": relative_noise(m_se, ma, mask),
         # The same scene in both: Mitsuba's mean radiance against rsm's traced direct light
-        # plus T (they should agree to within the noise and the film's pixel filter).
+        # plus T, both averaged over the pixels' areas (they agree to within the noise).
         "mitsuba_mean_radiance": float(((ma + mb) / 2.0).mean()),
         "rsm_direct_traced_plus_T_mean_radiance": float((direct + t).mean()),
     }

@@ -97,7 +97,9 @@ enum Command {
     ///
     /// Writes reference.exr (layers T, T_a, T_b, T_se, U, U_a, U_b, U_se, direct_traced,
     /// direct: linear radiance; _a/_b are the independent half-sample images, _se the
-    /// per-pixel standard error) and T.png, U.png, direct_traced.png.
+    /// per-pixel standard error) and T.png, U.png, direct_traced.png. With --pixel-filter
+    /// box the references are averages over each pixel's area, and reference.exr also holds
+    /// direct_traced_a, direct_traced_b and direct_traced_se (docs/interop.md).
     Reference(cmd::reference::ReferenceArgs),
     /// Put the tiles of `rsm reference --tile K/N` (one directory each) back together into
     /// the frame: reference.exr and the previews, byte for byte those of the whole run.

@@ -189,3 +189,34 @@ fn merge_refuses_tiles_that_do_not_make_one_frame() {
         assert!(stderr.contains(expect), "{tile}: {stderr}");
     }
 }
+
+/// With the box pixel filter the tiles hold the ray-traced direct light's halves too, and
+/// merge into the whole run's files byte for byte; a box tile and a centre tile are not of
+/// one run.
+#[test]
+fn box_filtered_tiles_merge_byte_for_byte() {
+    let dir = scene_dir();
+    let d = dir.path();
+    let pf = ["--pixel-filter", "box"];
+    reference(d, "whole", &pf);
+    for k in 0..2 {
+        let tile = format!("{k}/2");
+        reference(d, &format!("b{k}"), &["--tile", &tile, pf[0], pf[1]]);
+    }
+    let (code, _, stderr) = rsm(&["merge", "--out", "merged", "b1", "b0"], d);
+    assert_eq!(code, 0, "{stderr}");
+    for file in ["reference.exr", "T.png", "U.png", "direct_traced.png"] {
+        assert!(
+            bytes(&d.join("whole").join(file)) == bytes(&d.join("merged").join(file)),
+            "{file} differs from the whole run's"
+        );
+    }
+    let set = rsm_reference::image::exr::read_channels(&d.join("merged/reference.exr")).unwrap();
+    for layer in ["direct_traced_a", "direct_traced_b", "direct_traced_se"] {
+        assert!(set.rgb_layers().contains(&layer), "{layer}");
+    }
+    reference(d, "c1", &["--tile", "1/2"]);
+    let (code, _, stderr) = rsm(&["merge", "--out", "mixed", "b0", "c1"], d);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("`parameters` differs"), "{stderr}");
+}
