@@ -546,12 +546,15 @@ mod tests {
         cmd = <MapArgs as Args>::augment_args(cmd);
         cmd = <GatherArgs as Args>::augment_args(cmd);
         cmd = <GuardArgs as Args>::augment_args(cmd);
+        cmd = <study::TruthArgs as Args>::augment_args(cmd);
         let mut defined: Vec<(String, String)> = cmd
             .get_arguments()
             .filter_map(|a| {
                 let help = a.get_help().map(|h| h.to_string()).unwrap_or_default();
                 a.get_long().map(|l| (l.to_owned(), help))
             })
+            // The ground truth's own options, not settings of the scene file.
+            .filter(|(l, _)| l != "spp" && l != "reference-seed")
             .collect();
         defined.sort();
         let mut declared: Vec<(String, String)> = PARAMETERS
@@ -578,6 +581,12 @@ mod tests {
             Some(&gather),
             Some(&guard),
         )
+        .and_then(|o| {
+            o.with_truth(&study::TruthArgs {
+                pixel_filter: Some("box".into()),
+                ..study::TruthArgs::default()
+            })
+        })
         .expect("valid flags");
         let mut set: Vec<&str> = o.settings.iter().map(|(p, _)| p.name).collect();
         set.sort_unstable();
@@ -594,5 +603,9 @@ mod tests {
         );
         assert_eq!(s.gather.estimator.name(), "paper");
         assert_eq!(s.gather.guard, SingularityGuard::MinDistance(0.5));
+        assert_eq!(
+            s.reference.pixel_filter,
+            rsm_reference::settings::PixelFilter::Box
+        );
     }
 }

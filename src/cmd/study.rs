@@ -130,8 +130,12 @@ pub fn run(args: &StudyArgs, progress: &Progress) -> Result<()> {
         .attach(progress.clone().showing(!quiet).with_stages(stages.clone()))?;
     if !quiet {
         print_parameters("study", &scene, &run_settings, threads, Uses::Gather);
+        let filter = match settings.pixel_filter {
+            rsm_reference::settings::PixelFilter::Center => String::new(),
+            other => format!(", pixel filter {other}"),
+        };
         say!(
-            "  reference  {} samples per pixel, seed {}",
+            "  reference  {} samples per pixel, seed {}{filter}",
             settings.spp,
             settings.seed
         );

@@ -55,6 +55,11 @@ pub const EXPORT_EXTRA_IMAGES: u64 = 8;
 /// encoding copy of the EXR's layers.
 pub const REFERENCE_IMAGES: u64 = 20;
 
+/// Images the box pixel filter adds to the references (`reference.pixel_filter = "box"`):
+/// the ray-traced direct light's estimate, accumulated and per light (a mean and two halves
+/// each), its standard error, and the encoding copy of its three extra layers.
+pub const BOX_FILTER_IMAGES: u64 = 10;
+
 /// Images a study holds for the whole scene: the references' ([`REFERENCE_IMAGES`]), `D`,
 /// `Dr`, `S`, `I`, the error terms, and the encoding copy of `study.exr`'s layers.
 pub const STUDY_IMAGES: u64 = 40;
@@ -182,6 +187,17 @@ pub fn estimate(scene: &Scene, settings: &Settings, run: Run) -> Estimate {
         what: format!("images: {images} of {}x{} pixels", c.width, c.height),
         bytes: images * pixels * IMAGE_BYTES_PER_PIXEL,
     });
+    if matches!(run, Run::Reference | Run::Study)
+        && settings.reference.pixel_filter == crate::settings::PixelFilter::Box
+    {
+        terms.push(Term {
+            what: format!(
+                "the box pixel filter's direct light: {BOX_FILTER_IMAGES} images of {}x{} pixels",
+                c.width, c.height
+            ),
+            bytes: BOX_FILTER_IMAGES * pixels * IMAGE_BYTES_PER_PIXEL,
+        });
+    }
     if matches!(run, Run::Reference | Run::Study) {
         terms.push(Term {
             what: format!("ray-tracing BVH: {n} triangles"),
