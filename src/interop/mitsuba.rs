@@ -5,7 +5,7 @@
 //! | camera: eye, target, up, vertical `fov`, width x height | `perspective` sensor, `fov` with `fov_axis` `y`, `to_world` `lookat`; `hdrfilm` (`rgb`, `float32`) with a `box` `rfilter` (radius half a pixel) |
 //! | material: two-sided Lambertian, `Kd` (times the texture) | `twosided` around `diffuse`, `reflectance` `rgb` or `bitmap` (PFM, linear, bilinear, repeat) |
 //! | mesh of one material | `obj` shape; `face_normals` where the shading is flat |
-//! | spot: intensity [W/sr], beam and cutoff half-angles, `linear-angle` | `spot`: `intensity` [W/sr], `beam_width`, `cutoff_angle` [degrees], `to_world` `lookat` along the axis; its falloff is linear in the angle, as ours |
+//! | spot: intensity [W/sr], beam and cutoff half-angles, `linear-angle` | `spot`: `intensity` [W/sr], `beam_width`, `cutoff_angle` (degrees), `to_world` `lookat` along the axis; its falloff is linear in the angle, as ours |
 //! | point: intensity [W/sr] | `point`: `position`, `intensity` |
 //! | directional: irradiance [W/m^2], travel direction | `directional`: `irradiance`, `direction` |
 //!
