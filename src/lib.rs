@@ -90,6 +90,7 @@ pub mod error;
 pub mod export;
 pub mod gather;
 pub mod image;
+pub mod interop;
 pub mod progress;
 pub(crate) mod random;
 pub mod raster;

@@ -70,6 +70,16 @@ enum Command {
     /// several), gbuffer.exr (camera G-buffer with a coverage mask), pattern.bin and
     /// pattern.json (the sample pattern) and indirect.exr (S, linear radiance).
     Export(cmd::export::ExportArgs),
+    /// Write the scene for Mitsuba 3 (--format mitsuba) or pbrt-v4 (--format pbrt), to
+    /// check the ground truth with another renderer (docs/interop.md).
+    ///
+    /// Writes scene.xml (Mitsuba: path max_depth $max_depth, default 3; 2 is the direct
+    /// light) or scene.pbrt and direct.pbrt (pbrt: maxdepth 2 and 1), the meshes under
+    /// meshes/ and the textures under textures/. The renderer's image with one bounce minus
+    /// its direct light is `rsm reference --pixel-filter box`'s T. A spot light whose
+    /// falloff the renderer does not have is refused (Mitsuba: linear-angle, pbrt:
+    /// smoothstep-cos).
+    ExportScene(cmd::export_scene::ExportSceneArgs),
     /// Compare an image (EXR or 8-bit PNG) against a reference; exit 0 pass, 1 fail, 2
     /// unusable input, 3 when the report cannot be written.
     ///
@@ -87,7 +97,9 @@ enum Command {
     ///
     /// Writes reference.exr (layers T, T_a, T_b, T_se, U, U_a, U_b, U_se, direct_traced,
     /// direct: linear radiance; _a/_b are the independent half-sample images, _se the
-    /// per-pixel standard error) and T.png, U.png, direct_traced.png.
+    /// per-pixel standard error) and T.png, U.png, direct_traced.png. With --pixel-filter
+    /// box the references are averages over each pixel's area, and reference.exr also holds
+    /// direct_traced_a, direct_traced_b and direct_traced_se (docs/interop.md).
     Reference(cmd::reference::ReferenceArgs),
     /// Put the tiles of `rsm reference --tile K/N` (one directory each) back together into
     /// the frame: reference.exr and the previews, byte for byte those of the whole run.
@@ -128,6 +140,7 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Some(Command::Render(args)) => cmd::render::run(args, &progress),
         Some(Command::Export(args)) => cmd::export::run(args, &progress),
+        Some(Command::ExportScene(args)) => cmd::export_scene::run(args),
         Some(Command::Compare(args)) => match cmd::compare::run(args) {
             Ok(true) => Ok(()),
             Ok(false) => return ExitCode::from(1),
@@ -163,6 +176,7 @@ fn output_dir(cli: &Cli) -> Option<PathBuf> {
     match &cli.command {
         Some(Command::Render(a)) => Some(a.out.clone()),
         Some(Command::Export(a)) => Some(a.out_dir()),
+        Some(Command::ExportScene(a)) => Some(a.out.clone()),
         Some(Command::Reference(a)) => Some(a.out.clone()),
         Some(Command::Merge(a)) => Some(a.out.clone()),
         Some(Command::Study(a)) => Some(a.out.clone()),

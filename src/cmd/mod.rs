@@ -6,6 +6,7 @@
 pub mod compare;
 pub mod conform;
 pub mod export;
+pub mod export_scene;
 pub mod merge;
 pub mod reference;
 pub mod render;
@@ -24,7 +25,9 @@ use rsm_reference::image::tev::{self, Tev};
 use rsm_reference::progress::{Progress, Stages};
 use rsm_reference::render as pipeline;
 use rsm_reference::scene::{Light, Scene, file, gltf};
-use rsm_reference::settings::{Parameter, Settings, SingularityGuard, Value as Setting};
+use rsm_reference::settings::{
+    Parameter, PixelFilter, Settings, SingularityGuard, Value as Setting,
+};
 use rsm_reference::study::decomposition::StudySettings;
 
 /// The scene file and the camera's size: every command that renders takes them.
@@ -269,6 +272,22 @@ impl Overrides {
         })
     }
 
+    /// These overrides with the ground truth's flags (`--pixel-filter`) added.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Parameter`] naming the flag, for an unknown pixel filter.
+    pub fn with_truth(mut self, truth: &study::TruthArgs) -> Result<Overrides> {
+        if let Some(name) = truth.pixel_filter.as_deref() {
+            let p = declared("pixel-filter")?;
+            let v = p
+                .parse(name)
+                .map_err(|m| Error::parameter("--pixel-filter", m))?;
+            self.settings.push((p, v));
+        }
+        Ok(self)
+    }
+
     /// Whether the flag `--NAME` (a parameter's command-line name) was given.
     pub fn sets(&self, name: &str) -> bool {
         self.settings.iter().any(|(p, _)| p.name == name)
@@ -358,9 +377,10 @@ pub fn load(
 
 /// The commands' names, for the hint when a scene file that does not exist looks like a
 /// mistyped command (`rsm stduy`: the default command reads it as a scene file).
-const COMMANDS: [&str; 8] = [
+const COMMANDS: [&str; 9] = [
     "render",
     "export",
+    "export-scene",
     "compare",
     "conform",
     "reference",
@@ -511,6 +531,10 @@ pub fn parameters_json_with_reference(
 ) -> Value {
     let mut p = parameters_json(scene, s, threads, uses);
     p["reference"] = json!({ "spp": truth.spp, "seed": truth.seed });
+    // Quoted only when not the default centre, so that the default's JSON is unchanged.
+    if truth.pixel_filter != PixelFilter::Center {
+        p["reference"]["pixel_filter"] = json!(truth.pixel_filter.name());
+    }
     p
 }
 
@@ -525,8 +549,12 @@ pub fn print_parameters_with_reference(
     truth: &StudySettings,
 ) {
     print_parameters(command, scene, s, threads, uses);
+    let filter = match truth.pixel_filter {
+        PixelFilter::Center => String::new(),
+        other => format!(", pixel filter {other}"),
+    };
     say!(
-        "  reference  {} samples per pixel, seed {}",
+        "  reference  {} samples per pixel, seed {}{filter}",
         truth.spp,
         truth.seed
     );
@@ -598,12 +626,15 @@ mod tests {
         cmd = <MapArgs as Args>::augment_args(cmd);
         cmd = <GatherArgs as Args>::augment_args(cmd);
         cmd = <GuardArgs as Args>::augment_args(cmd);
+        cmd = <study::TruthArgs as Args>::augment_args(cmd);
         let mut defined: Vec<(String, String)> = cmd
             .get_arguments()
             .filter_map(|a| {
                 let help = a.get_help().map(|h| h.to_string()).unwrap_or_default();
                 a.get_long().map(|l| (l.to_owned(), help))
             })
+            // The ground truth's own options, not settings of the scene file.
+            .filter(|(l, _)| l != "spp" && l != "reference-seed")
             .collect();
         defined.sort();
         let mut declared: Vec<(String, String)> = PARAMETERS
@@ -630,6 +661,12 @@ mod tests {
             Some(&gather),
             Some(&guard),
         )
+        .and_then(|o| {
+            o.with_truth(&study::TruthArgs {
+                pixel_filter: Some("box".into()),
+                ..study::TruthArgs::default()
+            })
+        })
         .expect("valid flags");
         let mut set: Vec<&str> = o.settings.iter().map(|(p, _)| p.name).collect();
         set.sort_unstable();
@@ -646,5 +683,9 @@ mod tests {
         );
         assert_eq!(s.gather.estimator.name(), "paper");
         assert_eq!(s.gather.guard, SingularityGuard::MinDistance(0.5));
+        assert_eq!(
+            s.reference.pixel_filter,
+            rsm_reference::settings::PixelFilter::Box
+        );
     }
 }

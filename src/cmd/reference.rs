@@ -61,7 +61,8 @@ pub struct ReferenceArgs {
 pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
     let pool = thread_pool(args.scene.threads)?;
     let stages = stage_log(&reference::STAGES, &["write"]);
-    let overrides = Overrides::new(&args.scene, Some(&args.map), None, Some(&args.guard))?;
+    let overrides = Overrides::new(&args.scene, Some(&args.map), None, Some(&args.guard))?
+        .with_truth(&args.truth)?;
     let (scene, run_settings, guard) = stages.time("load", || {
         load(
             args.scene.file.as_deref(),
@@ -73,7 +74,7 @@ pub fn run(args: &ReferenceArgs, progress: &Progress) -> Result<()> {
         )
     })?;
     args.json.check(&guard)?;
-    let settings = args.truth.settings(args.exposure)?;
+    let settings = args.truth.settings(args.exposure, &run_settings)?;
     let only = match &args.only {
         Some(text) => Quantities::parse(text, "--only")?,
         None => Quantities::ALL,

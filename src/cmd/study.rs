@@ -9,6 +9,7 @@ use serde_json::json;
 
 use rsm_reference::error::{Error, Result};
 use rsm_reference::progress::Progress;
+use rsm_reference::settings::Settings;
 use rsm_reference::study::decomposition::{self, StudySettings};
 use rsm_reference::study::report;
 use rsm_reference::trace::MAX_SPP;
@@ -29,6 +30,8 @@ pub struct TruthArgs {
     /// Seed of the ground truth's random numbers.
     #[arg(long, default_value_t = 1)]
     pub reference_seed: u64,
+    #[arg(long, value_name = "center|box", help = super::flag_help("pixel-filter"))]
+    pub pixel_filter: Option<String>,
 }
 
 impl Default for TruthArgs {
@@ -36,13 +39,15 @@ impl Default for TruthArgs {
         TruthArgs {
             spp: 64,
             reference_seed: 1,
+            pixel_filter: None,
         }
     }
 }
 
 impl TruthArgs {
-    /// The study's settings of these options, with the previews' `exposure` (stops).
-    pub fn settings(&self, exposure: Option<f32>) -> Result<StudySettings> {
+    /// The study's settings of these options, with the previews' `exposure` (stops) and
+    /// the run's pixel filter (`--pixel-filter` is applied to `run` by [`Overrides`]).
+    pub fn settings(&self, exposure: Option<f32>, run: &Settings) -> Result<StudySettings> {
         if self.spp < 2 || self.spp > MAX_SPP {
             return Err(Error::parameter(
                 "--spp",
@@ -54,6 +59,7 @@ impl TruthArgs {
             spp: self.spp,
             seed: self.reference_seed,
             exposure,
+            pixel_filter: run.reference.pixel_filter,
             ..StudySettings::default()
         })
     }
@@ -94,7 +100,8 @@ pub fn run(args: &StudyArgs, progress: &Progress) -> Result<()> {
         Some(&args.map),
         Some(&args.gather),
         Some(&args.guard),
-    )?;
+    )?
+    .with_truth(&args.truth)?;
     let (scene, run_settings, guard) = stages.time("load", || {
         load(
             args.scene.file.as_deref(),
@@ -104,7 +111,7 @@ pub fn run(args: &StudyArgs, progress: &Progress) -> Result<()> {
         )
     })?;
     args.json.check(&guard)?;
-    let settings = args.truth.settings(args.exposure)?;
+    let settings = args.truth.settings(args.exposure, &run_settings)?;
     let threads = pool.current_num_threads();
     let quiet = args.json.on_stdout();
     let (progress, view) = args

@@ -103,8 +103,9 @@ pub fn run(args: &SweepArgs, progress: &Progress) -> Result<()> {
     let study = TruthArgs {
         spp: args.spp,
         reference_seed: args.reference_seed,
+        pixel_filter: None,
     }
-    .settings(None)?;
+    .settings(None, &base)?;
     let points = sweep::configurations(&base, &scene.lights, &varies)?.len();
     let threads = pool.current_num_threads();
     let quiet = args.json.on_stdout();

@@ -115,6 +115,10 @@
 //! [gltf]                   # optional: reading the glTF meshes' lights
 //! luminous_efficacy = 683  # lm/W: candela / efficacy = W/sr, lux / efficacy = W/m^2,
 //!                          # (0, infinity); default 683
+//! [reference]              # optional: the path-traced ground truth
+//! pixel_filter = "center"  # where its receivers lie in a pixel: center, box; default
+//!                          # center (box: averaged over the pixel's area, as Mitsuba and
+//!                          # pbrt filter; see `PixelFilter`)
 //! ```
 //!
 //! A glTF file given in place of the scene file (`rsm render model.glb`) is a scene of its
@@ -375,6 +379,7 @@ struct SceneDoc {
     interpolation: SettingsTable,
     #[serde(default)]
     gltf: SettingsTable,
+    reference: SettingsTable,
 }
 
 #[derive(Deserialize)]
@@ -621,6 +626,7 @@ pub(crate) fn parse_scene(
         ("shadow", doc.shadow),
         ("interpolation", doc.interpolation),
         ("gltf", doc.gltf),
+        ("reference", doc.reference),
     ];
     let settings = read_settings(text, tables).map_err(scene_error)?;
 
@@ -731,7 +737,7 @@ fn read_settings<const N: usize>(
 
 /// A TOML value as a value of parameter `p`'s kind (the range is checked by the caller):
 /// an integer for an integer, a float or an integer for a real (rounded to the nearest
-/// `f32`, as `as` rounds), a string for an estimator. `written` is the value's text in the
+/// `f32`, as `as` rounds), a string for an estimator or a pixel filter. `written` is the value's text in the
 /// document, for the message. The error is the message alone.
 fn toml_value(p: &Parameter, v: &toml::Value, written: &str) -> std::result::Result<Value, String> {
     let wrong = || {
@@ -751,7 +757,7 @@ fn toml_value(p: &Parameter, v: &toml::Value, written: &str) -> std::result::Res
         (Kind::Real(_) | Kind::OptionalReal(_), toml::Value::Integer(n)) => {
             Ok(Value::Real(*n as f32))
         }
-        (Kind::Estimator, toml::Value::String(name)) => p.parse(name),
+        (Kind::Estimator | Kind::PixelFilter, toml::Value::String(name)) => p.parse(name),
         _ => Err(wrong()),
     }
 }

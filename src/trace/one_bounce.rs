@@ -34,8 +34,10 @@ use crate::error::Result;
 use crate::progress::Progress;
 use crate::raster::SurfaceBuffer;
 use crate::scene::{Light, Scene};
+use crate::settings::PixelFilter;
 use crate::trace::bvh::SceneBvh;
 use crate::trace::estimate::{self, Estimate};
+use crate::trace::pixel::Receivers;
 use crate::trace::sampling::{SampleStream, cosine_hemisphere};
 use crate::trace::surface::{SurfacePoint, shadowed_irradiance};
 
@@ -59,15 +61,43 @@ pub fn true_one_bounce(
     seed: u64,
     progress: &Progress,
 ) -> Result<Estimate> {
+    let receivers = Receivers {
+        scene,
+        bvh,
+        gbuffer,
+        filter: PixelFilter::Center,
+        seed,
+    };
+    true_one_bounce_filtered(&receivers, light, spp, seed, progress)
+}
+
+/// [`true_one_bounce`] at the receivers of `receivers` ([`crate::trace::pixel`]): with
+/// [`PixelFilter::Center`] exactly [`true_one_bounce`], with [`PixelFilter::Box`] `T`
+/// averaged over each pixel's area.
+pub fn true_one_bounce_filtered(
+    receivers: &Receivers<'_>,
+    light: &Light,
+    spp: u32,
+    seed: u64,
+    progress: &Progress,
+) -> Result<Estimate> {
+    let Receivers {
+        scene,
+        bvh,
+        gbuffer,
+        ..
+    } = *receivers;
     estimate::render(
         gbuffer.width,
         gbuffer.height,
         spp,
         progress,
-        |k| SurfacePoint::receiver(scene, gbuffer, k),
-        |x, k, s| {
-            let rng = SampleStream::new(seed, TAG, gbuffer.frame_index(k), s);
-            x.albedo * bounce_sample(scene, bvh, light, x, rng.get(0), rng.get(1))
+        |k| receivers.pixel(k),
+        |pixel, k, s| {
+            receivers.sample(pixel, k, s, |x| {
+                let rng = SampleStream::new(seed, TAG, gbuffer.frame_index(k), s);
+                x.albedo * bounce_sample(scene, bvh, light, x, rng.get(0), rng.get(1))
+            })
         },
     )
 }
@@ -146,45 +176,100 @@ pub fn unoccluded_one_bounce_camera_side(
     guard: crate::settings::SingularityGuard,
     progress: &Progress,
 ) -> Result<Estimate> {
+    let receivers = Receivers {
+        scene,
+        bvh,
+        gbuffer,
+        filter: PixelFilter::Center,
+        seed,
+    };
+    unoccluded_one_bounce_camera_side_filtered(&receivers, light, spp, seed, guard, progress)
+}
+
+/// [`unoccluded_one_bounce_camera_side`] at the receivers of `receivers`
+/// ([`crate::trace::pixel`]): with [`PixelFilter::Center`] exactly
+/// [`unoccluded_one_bounce_camera_side`], with [`PixelFilter::Box`] `U` averaged over each
+/// pixel's area.
+pub fn unoccluded_one_bounce_camera_side_filtered(
+    receivers: &Receivers<'_>,
+    light: &Light,
+    spp: u32,
+    seed: u64,
+    guard: crate::settings::SingularityGuard,
+    progress: &Progress,
+) -> Result<Estimate> {
+    let Receivers {
+        scene,
+        bvh,
+        gbuffer,
+        ..
+    } = *receivers;
     let d_min = guard.min_distance();
     let d_min_sq = d_min * d_min;
-    let receiver = |k| SurfacePoint::receiver(scene, gbuffer, k);
     estimate::render(
         gbuffer.width,
         gbuffer.height,
         spp,
         progress,
-        receiver,
-        |x, k, s| {
-            let rng = SampleStream::new(seed, TAG_UNOCCLUDED, gbuffer.frame_index(k), s);
-            let w = cosine_hemisphere(x.normal, rng.get(0), rng.get(1));
-            let mut sum = Vec3::ZERO;
-            bvh.for_each_hit(x.spawn(bvh), w, 0.0, f32::INFINITY, |hit| {
-                let Some(tri) = scene.triangles.get(hit.triangle as usize) else {
-                    return;
-                };
-                let y_pos = hit.point(tri);
-                let to_light = light.towards_light(y_pos);
-                let Some(y) = SurfacePoint::at_hit_facing(scene, bvh, &hit, to_light) else {
-                    return;
-                };
-                let r2 = (x.position - y.position).length_squared();
-                if crate::transfer::coincident(r2)
-                    || y.geometric.dot(x.position - y.position) <= COPLANAR_COSINE * r2.sqrt()
-                {
-                    return;
-                }
-                let guard_factor = if d_min_sq > r2 {
-                    let f = r2 / d_min_sq;
-                    f * f
-                } else {
-                    1.0
-                };
-                sum += y.albedo
-                    * shadowed_irradiance(bvh, light, &y)
-                    * (guard_factor * std::f32::consts::FRAC_1_PI);
-            });
-            x.albedo * sum
+        |k| receivers.pixel(k),
+        |pixel, k, s| {
+            receivers.sample(pixel, k, s, |x| {
+                unoccluded_sample(
+                    scene,
+                    bvh,
+                    light,
+                    x,
+                    seed,
+                    d_min_sq,
+                    gbuffer.frame_index(k),
+                    s,
+                )
+            })
         },
     )
+}
+
+/// One sample of [`unoccluded_one_bounce_camera_side`] at receiver `x`.
+#[allow(clippy::too_many_arguments)]
+fn unoccluded_sample(
+    scene: &Scene,
+    bvh: &SceneBvh,
+    light: &Light,
+    x: &SurfacePoint,
+    seed: u64,
+    d_min_sq: f32,
+    pixel: usize,
+    s: u32,
+) -> Vec3 {
+    {
+        let rng = SampleStream::new(seed, TAG_UNOCCLUDED, pixel, s);
+        let w = cosine_hemisphere(x.normal, rng.get(0), rng.get(1));
+        let mut sum = Vec3::ZERO;
+        bvh.for_each_hit(x.spawn(bvh), w, 0.0, f32::INFINITY, |hit| {
+            let Some(tri) = scene.triangles.get(hit.triangle as usize) else {
+                return;
+            };
+            let y_pos = hit.point(tri);
+            let to_light = light.towards_light(y_pos);
+            let Some(y) = SurfacePoint::at_hit_facing(scene, bvh, &hit, to_light) else {
+                return;
+            };
+            let r2 = (x.position - y.position).length_squared();
+            if crate::transfer::coincident(r2)
+                || y.geometric.dot(x.position - y.position) <= COPLANAR_COSINE * r2.sqrt()
+            {
+                return;
+            }
+            let guard_factor = if d_min_sq > r2 {
+                let f = r2 / d_min_sq;
+                f * f
+            } else {
+                1.0
+            };
+            sum += y.albedo
+                * shadowed_irradiance(bvh, light, &y)
+                * (guard_factor * std::f32::consts::FRAC_1_PI);
+        });
+        x.albedo * sum
+    }
 }
