@@ -158,6 +158,127 @@ impl DiscRow {
         }
         disc_rectangle_overlap(self.cx, self.cy, r, x0, x1, self.y0, self.y1)
     }
+
+    /// The unit texels `[i, i + 1] x [y0, y1]` of columns `lo .. hi` split by their
+    /// overlap with the disc, so that a sum over the row can skip the empty texels and
+    /// treat the inside ones without [`DiscRow::overlap`]'s tests (see [`RowSpan`]).
+    ///
+    /// Both parts are decided with a margin `delta = 1e-6 r` (texel units) far above the
+    /// rounding of the tests in [`DiscRow::overlap`]: a texel whose square lies beyond the
+    /// disc's chord of the row by `delta` has overlap exactly 0 (either `a >= b` there, or
+    /// the one piece's top `h(m)` lies below its bottom), and a texel inside every chord
+    /// by `delta` takes the short path (no cut; `h(m)^2` exceeds the `clear` bound by
+    /// more than `2 delta w`, `w >= 1/2`) and its overlap is [`DiscRow::inside_overlap`].
+    /// Texels near either boundary stay in the rim, where `overlap` decides them exactly.
+    pub fn span(&self, lo: i64, hi: i64) -> RowSpan {
+        let none = RowSpan {
+            lo,
+            inside: (lo, lo),
+            hi: lo,
+        };
+        if self.empty || hi <= lo {
+            return none;
+        }
+        let r = self.r;
+        let delta = 1e-6 * r;
+        let cx = self.cx;
+        // The row's extent: the chord of the line nearer the centre, or the diameter if the
+        // row holds the centre's line.
+        let extent = if self.t0 <= 0.0 && self.t1 >= 0.0 {
+            r
+        } else if self.t0 > 0.0 {
+            self.cuts[1]
+        } else {
+            self.cuts[3]
+        };
+        if extent.is_nan() {
+            return none;
+        }
+        // Columns `i` whose texel may overlap: not `i - cx >= extent + delta` and not
+        // `i + 1 - cx <= -extent - delta`, evaluated as written (the first candidates from
+        // the real-valued bounds, then stepped until the rounded tests hold).
+        let beyond_right = |i: i64| i as f64 - cx >= extent + delta;
+        let beyond_left = |i: i64| (i as f64 + 1.0) - cx <= -extent - delta;
+        let clamp = |v: f64| {
+            if v.is_nan() {
+                lo
+            } else {
+                v.clamp(lo as f64, hi as f64) as i64
+            }
+        };
+        let mut first = clamp((cx - extent - delta - 1.0).floor());
+        while first < hi && beyond_left(first) {
+            first += 1;
+        }
+        while first > lo && !beyond_left(first - 1) {
+            first -= 1;
+        }
+        let mut last = clamp((cx + extent + delta).ceil()).max(first);
+        while last > first && beyond_right(last - 1) {
+            last -= 1;
+        }
+        while last < hi && !beyond_right(last) {
+            last += 1;
+        }
+        // The inside run: both lines cross the circle and the texel lies within the
+        // shorter chord by `delta` on both sides.
+        let (w0, w1) = (self.cuts[1], self.cuts[3]);
+        let w = w0.min(w1);
+        let mut inside = (first, first);
+        // (`min` ignores a NaN: both lines must cross.)
+        if !w0.is_nan() && !w1.is_nan() && self.t1 > self.t0 && w > 0.5 + delta {
+            let fits_left = |i: i64| i as f64 - cx >= -w + delta;
+            let fits_right = |i: i64| (i as f64 + 1.0) - cx <= w - delta;
+            let mut a = clamp((cx - w + delta).ceil()).clamp(first, last);
+            while a < last && !fits_left(a) {
+                a += 1;
+            }
+            while a > first && fits_left(a - 1) {
+                a -= 1;
+            }
+            let mut b = clamp((cx + w - delta - 1.0).floor() + 1.0).clamp(a, last);
+            while b > a && !fits_right(b - 1) {
+                b -= 1;
+            }
+            while b < last && fits_right(b) {
+                b += 1;
+            }
+            if b > a && fits_left(a) {
+                inside = (a, b);
+            }
+        }
+        RowSpan {
+            lo: first,
+            inside,
+            hi: last,
+        }
+    }
+
+    /// The overlap of an inside texel `[x0, x0 + 1]` ([`RowSpan::inside`]): the operations
+    /// of [`DiscRow::overlap`]'s short path for a texel that no cut crosses (exactly 1 for
+    /// integer columns and a centre of moderate size, in general the rounded
+    /// `(y1 - y0)(x1 - x0)`).
+    #[inline]
+    pub fn inside_overlap(&self, x0: f64) -> f64 {
+        let a = x0 - self.cx;
+        let b = (x0 + 1.0) - self.cx;
+        let len = b - a;
+        let area = 0.0 + (self.t1 * len - self.t0 * len);
+        area.max(0.0)
+    }
+}
+
+/// A row's columns split by [`DiscRow::span`]: the texels of columns outside `lo .. hi`
+/// have overlap 0; those of `inside.0 .. inside.1` (within `lo .. hi`) have the overlap
+/// [`DiscRow::inside_overlap`]; the rest (the rim) need [`DiscRow::overlap`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RowSpan {
+    /// The first column that may overlap the disc.
+    pub lo: i64,
+    /// The columns wholly inside the disc (empty: `inside.0 == inside.1`).
+    pub inside: (i64, i64),
+    /// One past the last column that may overlap the disc.
+    pub hi: i64,
 }
 
 /// The area of `{|p - c| <= r} n P` for a convex polygon `P` given by its vertices in
@@ -738,6 +859,67 @@ mod tests {
             assert!((got - twin).abs() < 1e-7 * twin, "{got} vs {twin}");
             assert!((got - rev).abs() < 1e-14 * got && (got - tr).abs() < 1e-13 * got);
         }
+    }
+
+    #[test]
+    fn row_spans_hold_what_they_claim() {
+        // Outside the span the overlap is 0; inside the inside run it is `inside_overlap`
+        // (and exactly 1 for these centres); random discs, with centres on texel edges and
+        // radii putting the circle through texel corners.
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut inside, mut rim) = (0usize, 0usize);
+        for case in 0..600 {
+            let r = match case % 6 {
+                0 => 0.2 + 3.0 * next(),
+                1 => 5.0 + 60.0 * next(),
+                2 => 0.5,
+                3 => 5.0, // through the corners (3, 4) and (4, 3)
+                4 => f64::from(2f32.sqrt() * 7.0),
+                _ => 25.6f32.into(),
+            };
+            let centre = |v: f64| -> f64 {
+                match case % 3 {
+                    0 => (v.round() as f32).into(),
+                    _ => (v as f32).into(),
+                }
+            };
+            let (cx, cy) = (centre(64.0 * next() - 8.0), centre(64.0 * next() - 8.0));
+            let (lo, hi) = (-80, 150);
+            for j in -80..150 {
+                let row = DiscRow::new(cx, cy, r, j as f64, j as f64 + 1.0);
+                let span = row.span(lo, hi);
+                assert!(
+                    lo <= span.lo && span.lo <= span.inside.0 && span.inside.0 <= span.inside.1
+                );
+                assert!(span.inside.1 <= span.hi.max(span.lo) && span.hi <= hi);
+                for i in lo..hi {
+                    let x0 = i as f64;
+                    let a = row.overlap(x0, x0 + 1.0);
+                    if i < span.lo || i >= span.hi {
+                        assert_eq!(a.to_bits(), 0f64.to_bits(), "{cx} {cy} {r} {i} {j}");
+                    } else if i >= span.inside.0 && i < span.inside.1 {
+                        assert_eq!(a.to_bits(), row.inside_overlap(x0).to_bits());
+                        assert_eq!(a, 1.0);
+                        inside += 1;
+                    } else {
+                        rim += 1;
+                    }
+                }
+            }
+        }
+        // The rim is a thin ring: most overlapping texels take the inside run.
+        assert!(inside > 5 * rim, "{inside} inside, {rim} rim");
+        // Degenerate rows: empty spans.
+        let row = DiscRow::new(0.5, 0.5, 0.0, 0.0, 1.0);
+        assert_eq!(row.span(-4, 4).hi, row.span(-4, 4).lo);
+        let row = DiscRow::new(0.5, 0.5, 2.0, 5.0, 6.0);
+        assert_eq!(row.span(-4, 4).hi, row.span(-4, 4).lo);
     }
 
     #[test]

@@ -250,7 +250,103 @@ impl<'a> Gatherer<'a> {
         )
     }
 
+    /// `sum_p a_p G_p Phi_p / pi` over the texels `p` overlapping the disc of radius `R`
+    /// around `centre` (texel units), `a_p` the exact overlap area: in f64, texel after
+    /// texel in row-major order (texels of overlap 0 skipped). Each map row is split by
+    /// [`disc::DiscRow::span`]: the rim texels get [`disc::DiscRow::overlap`], the run
+    /// inside the disc its short-path weight without the tests, its products formed in a
+    /// vectorisable pass before the ordered sum; the bits are those of the sum over every
+    /// texel of the bounding box with `overlap` (a test compares them).
     fn exhaustive_disc(&self, x: Vec3, n: Vec3, centre: Vec2) -> Vec3 {
+        let sum = self.exhaustive_disc_f64(x, n, centre);
+        Vec3::new(sum[0] as f32, sum[1] as f32, sum[2] as f32)
+    }
+
+    /// [`Gatherer::exhaustive_disc`] before the rounding to f32.
+    fn exhaustive_disc_f64(&self, x: Vec3, n: Vec3, centre: Vec2) -> [f64; 3] {
+        let size = self.planes.size as i64;
+        let r = f64::from(self.pattern.radius_texels);
+        let (cx, cy) = (f64::from(centre.x), f64::from(centre.y));
+        let i0 = ((cx - r).floor() as i64).max(0);
+        let i1 = ((cx + r).ceil() as i64).min(size);
+        let j0 = ((cy - r).floor() as i64).max(0);
+        let j1 = ((cy + r).ceil() as i64).min(size);
+        let mut sum = [0f64; 3];
+        let width = (i1 - i0).max(0) as usize;
+        let mut g_row = vec![0f32; width];
+        let mut terms = [vec![0f64; width], vec![0f64; width], vec![0f64; width]];
+        let [fr, fg, fb] = &self.planes.flux_over_pi;
+        for j in j0..j1 {
+            let y0 = j as f64;
+            let row = disc::DiscRow::new(cx, cy, r, y0, y0 + 1.0);
+            let span = row.span(i0, i1);
+            if span.hi <= span.lo {
+                continue;
+            }
+            let k0 = (j * size + span.lo) as usize;
+            let len = (span.hi - span.lo) as usize;
+            let g_row = &mut g_row[..len];
+            kernel::geometry_run(
+                self.isa,
+                &self.planes,
+                k0,
+                x,
+                n,
+                self.min_distance_sq,
+                g_row,
+            );
+            let rim = |i: i64, sum: &mut [f64; 3]| {
+                let x0 = i as f64;
+                let a = row.overlap(x0, x0 + 1.0);
+                if a <= 0.0 {
+                    return;
+                }
+                let k = (j * size + i) as usize;
+                let wg = a * f64::from(g_row[(i - span.lo) as usize]);
+                sum[0] += wg * f64::from(fr[k]);
+                sum[1] += wg * f64::from(fg[k]);
+                sum[2] += wg * f64::from(fb[k]);
+            };
+            let (a, b) = span.inside;
+            for i in span.lo..a {
+                rim(i, &mut sum);
+            }
+            if b > a {
+                // The inside run: its terms `(a_p G_p) Phi_p` first (no dependency between
+                // texels), then the three ordered sums.
+                let (ka, m) = ((j * size + a) as usize, (b - a) as usize);
+                let g = &g_row[(a - span.lo) as usize..][..m];
+                let [tr, tg, tb] = terms.each_mut().map(|t| &mut t[..m]);
+                let (fr, fg, fb) = (&fr[ka..ka + m], &fg[ka..ka + m], &fb[ka..ka + m]);
+                for q in 0..m {
+                    let w = row.inside_overlap((a + q as i64) as f64);
+                    let wg = w * f64::from(g[q]);
+                    // Never false (inside texels overlap); as the rim, add nothing then.
+                    let keep = w > 0.0;
+                    tr[q] = if keep { wg * f64::from(fr[q]) } else { 0.0 };
+                    tg[q] = if keep { wg * f64::from(fg[q]) } else { 0.0 };
+                    tb[q] = if keep { wg * f64::from(fb[q]) } else { 0.0 };
+                }
+                let [mut sr, mut sg, mut sb] = sum;
+                for q in 0..m {
+                    sr += tr[q];
+                    sg += tg[q];
+                    sb += tb[q];
+                }
+                sum = [sr, sg, sb];
+            }
+            for i in b.max(span.lo)..span.hi {
+                rim(i, &mut sum);
+            }
+        }
+        sum
+    }
+
+    /// The `exhaustive-disc` sum texel by texel over the disc's bounding box, each weight
+    /// from [`disc::DiscRow::overlap`]: the brute-force twin of
+    /// [`Gatherer::exhaustive_disc`], which must give the same bits.
+    #[cfg(test)]
+    fn exhaustive_disc_per_texel(&self, x: Vec3, n: Vec3, centre: Vec2) -> [f64; 3] {
         let size = self.planes.size as i64;
         let r = f64::from(self.pattern.radius_texels);
         let (cx, cy) = (f64::from(centre.x), f64::from(centre.y));
@@ -293,7 +389,7 @@ impl<'a> Gatherer<'a> {
                 sum[2] += wg * f64::from(f.z);
             }
         }
-        Vec3::new(sum[0] as f32, sum[1] as f32, sum[2] as f32)
+        sum
     }
 
     fn exhaustive_map(&self, x: Vec3, n: Vec3) -> Vec3 {
@@ -384,5 +480,78 @@ impl<'a> Gatherer<'a> {
             height: gbuffer.height,
             pixels,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::random::uniform_f32;
+    use proptest::prelude::*;
+
+    /// A Cornell-box RSM of side 48 whose texels are then replaced by random ones (every
+    /// seventh empty), so that every flux, normal and distance occurs.
+    fn random_rsm(seed: u64) -> Rsm {
+        let (scene, _) = crate::scene::file::builtin_cornell().expect("built-in scene");
+        let mut rsm = Rsm::render(&scene, &scene.lights[0], 48);
+        let u = |k: usize, c: u64| uniform_f32(seed, c, k as u64);
+        for k in 0..rsm.triangle.len() {
+            if k % 7 == 3 {
+                rsm.triangle[k] = NO_TRIANGLE;
+                rsm.flux[k] = Vec3::ZERO;
+                rsm.normal[k] = Vec3::ZERO;
+                continue;
+            }
+            rsm.position[k] = Vec3::new(u(k, 0), u(k, 1), u(k, 2)) * 2.0 - 1.0;
+            rsm.normal[k] =
+                (Vec3::new(u(k, 3), u(k, 4), u(k, 5)) * 2.0 - 1.0).normalize_or(Vec3::Y);
+            rsm.flux[k] = Vec3::new(u(k, 6), u(k, 7), u(k, 8)) * 1e-3;
+        }
+        rsm
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(128))]
+
+        /// The split rows give the bits of the texel-by-texel sum over the bounding box,
+        /// for discs inside, across and outside the map, centres on texel edges or not.
+        #[test]
+        fn the_split_disc_sum_is_the_per_texel_sum(
+            seed in 0u64..1000,
+            r_max in prop_oneof![0.001f32..0.05, 0.05f32..0.6, Just(0.1f32), Just(1.0f32)],
+            cx in -20f32..68.0,
+            cy in -20f32..68.0,
+            on_edge in any::<bool>(),
+            guard in prop_oneof![Just(0.0f32), 0.01f32..0.3],
+            x in prop::array::uniform3(-1.2f32..1.2),
+            n in prop::array::uniform3(-1f32..1.0),
+        ) {
+            let rsm = random_rsm(seed);
+            let settings = GatherSettings {
+                samples: 1,
+                r_max,
+                estimator: Estimator::ExhaustiveDisc,
+                seed: 0,
+                guard: if guard > 0.0 {
+                    crate::settings::SingularityGuard::MinDistance(guard)
+                } else {
+                    crate::settings::SingularityGuard::None
+                },
+            };
+            let centre = if on_edge {
+                Vec2::new(cx.round(), cy.round())
+            } else {
+                Vec2::new(cx, cy)
+            };
+            let n = Vec3::from(n).normalize_or(Vec3::Z);
+            for isa in kernel::Isa::ALL {
+                let g = Gatherer::new(&rsm, &settings).with_isa(isa);
+                let fast = g.exhaustive_disc_f64(Vec3::from(x), n, centre);
+                let slow = g.exhaustive_disc_per_texel(Vec3::from(x), n, centre);
+                for c in 0..3 {
+                    prop_assert_eq!(fast[c].to_bits(), slow[c].to_bits(), "{:?} {:?}", fast, slow);
+                }
+            }
+        }
     }
 }
