@@ -110,7 +110,7 @@ fn kernel(c: &mut Criterion) {
 }
 
 /// The exhaustive sums of the study: `D` (`exhaustive-map`) and `Dr` (`exhaustive-disc`,
-/// `r_max` 0.1), Cornell box at 320x240 with an RSM of 256^2. Throughput counts
+/// `r_max` 0.1 and 1), Cornell box at 320x240 with an RSM of 256^2. Throughput counts
 /// the texel evaluations performed: gathered pixels times covered texels for `D`, times
 /// the texels of the disc's bounding box for `Dr`.
 fn exhaustive(c: &mut Criterion) {
@@ -135,6 +135,12 @@ fn exhaustive(c: &mut Criterion) {
             "dr_cornell_320x240_rsm256_rmax0.1",
             Estimator::ExhaustiveDisc,
             0.1,
+        ),
+        // The disc of `scenes/light-leak` and `sun-window`: mostly the inside runs.
+        (
+            "dr_cornell_320x240_rsm256_rmax1",
+            Estimator::ExhaustiveDisc,
+            1.0,
         ),
     ] {
         let mut settings = scene_settings.gather.clone();

@@ -92,6 +92,7 @@ pub struct DiscRow {
 
 impl DiscRow {
     /// The row `[y0, y1]` against the disc of radius `r` around `(cx, cy)`.
+    #[inline]
     pub fn new(cx: f64, cy: f64, r: f64, y0: f64, y1: f64) -> DiscRow {
         let (t0, t1) = (y0 - cy, y1 - cy);
         let mut cuts = [f64::NAN; 4];
@@ -170,6 +171,7 @@ impl DiscRow {
     /// by `delta` takes the short path (no cut; `h(m)^2` exceeds the `clear` bound by
     /// more than `2 delta w`, `w >= 1/2`) and its overlap is [`DiscRow::inside_overlap`].
     /// Texels near either boundary stay in the rim, where `overlap` decides them exactly.
+    #[inline]
     pub fn span(&self, lo: i64, hi: i64) -> RowSpan {
         let none = RowSpan {
             lo,
@@ -195,31 +197,14 @@ impl DiscRow {
             return none;
         }
         // Columns `i` whose texel may overlap: not `i - cx >= extent + delta` and not
-        // `i + 1 - cx <= -extent - delta`, evaluated as written (the first candidates from
-        // the real-valued bounds, then stepped until the rounded tests hold).
+        // `i + 1 - cx <= -extent - delta`, evaluated as written (from a guess near the
+        // real-valued bound, then stepped until the rounded tests hold).
         let beyond_right = |i: i64| i as f64 - cx >= extent + delta;
         let beyond_left = |i: i64| (i as f64 + 1.0) - cx <= -extent - delta;
-        let clamp = |v: f64| {
-            if v.is_nan() {
-                lo
-            } else {
-                v.clamp(lo as f64, hi as f64) as i64
-            }
-        };
-        let mut first = clamp((cx - extent - delta - 1.0).floor());
-        while first < hi && beyond_left(first) {
-            first += 1;
-        }
-        while first > lo && !beyond_left(first - 1) {
-            first -= 1;
-        }
-        let mut last = clamp((cx + extent + delta).ceil()).max(first);
-        while last > first && beyond_right(last - 1) {
-            last -= 1;
-        }
-        while last < hi && !beyond_right(last) {
-            last += 1;
-        }
+        // Guesses only: a truncating cast (NaN gives 0).
+        let guess = |v: f64| v as i64;
+        let first = first_true(guess(cx - extent - delta), lo, hi, |i| !beyond_left(i));
+        let last = first_true(guess(cx + extent + delta), first, hi, beyond_right);
         // The inside run: both lines cross the circle and the texel lies within the
         // shorter chord by `delta` on both sides.
         let (w0, w1) = (self.cuts[1], self.cuts[3]);
@@ -229,21 +214,9 @@ impl DiscRow {
         if !w0.is_nan() && !w1.is_nan() && self.t1 > self.t0 && w > 0.5 + delta {
             let fits_left = |i: i64| i as f64 - cx >= -w + delta;
             let fits_right = |i: i64| (i as f64 + 1.0) - cx <= w - delta;
-            let mut a = clamp((cx - w + delta).ceil()).clamp(first, last);
-            while a < last && !fits_left(a) {
-                a += 1;
-            }
-            while a > first && fits_left(a - 1) {
-                a -= 1;
-            }
-            let mut b = clamp((cx + w - delta - 1.0).floor() + 1.0).clamp(a, last);
-            while b > a && !fits_right(b - 1) {
-                b -= 1;
-            }
-            while b < last && fits_right(b) {
-                b += 1;
-            }
-            if b > a && fits_left(a) {
+            let a = first_true(guess(cx - w + delta), first, last, fits_left);
+            let b = first_true(guess(cx + w - delta), a, last, |i| !fits_right(i));
+            if b > a {
                 inside = (a, b);
             }
         }
@@ -265,6 +238,76 @@ impl DiscRow {
         let len = b - a;
         let area = 0.0 + (self.t1 * len - self.t0 * len);
         area.max(0.0)
+    }
+}
+
+impl DiscRow {
+    /// `Some(w)` where [`DiscRow::inside_overlap`] is the same `w` for every column of
+    /// `a .. b` (integers of magnitude below 2^40): where the offsets `x0 - cx` and
+    /// `x0 + 1 - cx` are exact in f64, their difference is exactly 1 and the overlap is
+    /// that of column `a`. That holds when `cx` has no bits below
+    /// `2^-(52 - log2 max(|x0| + 1, |cx|) - 1)`: the case of every centre from an f32 of
+    /// magnitude above about 2^-14 on maps of up to 2^14 texels. `None` otherwise.
+    #[inline]
+    pub fn uniform_inside_overlap(&self, a: i64, b: i64) -> Option<f64> {
+        let bound = (a.unsigned_abs().max(b.unsigned_abs()) + 1) as f64;
+        let c = self.cx;
+        if b <= a || !c.is_finite() || bound > (1u64 << 40) as f64 {
+            return None;
+        }
+        let exact = if c == 0.0 {
+            true
+        } else {
+            let bits = c.to_bits();
+            let exponent = ((bits >> 52) & 0x7ff) as i32;
+            if exponent == 0 {
+                return None;
+            }
+            let significand = (bits & ((1u64 << 52) - 1)) | (1u64 << 52);
+            // The weight of `c`'s lowest set bit, and of the results' (integers' is 1).
+            let lowest = (exponent - 1075 + significand.trailing_zeros() as i32).min(0);
+            // `|x0 - c|, |x0 + 1 - c| <= 2 max(bound, |c|)` must fit 53 bits above `lowest`.
+            // (`2^e` from its bits; `e >= -1022` here as `lowest >= -1074`.)
+            let e = 52 + lowest;
+            e > -1000 && bound.max(c.abs()) < f64::from_bits(((1023 + e) as u64) << 52)
+        };
+        exact.then(|| self.inside_overlap(a as f64))
+    }
+}
+
+/// The first `i` of `lo .. hi` where `p` holds (`hi` if none), for `p` false then true
+/// over `lo .. hi`, searched from `guess`: a step or two for a good guess (a plain loop;
+/// the long walks are out of line).
+#[inline]
+fn first_true(guess: i64, lo: i64, hi: i64, p: impl Fn(i64) -> bool) -> i64 {
+    #[cold]
+    #[inline(never)]
+    fn walk(mut i: i64, lo: i64, hi: i64, p: &dyn Fn(i64) -> bool) -> i64 {
+        while i < hi && !p(i) {
+            i += 1;
+        }
+        while i > lo && p(i - 1) {
+            i -= 1;
+        }
+        i
+    }
+    let i = guess.clamp(lo, hi);
+    if i < hi && !p(i) {
+        let i = i + 1;
+        if i < hi && !p(i) {
+            walk(i, lo, hi, &p)
+        } else {
+            i
+        }
+    } else if i > lo && p(i - 1) {
+        let i = i - 1;
+        if i > lo && p(i - 1) {
+            walk(i, lo, hi, &p)
+        } else {
+            i
+        }
+    } else {
+        i
     }
 }
 
@@ -920,6 +963,43 @@ mod tests {
         assert_eq!(row.span(-4, 4).hi, row.span(-4, 4).lo);
         let row = DiscRow::new(0.5, 0.5, 2.0, 5.0, 6.0);
         assert_eq!(row.span(-4, 4).hi, row.span(-4, 4).lo);
+    }
+
+    #[test]
+    fn uniform_inside_overlaps_are_every_columns() {
+        let mut state = 0x1234_5678_9abc_def1u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut uniform = 0;
+        for case in 0..3000 {
+            let scale = [1e-12, 1e-6, 1e-3, 0.1, 1.0, 100.0, 3e4, 1e7, 1e12][case % 9];
+            let sign = if case % 2 == 0 { 1.0 } else { -1.0 };
+            let cx = f64::from((sign * scale * next()) as f32);
+            let cx = if case % 5 == 0 {
+                cx
+            } else {
+                cx + 1e-9 * next()
+            };
+            let cy: f64 = ((256.0 * next()) as f32).into();
+            let row = DiscRow::new(cx, cy, 1e3, cy.floor(), cy.floor() + 1.0);
+            let a = (cx.floor() as i64).clamp(-(1 << 20), 1 << 20) - 600;
+            let b = a + 1200;
+            if let Some(w) = row.uniform_inside_overlap(a, b) {
+                uniform += 1;
+                for i in a..b {
+                    assert_eq!(
+                        row.inside_overlap(i as f64).to_bits(),
+                        w.to_bits(),
+                        "{cx} {i}"
+                    );
+                }
+            }
+        }
+        assert!(uniform > 1000, "{uniform}");
     }
 
     #[test]

@@ -254,9 +254,10 @@ impl<'a> Gatherer<'a> {
     /// around `centre` (texel units), `a_p` the exact overlap area: in f64, texel after
     /// texel in row-major order (texels of overlap 0 skipped). Each map row is split by
     /// [`disc::DiscRow::span`]: the rim texels get [`disc::DiscRow::overlap`], the run
-    /// inside the disc its short-path weight without the tests, its products formed in a
-    /// vectorisable pass before the ordered sum; the bits are those of the sum over every
-    /// texel of the bounding box with `overlap` (a test compares them).
+    /// inside the disc its short-path weight without the tests (one number for the whole
+    /// run where [`disc::DiscRow::uniform_inside_overlap`] allows, usually 1); the bits are
+    /// those of the sum over every texel of the bounding box with `overlap` (a test
+    /// compares them).
     fn exhaustive_disc(&self, x: Vec3, n: Vec3, centre: Vec2) -> Vec3 {
         let sum = self.exhaustive_disc_f64(x, n, centre);
         Vec3::new(sum[0] as f32, sum[1] as f32, sum[2] as f32)
@@ -264,6 +265,24 @@ impl<'a> Gatherer<'a> {
 
     /// [`Gatherer::exhaustive_disc`] before the rounding to f32.
     fn exhaustive_disc_f64(&self, x: Vec3, n: Vec3, centre: Vec2) -> [f64; 3] {
+        #[cfg(target_arch = "x86_64")]
+        if self.isa != kernel::Isa::Portable && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            return unsafe { self.exhaustive_disc_avx2(x, n, centre) };
+        }
+        self.exhaustive_disc_body(x, n, centre)
+    }
+
+    /// [`Gatherer::exhaustive_disc_body`] compiled for AVX2 (rounding instructions for the
+    /// rows' bounds, wider conversions): the same IEEE operations, so the same bits.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn exhaustive_disc_avx2(&self, x: Vec3, n: Vec3, centre: Vec2) -> [f64; 3] {
+        self.exhaustive_disc_body(x, n, centre)
+    }
+
+    #[inline(always)]
+    fn exhaustive_disc_body(&self, x: Vec3, n: Vec3, centre: Vec2) -> [f64; 3] {
         let size = self.planes.size as i64;
         let r = f64::from(self.pattern.radius_texels);
         let (cx, cy) = (f64::from(centre.x), f64::from(centre.y));
@@ -274,7 +293,6 @@ impl<'a> Gatherer<'a> {
         let mut sum = [0f64; 3];
         let width = (i1 - i0).max(0) as usize;
         let mut g_row = vec![0f32; width];
-        let mut terms = [vec![0f64; width], vec![0f64; width], vec![0f64; width]];
         let [fr, fg, fb] = &self.planes.flux_over_pi;
         for j in j0..j1 {
             let y0 = j as f64;
@@ -312,26 +330,36 @@ impl<'a> Gatherer<'a> {
                 rim(i, &mut sum);
             }
             if b > a {
-                // The inside run: its terms `(a_p G_p) Phi_p` first (no dependency between
-                // texels), then the three ordered sums.
+                // The inside run: the same operations as the rim's without the overlap's
+                // tests (the ordered sums bound the loop: their additions' latency).
                 let (ka, m) = ((j * size + a) as usize, (b - a) as usize);
                 let g = &g_row[(a - span.lo) as usize..][..m];
-                let [tr, tg, tb] = terms.each_mut().map(|t| &mut t[..m]);
                 let (fr, fg, fb) = (&fr[ka..ka + m], &fg[ka..ka + m], &fb[ka..ka + m]);
-                for q in 0..m {
-                    let w = row.inside_overlap((a + q as i64) as f64);
-                    let wg = w * f64::from(g[q]);
-                    // Never false (inside texels overlap); as the rim, add nothing then.
-                    let keep = w > 0.0;
-                    tr[q] = if keep { wg * f64::from(fr[q]) } else { 0.0 };
-                    tg[q] = if keep { wg * f64::from(fg[q]) } else { 0.0 };
-                    tb[q] = if keep { wg * f64::from(fb[q]) } else { 0.0 };
-                }
                 let [mut sr, mut sg, mut sb] = sum;
-                for q in 0..m {
-                    sr += tr[q];
-                    sg += tg[q];
-                    sb += tb[q];
+                match row.uniform_inside_overlap(a, b) {
+                    // `1 G` is `G`: the terms are the exact products `G Phi` (the usual
+                    // case: integer columns, a centre of moderate size).
+                    Some(1.0) => {
+                        for q in 0..m {
+                            let g = f64::from(g[q]);
+                            sr += g * f64::from(fr[q]);
+                            sg += g * f64::from(fg[q]);
+                            sb += g * f64::from(fb[q]);
+                        }
+                    }
+                    uniform => {
+                        for q in 0..m {
+                            let w = uniform
+                                .unwrap_or_else(|| row.inside_overlap((a + q as i64) as f64));
+                            // Never false (inside texels overlap); skipped as in the rim.
+                            if w > 0.0 {
+                                let wg = w * f64::from(g[q]);
+                                sr += wg * f64::from(fr[q]);
+                                sg += wg * f64::from(fg[q]);
+                                sb += wg * f64::from(fb[q]);
+                            }
+                        }
+                    }
                 }
                 sum = [sr, sg, sb];
             }
