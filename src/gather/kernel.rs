@@ -409,7 +409,8 @@ fn exhaustive_block_portable(
 /// The geometric factor [`crate::gather::vpl::geometry_term`] of the texels
 /// `k0 .. k0 + out.len()` of `planes` (one contiguous run, e.g. part of a map row) seen
 /// from `(x, n)`, into `out`: the same operations per texel, vectorised over the run
-/// (AVX2 where `isa` is not [`Isa::Portable`]), so bit-identical to one call per texel.
+/// (AVX-512 for [`Isa::Avx512`], else AVX2 where `isa` is not [`Isa::Portable`]), so
+/// bit-identical to one call per texel.
 /// Texels past the end of the planes get 0.
 pub fn geometry_run(
     isa: Isa,
@@ -421,12 +422,32 @@ pub fn geometry_run(
     out: &mut [f32],
 ) {
     #[cfg(target_arch = "x86_64")]
+    if isa == Isa::Avx512 && isa.supported() {
+        // SAFETY: the CPU supports AVX-512F and AVX2 (checked just above).
+        unsafe { geometry_run_avx512(planes, k0, x, n, min_distance_sq, out) };
+        return;
+    }
+    #[cfg(target_arch = "x86_64")]
     if isa != Isa::Portable && std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2 (checked just above).
         unsafe { geometry_run_avx2(planes, k0, x, n, min_distance_sq, out) };
         return;
     }
     let _ = isa;
+    geometry_run_body(planes, k0, x, n, min_distance_sq, out);
+}
+
+/// [`geometry_run_body`] compiled for AVX-512F (sixteen lanes; the same IEEE operations).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2")]
+fn geometry_run_avx512(
+    planes: &RsmPlanes,
+    k0: usize,
+    x: Vec3,
+    n: Vec3,
+    min_distance_sq: f32,
+    out: &mut [f32],
+) {
     geometry_run_body(planes, k0, x, n, min_distance_sq, out);
 }
 
