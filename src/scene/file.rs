@@ -379,6 +379,7 @@ struct SceneDoc {
     interpolation: SettingsTable,
     #[serde(default)]
     gltf: SettingsTable,
+    #[serde(default)]
     reference: SettingsTable,
 }
 
