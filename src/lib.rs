@@ -38,7 +38,7 @@
 //! [`Rsm`], the [`Image`], [`export()`] and [`read_buffers`] (an export's files, or a GPU
 //! pipeline's own buffers in them, read back), [`compare()`] with [`CompareOptions`] and its
 //! [`Report`], [`conform`](conform::run) with [`ConformOptions`], [`Progress`], [`Error`],
-//! and the study ([`render_study`], feature `trace`). [`glam`] is re-exported: an
+//! and the study (`render_study`, feature `trace`). [`glam`] is re-exported: an
 //! [`Image`]'s pixels are `glam::Vec3`, so users need not pin its version.
 //!
 //! The modules stay public for the stages one at a time (the G-buffer, one light's map,
@@ -70,7 +70,7 @@
 //! # Features
 //!
 //! * `cli` (default): the `rsm` program; implies `trace`, `progress-bars` and `tev`.
-//! * `trace`: the path tracer ([`trace`]) and the error study (`study::decomposition`,
+//! * `trace`: the path tracer (module `trace`) and the error study (`study::decomposition`,
 //!   `reference`, `sweep`, `report`, `plot`).
 //! * `progress-bars`: bars on stderr ([`Progress::showing`]).
 //! * `tev`: the live view, each quantity streamed to a running tev as it is computed
@@ -80,9 +80,6 @@
 //! compares, and compiles neither clap, indicatif, tev_client nor the path tracer.
 
 #![warn(missing_docs)]
-// The stages' own documentation names their internals (`rsm::cube`, `gather::disc`,
-// `trace::bvh`), which `cargo doc --document-private-items` renders.
-#![allow(rustdoc::private_intra_doc_links)]
 
 pub mod compare;
 pub mod conform;

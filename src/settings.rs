@@ -749,16 +749,16 @@ pub enum Estimator {
     ExhaustiveMap,
     /// A Hammersley point set mapped onto the disc with the polar pattern's density (as
     /// `unbiased`'s samples, weights `2 pi R^2 u' / K`), with a Cranley-Patterson rotation
-    /// per pixel drawn from the seed ([`crate::gather::lowdisc`]). Its expectation over
+    /// per pixel drawn from the seed (`gather::lowdisc`). Its expectation over
     /// seeds is [`Estimator::ExhaustiveDisc`].
     Hammersley,
     /// The Hammersley set of [`Estimator::Hammersley`], rotated per pixel by a tiled
-    /// blue-noise value shifted by the seed ([`crate::gather::bluenoise`]). Its expectation
+    /// blue-noise value shifted by the seed (`gather::bluenoise`). Its expectation
     /// over seeds is [`Estimator::ExhaustiveDisc`].
     BlueNoise,
     /// Texels of the whole map drawn in proportion to their reflected flux (the sum of its
     /// three channels) from an alias table, weight `1 / (K p)` with the table's exact
-    /// per-texel probability `p` ([`crate::gather::importance`]). Its expectation over
+    /// per-texel probability `p` (`gather::importance`). Its expectation over
     /// seeds is [`Estimator::ExhaustiveMap`]: no disc, no truncation.
     FluxImportance,
     /// Babylon.js's GIRSM gather: the paper's `xi1^2` weights unnormalised, a rotation per
@@ -920,7 +920,7 @@ impl SingularityGuard {
 #[derive(Clone, Debug, PartialEq)]
 pub struct RsmSettings {
     /// Side of the square RSM in texels (of each of the six faces of a point light's cube
-    /// map; with a point light at most [`crate::rsm::cube::MAX_CUBE_FACE_SIZE`]).
+    /// map; with a point light at most `rsm::cube::MAX_CUBE_FACE_SIZE`).
     /// Declared as `rsm.size` in [`PARAMETERS`] (default, range).
     pub size: u32,
 }
@@ -996,7 +996,7 @@ pub struct Settings {
     pub gather: GatherSettings,
     /// The shadow-mapped direct light.
     pub shadow: ShadowSettings,
-    /// Screen-space interpolation of the gather ([`crate::gather::interpolate`]).
+    /// Screen-space interpolation of the gather (`gather::interpolate`).
     pub interpolation: InterpolationSettings,
     /// Reading glTF files ([`crate::scene::gltf`]): the units of their lights.
     pub gltf: GltfSettings,
@@ -1085,7 +1085,7 @@ impl Default for Settings {
 pub const MAX_INTERPOLATION_FACTOR: u32 = 1024;
 
 /// Parameters of the screen-space interpolation of the gather (the paper's speed-up; see
-/// [`crate::gather::interpolate`] for the method).
+/// `gather::interpolate` for the method).
 ///
 /// The indirect irradiance is gathered at one low-resolution sample per `factor x factor`
 /// pixels; every other pixel interpolates it from the (up to) four surrounding samples that

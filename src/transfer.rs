@@ -27,7 +27,7 @@ pub const COINCIDENT_DISTANCE: f32 = 1e-6;
 /// 1/m^2, of an emitter at `x_p` (metres) with unit normal `n_p` seen from `x` (metres) with
 /// unit normal `n`, with `den = max(d^2, min_distance_sq)^2` and `d = |x - x_p|`;
 /// `min_distance_sq` is the guard's squared distance in m^2 (0 for no guard). Zero when
-/// `d` is at most [`COINCIDENT_DISTANCE`]. Multiply by `Phi_p / pi` for the irradiance.
+/// `d` is at most `COINCIDENT_DISTANCE`. Multiply by `Phi_p / pi` for the irradiance.
 #[inline]
 pub fn geometry_term(x: Vec3, n: Vec3, x_p: Vec3, n_p: Vec3, min_distance_sq: f32) -> f32 {
     let d = x - x_p;

@@ -5,7 +5,7 @@
 //! over `K`: `L(u)` is the radiance contribution per unit area of the texel that `u` looks
 //! up (`rho / pi * Phi_p / pi * G(x, n, x_p, n_p)`), `c(u)` the number of that texel's
 //! own texels per unit area of the disc's plane (1 on a planar map and on a cube map's home
-//! face, `1 / m^3` beyond a face edge; [`crate::gather::cube`]) and `W(u)` the estimator's
+//! face, `1 / m^3` beyond a face edge; `gather::cube`) and `W(u)` the estimator's
 //! weight times `K`. Then, exactly,
 //!
 //! ```text
@@ -33,8 +33,8 @@
 //! that it is `Dr` to the bit ([`PixelMoments::expected`]).
 //!
 //! The integrals are radial moments of the texel's part of the disc: in closed form on a
-//! planar map and a cube's home face ([`radial::radial_moments`]), by adaptive quadrature
-//! beyond a face edge ([`radial::radial_moments_with_density`]).
+//! planar map and a cube's home face (`radial::radial_moments`), by adaptive quadrature
+//! beyond a face edge (`radial::radial_moments_with_density`).
 //!
 //! Several lights add: the expectation is the sum; the one-sample standard deviation is
 //! bounded by the sum of the lights' (`(sum_l sigma_l)^2`, exact for one light and for

@@ -9,7 +9,7 @@
 //! with probability at most `alpha`:
 //!
 //! 1. **Per pixel** (`alpha / 2`): for each channel, Bernstein's bound
-//!    ([`stats::bernstein_p`]) with the variance above and the sample's range
+//!    (`stats::bernstein_p`) with the variance above and the sample's range
 //!    `[0, bound]` gives a p-value valid for any distribution of the samples (normal
 //!    p-values are far too small in the tails of the gather's heavy-tailed contributions at
 //!    8 samples); a pixel's p-value is three times its smallest channel's (Bonferroni over

@@ -7,7 +7,7 @@
 //! | file | contents |
 //! | --- | --- |
 //! | `params.json` | every parameter, the camera's and each light's matrices (column-major), the conventions |
-//! | `rsm.exr` (`rsm-K.exr` for light `K` of several) | the RSM, `N x N` (a point light's cube map: `N x 6N`, the six faces stacked in face order, see [`crate::rsm::cube`]): `position.X/Y/Z` (m), `normal.X/Y/Z`, `flux.R/G/B` (`Phi_p`, W), `depth.Z` (m along the light's axis, `inf` where empty) |
+//! | `rsm.exr` (`rsm-K.exr` for light `K` of several) | the RSM, `N x N` (a point light's cube map: `N x 6N`, the six faces stacked in face order, see `rsm::cube`): `position.X/Y/Z` (m), `normal.X/Y/Z`, `flux.R/G/B` (`Phi_p`, W), `depth.Z` (m along the light's axis, `inf` where empty) |
 //! | `gbuffer.exr` | the camera's G-buffer: `position.X/Y/Z` (m), `normal.X/Y/Z`, `albedo.R/G/B`, `depth.Z` (m along the view axis, `inf` where empty), `ndc_depth.Z` (`z/w` in [0, 1], 1 where empty), `coverage.Z` (1 where a surface is seen, else 0) |
 //! | `pattern.bin` | the sample pattern, `K` little-endian f32 quadruples `(o.x, o.y, w, 0)`: offset in texels, weight in texels, in the order summed |
 //! | `pattern.json` | the same with the random numbers `(xi1, xi2)` of each sample |

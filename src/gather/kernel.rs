@@ -79,7 +79,7 @@ pub enum Isa {
     /// Zen 2 and Zen 3, whose gathers are microcoded.
     #[cfg(target_arch = "x86_64")]
     Avx2Gather,
-    /// x86-64 AVX2, eight lanes; each sample's [`PackedTexel`] line is read with three
+    /// x86-64 AVX2, eight lanes; each sample's `PackedTexel` line is read with three
     /// 16-byte loads and the eight lines are transposed in registers (no gathers).
     #[cfg(target_arch = "x86_64")]
     Avx2Transposed,

@@ -9,18 +9,18 @@
 //!   `k` reads texel `(floor(s N + o_k.x), floor(t N + o_k.y))` (nearest, no filtering);
 //!   samples outside the map contribute nothing.
 //! * `exhaustive-disc`: every texel overlapping the disc of radius `R = r_max N` texels
-//!   around `(s N, t N)`, weighted by the exact overlap area ([`disc`]).
+//!   around `(s N, t N)`, weighted by the exact overlap area (`disc`).
 //! * `exhaustive-map`: every texel of the map, weight one.
 //! * `hammersley`, `blue-noise`: a Hammersley set in the disc with a per-pixel rotation
-//!   ([`lowdisc`]; the blue-noise texture of [`bluenoise`]), read and summed as the shared
+//!   (`lowdisc`; the blue-noise texture of `bluenoise`), read and summed as the shared
 //!   pattern is.
-//! * `flux-importance`: texels of the whole map drawn by flux ([`importance`]).
+//! * `flux-importance`: texels of the whole map drawn by flux (`importance`).
 //! * `babylon`, `fwog`: published engines' gathers on the same texels, each with its own
-//!   pattern and weights ([`variants`]).
+//!   pattern and weights (`variants`).
 //!
 //! A point light's cube map: the receiver projects into the face its direction from the
 //! light falls in, and a disc crossing the face's edge is handled by re-projection into the
-//! neighbouring faces; [`cube`] states the rule and what `exhaustive-disc` does there.
+//! neighbouring faces; `cube` states the rule and what `exhaustive-disc` does there.
 //! `r_max` is a fraction of one face's side.
 //!
 //! A receiver that has no projection (at or behind a spot light's map plane) gets nothing
@@ -68,7 +68,7 @@ pub struct RsmPlanes {
     /// Indices of the texels that see a surface, ascending.
     pub covered: Vec<u32>,
     /// The same texels interleaved, one cache line each, for the sampled loop's random
-    /// reads (see [`kernel::PackedTexel`]); filled by [`RsmPlanes::pack`].
+    /// reads (see `kernel::PackedTexel`); filled by [`RsmPlanes::pack`].
     pub packed: Vec<kernel::PackedTexel>,
 }
 
@@ -229,7 +229,7 @@ impl<'a> Gatherer<'a> {
     }
 
     /// The sample pattern in use (for `hammersley` and `blue-noise`, the unrotated set of
-    /// [`lowdisc`]).
+    /// `lowdisc`).
     pub fn pattern(&self) -> &SamplePattern {
         &self.pattern
     }

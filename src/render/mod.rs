@@ -113,7 +113,7 @@ pub fn check(scene: &Scene, settings: &Settings) -> Result<()> {
 
 /// Checks that `run` can be done on `scene` with `settings`: the camera's and every
 /// parameter's ranges, the checks that need both (the RSM side against a point light's
-/// cube map, [`crate::rsm::cube::check_size`]), and the run's estimated peak memory against
+/// cube map, `rsm::cube::check_size`), and the run's estimated peak memory against
 /// the limit ([`budget::check`]). The errors name the field. Every entry point of a run
 /// ([`render`], [`crate::export::export`], the study, the references and the sweep) calls
 /// it first, with its own `run`.

@@ -5,7 +5,7 @@
 //! * `rsm.exr` (`rsm-K.exr` for light `K` when the scene has several lights): the RSM's
 //!   `position.X/Y/Z` (m), `normal.X/Y/Z`, `flux.R/G/B` (W), `depth.Z` (m along the
 //!   light's axis; `inf` where empty). A point light's cube map is written as one image
-//!   `N` wide and `6N` tall, the faces stacked in face order ([`crate::rsm::cube`]).
+//!   `N` wide and `6N` tall, the faces stacked in face order (`rsm::cube`).
 //!
 //! Every file is written atomically (a temporary name, then a rename).
 

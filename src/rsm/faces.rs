@@ -97,7 +97,7 @@ pub fn face_coordinates(d: Vec3, f: usize) -> Vec2 {
 }
 
 /// The direction (not normalised, component 1 along the axis) through the point of face
-/// `f`'s extended plane at face coordinates `(u, v)` (see [`face_coordinates`]).
+/// `f`'s extended plane at face coordinates `(u, v)` (see `face_coordinates`).
 #[inline]
 pub fn plane_direction(f: usize, u: f32, v: f32) -> Vec3 {
     let face = &FACES[f];

@@ -200,7 +200,7 @@ impl LightFrame {
 
     /// The linear depth of `x` along the map's axis from its origin, metres: the value the
     /// RSM's depth buffer stores. For a cube map, along the axis of the face that `x`'s
-    /// direction from the light falls in ([`crate::rsm::faces::face_of`]; 0 at the light).
+    /// direction from the light falls in (`rsm::faces::face_of`; 0 at the light).
     pub fn depth(&self, x: Vec3) -> f32 {
         let d = x - self.origin;
         if self.kind == MapKind::Cube {
@@ -211,7 +211,7 @@ impl LightFrame {
 
     /// Face `f` (in `0..6`, taken modulo 6) of a cube map as a perspective frame of its own
     /// (90-degree field of view, `tan_half = 1`), with the cube's size, near and far
-    /// distances; see [`crate::rsm::cube`] for the faces' orientation. For a frame that is
+    /// distances; see `rsm::cube` for the faces' orientation. For a frame that is
     /// not a cube, a copy of the frame itself.
     pub fn cube_face(&self, f: usize) -> LightFrame {
         if self.kind != MapKind::Cube {

@@ -11,7 +11,7 @@
 //!   axis, so it is not constant over the map);
 //! * directional light: `Phi_p = rho(x_p) * E * A_p`, `A_p` the texel's area perpendicular
 //!   to the light;
-//! * point light: a cube map of six `N x N` faces ([`cube`]; the planes hold `6 N^2`
+//! * point light: a cube map of six `N x N` faces (`cube`; the planes hold `6 N^2`
 //!   texels, face-major), `Phi_p = rho(x_p) * I * dOmega_p`.
 //!
 //! The texel's own area and orientation never enter: storing flux is the paper's key
@@ -58,7 +58,7 @@ use crate::scene::{Light, Scene, SpotFalloff, SpotLight};
 pub use frame::{LightFrame, MapKind};
 
 /// A reflective shadow map: plain per-texel planes, row-major, row 0 at the top (for a
-/// cube map, six faces one after the other: see [`cube`]).
+/// cube map, six faces one after the other: see `cube`).
 #[derive(Clone, Debug)]
 pub struct Rsm {
     /// The map's geometry (projection, texel solid angles).
@@ -254,7 +254,7 @@ impl Cones {
 
 /// The radiant flux (W) the light sends through texel `(i, j)` of its map, before
 /// reflection: `I(w_p) dOmega_p` for a spot, `E A_p` for a directional light, `I dOmega_p`
-/// for a point light (`j` the strip row of the cube, see [`frame`]).
+/// for a point light (`j` the strip row of the cube, see `frame`).
 pub fn incident_flux(frame: &LightFrame, light: &Light, i: u32, j: u32) -> Vec3 {
     match light {
         Light::Spot(spot) => {

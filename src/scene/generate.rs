@@ -17,7 +17,7 @@ pub const CLOSED_ROOM_SOURCE: &str = "<generated closed room>";
 /// near one end wall looking down the room. Every surface lies on the room's bounding
 /// box's faces or inside it, so the ceiling and the far walls sit exactly on the maximum
 /// faces (the case that obvhs 0.4.0's Morton codes get wrong, see
-/// [`crate::trace::bvh`]). Deterministic.
+/// `trace::bvh`). Deterministic.
 pub fn closed_room(n_triangles: usize) -> Scene {
     let (w, h, d) = (6.0f32, 3.0f32, 8.0f32);
     let wall_budget = (n_triangles as f32 * 0.8).max(200.0);

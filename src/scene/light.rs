@@ -5,7 +5,7 @@
 //! * [`DirectionalLight`]: a distant emitter of irradiance `E` [W/m^2] (measured on a plane
 //!   perpendicular to its direction).
 //! * [`PointLight`]: an isotropic point emitter of radiant intensity `I` [W/sr] in every
-//!   direction (radiant flux `4 pi I`); its RSM is a cube map ([`crate::rsm::cube`]).
+//!   direction (radiant flux `4 pi I`); its RSM is a cube map (`rsm::cube`).
 
 use glam::Vec3;
 

@@ -8,7 +8,7 @@
 //! * directional light travelling along `d`: `L = rho / pi * E * max(0, -n . d) * V(x)`;
 //! * point light at `l` of intensity `I`: `L = rho / pi * I * max(0, n . w_x) / |l - x|^2 * V(x)`.
 //!
-//! `V` is the shadow map's visibility ([`crate::rsm::shadow::visibility`]).
+//! `V` is the shadow map's visibility (`rsm::shadow::visibility`).
 
 use std::f32::consts::PI;
 

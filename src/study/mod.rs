@@ -1,8 +1,8 @@
 //! Measuring images against each other: the metrics ([`metrics`]) and the perceptual
 //! difference FLIP ([`flip`]) that `rsm compare` reports, and that the error study uses;
-//! the error study itself ([`decomposition`], [`report`]), the ground truth alone
-//! ([`reference`](mod@reference)), parameter sweeps of it
-//! ([`sweep`]), their plots ([`plot`]) and the estimator table ([`table`]); `html`
+//! the error study itself (`decomposition`, `report`), the ground truth alone
+//! (`reference`), parameter sweeps of it
+//! (`sweep`), their plots (`plot`) and the estimator table (`table`); `html`
 //! escapes the reports' text. All but [`metrics`] and [`flip`] need the `trace` feature
 //! (default).
 

@@ -263,7 +263,7 @@ pub struct Configuration {
 
 /// Every point of the sweep in the order it is computed (see the module documentation);
 /// every point's settings validated, the RSM side also against the cube maps of the point
-/// lights among `lights` ([`crate::rsm::cube::check_size`]). Errors name the parameter
+/// lights among `lights` (`rsm::cube::check_size`). Errors name the parameter
 /// (`--vary rsm-size`).
 pub fn configurations(
     base: &Settings,

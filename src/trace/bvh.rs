@@ -113,7 +113,7 @@ pub struct BuildOptions {
     /// Fraction of the nodes the reinsertion optimizer moves per iteration, in [0, 1].
     /// Default 0.05 (obvhs's `medium_build`).
     pub reinsertion_batch_ratio: f32,
-    /// The most triangles per CWBVH leaf, 1..=3. Default [`MAX_PRIMS_PER_LEAF`].
+    /// The most triangles per CWBVH leaf, 1..=3. Default `MAX_PRIMS_PER_LEAF`.
     pub max_prims_per_leaf: u32,
 }
 
@@ -537,7 +537,7 @@ impl SceneBvh {
 
     /// The distance (m) by which the integrators move a ray's origin off a surface along
     /// its geometric normal, to keep the ray from hitting that surface again:
-    /// [`EPSILON_SCALE`] times the sum of the scene box's diagonal and its largest absolute
+    /// `EPSILON_SCALE` times the sum of the scene box's diagonal and its largest absolute
     /// coordinate (so that it stays about 80 `f32` ulps of the coordinates wherever the
     /// scene sits). 1e-5 m for a scene of one metre at the origin.
     pub fn epsilon(&self) -> f32 {

@@ -44,7 +44,7 @@ pub fn direct_traced(
 }
 
 /// The ray-traced direct radiance [W/m^2/sr] of `light` averaged over each pixel's area
-/// ([`crate::trace::pixel`]'s box filter): `spp` jittered camera rays per pixel (at least
+/// (`trace::pixel`'s box filter): `spp` jittered camera rays per pixel (at least
 /// 2, in two halves for the noise estimate), each shaded as [`direct_traced`] shades a
 /// receiver. With [`crate::settings::PixelFilter::Center`] the samples are all equal to
 /// [`direct_traced`]'s value (zero noise). Errors as [`crate::trace::true_one_bounce`].

@@ -7,11 +7,11 @@
 //!
 //! | function | quantity (`docs/definitions.md`) | how |
 //! | --- | --- | --- |
-//! | [`true_one_bounce`] | `T` | camera-side: cosine-sampled bounce, shadow ray at `y` ([`one_bounce`]) |
-//! | [`true_one_bounce_light_side`] | `T`, independently | light-side samples `y`, shadow ray `x`–`y` ([`light_side`]) |
-//! | [`unoccluded_one_bounce`] | `U` | light-side samples `y`, no `x`–`y` visibility ([`light_side`]) |
-//! | [`unoccluded_one_bounce_camera_side`] | `U`, independently | cosine-sampled rays from `x`, every lit surface they cross ([`one_bounce`]) |
-//! | [`direct_traced`] | direct light | one exact shadow ray per receiver ([`direct`]) |
+//! | [`true_one_bounce`] | `T` | camera-side: cosine-sampled bounce, shadow ray at `y` (`one_bounce`) |
+//! | [`true_one_bounce_light_side`] | `T`, independently | light-side samples `y`, shadow ray `x`–`y` (`light_side`) |
+//! | [`unoccluded_one_bounce`] | `U` | light-side samples `y`, no `x`–`y` visibility (`light_side`) |
+//! | [`unoccluded_one_bounce_camera_side`] | `U`, independently | cosine-sampled rays from `x`, every lit surface they cross (`one_bounce`) |
+//! | [`direct_traced`] | direct light | one exact shadow ray per receiver (`direct`) |
 //!
 //! Each has a `_filtered` twin ([`true_one_bounce_filtered`],
 //! [`unoccluded_one_bounce_camera_side_filtered`], [`direct_traced_filtered`]) that takes
@@ -20,8 +20,8 @@
 //! images are averages over the pixels' areas.
 //!
 //! The Monte Carlo ones return an [`Estimate`]: the image, its two independent halves and,
-//! from them, its standard error per pixel and over any region ([`estimate`]). Randomness
-//! is a pure function of `(seed, pixel, sample, dimension)` ([`sampling`]): results are
+//! from them, its standard error per pixel and over any region (`estimate`). Randomness
+//! is a pure function of `(seed, pixel, sample, dimension)` (`sampling`): results are
 //! bit-identical for any number of threads. Rows run in parallel with rayon, report
 //! progress and stop on cancellation.
 //!

@@ -71,7 +71,7 @@ pub fn true_one_bounce(
     true_one_bounce_filtered(&receivers, light, spp, seed, progress)
 }
 
-/// [`true_one_bounce`] at the receivers of `receivers` ([`crate::trace::pixel`]): with
+/// [`true_one_bounce`] at the receivers of `receivers` (`trace::pixel`): with
 /// [`PixelFilter::Center`] exactly [`true_one_bounce`], with [`PixelFilter::Box`] `T`
 /// averaged over each pixel's area.
 pub fn true_one_bounce_filtered(
@@ -157,7 +157,7 @@ pub const TAG_UNOCCLUDED: u64 = 0x400;
 ///
 /// with the guard's factor `s` (`guard` as in [`crate::trace::unoccluded_one_bounce`]) and
 /// the coincident-point rule (a crossing nearer than
-/// [`crate::transfer::COINCIDENT_DISTANCE`] adds nothing). On a smooth-shaded receiver
+/// `transfer::COINCIDENT_DISTANCE` adds nothing). On a smooth-shaded receiver
 /// the directions below `x`'s geometric surface but above its shading surface count too:
 /// `U` has no visibility, and `x`'s own surface is an occluder like any other (`D` and the
 /// light-side `U` count those emitters, [`true_one_bounce`] cannot reach them, so they
@@ -187,7 +187,7 @@ pub fn unoccluded_one_bounce_camera_side(
 }
 
 /// [`unoccluded_one_bounce_camera_side`] at the receivers of `receivers`
-/// ([`crate::trace::pixel`]): with [`PixelFilter::Center`] exactly
+/// (`trace::pixel`): with [`PixelFilter::Center`] exactly
 /// [`unoccluded_one_bounce_camera_side`], with [`PixelFilter::Box`] `U` averaged over each
 /// pixel's area.
 pub fn unoccluded_one_bounce_camera_side_filtered(

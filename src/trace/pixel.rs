@@ -59,7 +59,7 @@ pub enum PixelReceiver {
 impl Receivers<'_> {
     /// What the samples of row-major pixel `k` of the G-buffer share; `None` where, with
     /// [`PixelFilter::Center`], the pixel sees nothing (no samples are taken there,
-    /// [`crate::trace::estimate::render`]). The box filter never returns `None`.
+    /// `trace::estimate::render`). The box filter never returns `None`.
     pub fn pixel(&self, k: usize) -> Option<PixelReceiver> {
         match self.filter {
             PixelFilter::Center => {
