@@ -11,6 +11,8 @@
 
 use std::path::{Path, PathBuf};
 
+use rayon::prelude::*;
+
 use crate::error::Result;
 use crate::image::{atomic, exr, png};
 use crate::render::Frame;
@@ -28,7 +30,9 @@ pub struct WrittenFiles {
 }
 
 /// Writes `frame` into `dir` (created if needed), previews tone-mapped with `exposure`
-/// stops.
+/// stops. The files are written side by side on the rayon pool (each file's bytes are a
+/// function of its image alone, so the bytes do not depend on the threads); when several
+/// fail, the error is that of the first in the order of the module documentation.
 pub fn write_frame(frame: &Frame, dir: &Path, exposure: f32) -> Result<WrittenFiles> {
     atomic::ensure_dir(dir)?;
     let (w, h) = (frame.direct.width, frame.direct.height);
@@ -38,23 +42,35 @@ pub fn write_frame(frame: &Frame, dir: &Path, exposure: f32) -> Result<WrittenFi
         ("indirect", &frame.indirect),
         ("combined", &frame.combined),
     ];
-    let exr_layers: Vec<exr::Layer> = layers
+    let previews: Vec<(String, PathBuf)> = layers
         .iter()
-        .map(|(name, img)| exr::Layer::rgb(name, &img.pixels))
+        .map(|(name, _)| (name.to_string(), dir.join(format!("{name}.png"))))
         .collect();
-    exr::write_layers(&render_exr, w, h, &exr_layers)?;
-    let mut previews = Vec::new();
-    for (name, img) in layers {
-        let path = dir.join(format!("{name}.png"));
-        png::write_preview(&path, img, exposure)?;
-        previews.push((name.to_string(), path));
-    }
-    let mut rsm_exr = Vec::new();
-    for (k, rsm) in frame.rsms.iter().enumerate() {
-        let path = dir.join(rsm_file_name(k, frame.rsms.len()));
-        write_rsm(&path, rsm)?;
-        rsm_exr.push(path);
-    }
+    let rsm_exr: Vec<PathBuf> = (0..frame.rsms.len())
+        .map(|k| dir.join(rsm_file_name(k, frame.rsms.len())))
+        .collect();
+    // One job per file: the EXR, the previews, the RSMs.
+    let jobs = 1 + layers.len() + frame.rsms.len();
+    let results: Vec<Result<()>> = (0..jobs)
+        .into_par_iter()
+        .map(|job| match job {
+            0 => {
+                let exr_layers: Vec<exr::Layer> = layers
+                    .iter()
+                    .map(|(name, img)| exr::Layer::rgb(name, &img.pixels))
+                    .collect();
+                exr::write_layers(&render_exr, w, h, &exr_layers)
+            }
+            k if k <= layers.len() => {
+                png::write_preview(&previews[k - 1].1, layers[k - 1].1, exposure)
+            }
+            k => {
+                let r = k - 1 - layers.len();
+                write_rsm(&rsm_exr[r], &frame.rsms[r])
+            }
+        })
+        .collect();
+    results.into_iter().collect::<Result<Vec<()>>>()?;
     Ok(WrittenFiles {
         render_exr,
         previews,
