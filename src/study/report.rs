@@ -6,6 +6,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use base64::Engine as _;
+use rayon::prelude::*;
 use serde_json::json;
 
 use crate::error::{Error, Result};
@@ -211,51 +212,60 @@ pub fn figures(images: &StudyImages, metrics: &StudyMetrics) -> Result<Figures> 
         ("S", "sampled RSM", &images.s, exposure),
         ("I", "interpolated RSM", &images.i, exposure),
     ];
-    let mut previews = Vec::new();
-    for (name, what, img, stops) in previews_list {
-        let file = format!("{name}.png");
-        let caption = legend::preview_caption(&format!("{name}: {what}"), stops);
-        let (cw, ch, rgb) = legend::with_caption(&png::to_srgb8(img, stops), w, h, &caption);
-        let png = png::encode_rgb8(Path::new(&file), cw, ch, &rgb)?;
-        previews.push(Figure {
-            name: name.to_string(),
-            title: name.to_string(),
-            caption: format!("{what}; exposure {stops:+.2} stops"),
-            file,
-            png,
-            scale: None,
-        });
-    }
-    let mut errors = Vec::new();
-    for (name, expr, a, b) in images.terms() {
-        let d = StudyImages::difference(a, b);
-        let values: Vec<f32> = d
-            .pixels
-            .iter()
-            .zip(&mask)
-            .map(|(p, &m)| if m { (p.x + p.y + p.z) / 3.0 } else { 0.0 })
-            .collect();
-        let scale = legend::robust_scale(&values, &mask);
-        let value = scale.value;
-        let (left, right) = expr.split_once(" - ").unwrap_or((expr, "the reference"));
-        let file = format!("error_{name}.png");
-        let png = legend::ErrorLegend {
-            title: format!("{name} error {expr}, mean of R, G, B"),
-            unit: "W/(m^2 sr)".into(),
-            positive: format!("{left} > {right}"),
-            scale,
-            not_measured: "no surface".into(),
-        }
-        .encode_png(Path::new(&file), &values, &mask, w, h)?;
-        errors.push(Figure {
-            name: name.to_string(),
-            title: format!("{name}: {expr}"),
-            caption: format!("saturates at +-{} W/(m^2 sr)", legend::format_value(value)),
-            file,
-            png,
-            scale: Some(value),
-        });
-    }
+    // The figures are encoded side by side on the rayon pool (each one's bytes depend on
+    // its image alone), kept in their order; the first failure in that order is the error.
+    let previews: Vec<Result<Figure>> = previews_list
+        .par_iter()
+        .map(|&(name, what, img, stops)| {
+            let file = format!("{name}.png");
+            let caption = legend::preview_caption(&format!("{name}: {what}"), stops);
+            let (cw, ch, rgb) = legend::with_caption(&png::to_srgb8(img, stops), w, h, &caption);
+            let png = png::encode_rgb8(Path::new(&file), cw, ch, &rgb)?;
+            Ok(Figure {
+                name: name.to_string(),
+                title: name.to_string(),
+                caption: format!("{what}; exposure {stops:+.2} stops"),
+                file,
+                png,
+                scale: None,
+            })
+        })
+        .collect();
+    let previews = previews.into_iter().collect::<Result<Vec<Figure>>>()?;
+    let errors: Vec<Result<Figure>> = images
+        .terms()
+        .par_iter()
+        .map(|&(name, expr, a, b)| {
+            let d = StudyImages::difference(a, b);
+            let values: Vec<f32> = d
+                .pixels
+                .iter()
+                .zip(&mask)
+                .map(|(p, &m)| if m { (p.x + p.y + p.z) / 3.0 } else { 0.0 })
+                .collect();
+            let scale = legend::robust_scale(&values, &mask);
+            let value = scale.value;
+            let (left, right) = expr.split_once(" - ").unwrap_or((expr, "the reference"));
+            let file = format!("error_{name}.png");
+            let png = legend::ErrorLegend {
+                title: format!("{name} error {expr}, mean of R, G, B"),
+                unit: "W/(m^2 sr)".into(),
+                positive: format!("{left} > {right}"),
+                scale,
+                not_measured: "no surface".into(),
+            }
+            .encode_png(Path::new(&file), &values, &mask, w, h)?;
+            Ok(Figure {
+                name: name.to_string(),
+                title: format!("{name}: {expr}"),
+                caption: format!("saturates at +-{} W/(m^2 sr)", legend::format_value(value)),
+                file,
+                png,
+                scale: Some(value),
+            })
+        })
+        .collect();
+    let errors = errors.into_iter().collect::<Result<Vec<Figure>>>()?;
     Ok(Figures {
         previews,
         errors,
