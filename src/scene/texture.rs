@@ -189,31 +189,10 @@ impl Texture {
         .map_err(|e| e.to_string())?
         .into_dimensions()
         .map_err(|e| e.to_string())?;
-        let texels = u64::from(width) * u64::from(height);
-        let needed =
-            texels.saturating_mul(TEXTURE_BYTES_PER_TEXEL + TEXTURE_DECODE_BYTES_PER_TEXEL);
-        if needed > available {
-            return Err(format!(
-                "decoding its {width}x{height} texels would need about {}, beyond the {} \
-                 left of the run's memory limit after the textures loaded before it (set {} \
-                 in GiB to change the limit)",
-                crate::settings::format_bytes(needed),
-                crate::settings::format_bytes(available),
-                crate::settings::MEMORY_LIMIT_ENV
-            ));
-        }
-        let mut reader = reader;
-        let mut limits = image::Limits::default();
-        limits.max_image_width = Some(MAX_TEXTURE_SIDE);
-        limits.max_image_height = Some(MAX_TEXTURE_SIDE);
-        reader.limits(limits);
-        let is_png = reader.format() == Some(image::ImageFormat::Png);
-        let image = reader.decode().map_err(|e| e.to_string())?;
-        if is_png {
+        decode_checked(reader, (width, height), available, || {
             let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
-            check_palette_indices(std::io::BufReader::new(file))?;
-        }
-        Texture::from_image(&image)
+            check_palette_indices(std::io::BufReader::new(file))
+        })
     }
 
     /// [`Texture::load_within`] for an image held in memory (a glTF file's embedded or
@@ -228,33 +207,14 @@ impl Texture {
                 .with_guessed_format()
                 .map_err(|e| e.to_string())
         };
-        let mut decoder = reader()?;
+        let decoder = reader()?;
         if decoder.format().is_none() {
             return Err("not a PNG or JPEG image (unrecognised content)".to_owned());
         }
         let (width, height) = reader()?.into_dimensions().map_err(|e| e.to_string())?;
-        let needed = (u64::from(width) * u64::from(height))
-            .saturating_mul(TEXTURE_BYTES_PER_TEXEL + TEXTURE_DECODE_BYTES_PER_TEXEL);
-        if needed > available {
-            return Err(format!(
-                "decoding its {width}x{height} texels would need about {}, beyond the {} \
-                 left of the run's memory limit after the textures loaded before it (set {} \
-                 in GiB to change the limit)",
-                crate::settings::format_bytes(needed),
-                crate::settings::format_bytes(available),
-                crate::settings::MEMORY_LIMIT_ENV
-            ));
-        }
-        let mut limits = image::Limits::default();
-        limits.max_image_width = Some(MAX_TEXTURE_SIDE);
-        limits.max_image_height = Some(MAX_TEXTURE_SIDE);
-        decoder.limits(limits);
-        let is_png = decoder.format() == Some(image::ImageFormat::Png);
-        let image = decoder.decode().map_err(|e| e.to_string())?;
-        if is_png {
-            check_palette_indices(std::io::Cursor::new(bytes))?;
-        }
-        Texture::from_image(&image)
+        decode_checked(decoder, (width, height), available, || {
+            check_palette_indices(std::io::Cursor::new(bytes))
+        })
     }
 
     /// The linear texels, row-major with row 0 at the top.
@@ -312,6 +272,39 @@ impl Texture {
         let n = self.texels.len() as f64;
         Vec3::new((s[0] / n) as f32, (s[1] / n) as f32, (s[2] / n) as f32)
     }
+}
+
+/// The part of [`Texture::load_within`] and [`Texture::decode_within`] after the header:
+/// refuses an image of `width x height` texels whose decoding would take more than `available`
+/// bytes, decodes it within [`MAX_TEXTURE_SIDE`], and runs `palette_check` on a PNG.
+fn decode_checked<R: std::io::BufRead + std::io::Seek>(
+    mut reader: ImageReader<R>,
+    (width, height): (u32, u32),
+    available: u64,
+    palette_check: impl FnOnce() -> Result<(), String>,
+) -> Result<Texture, String> {
+    let needed = (u64::from(width) * u64::from(height))
+        .saturating_mul(TEXTURE_BYTES_PER_TEXEL + TEXTURE_DECODE_BYTES_PER_TEXEL);
+    if needed > available {
+        return Err(format!(
+            "decoding its {width}x{height} texels would need about {}, beyond the {} \
+             left of the run's memory limit after the textures loaded before it (set {} \
+             in GiB to change the limit)",
+            crate::settings::format_bytes(needed),
+            crate::settings::format_bytes(available),
+            crate::settings::MEMORY_LIMIT_ENV
+        ));
+    }
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_TEXTURE_SIDE);
+    limits.max_image_height = Some(MAX_TEXTURE_SIDE);
+    reader.limits(limits);
+    let is_png = reader.format() == Some(image::ImageFormat::Png);
+    let image = reader.decode().map_err(|e| e.to_string())?;
+    if is_png {
+        palette_check()?;
+    }
+    Texture::from_image(&image)
 }
 
 /// For a palette (indexed) PNG, an error naming the first pixel whose index lies beyond
