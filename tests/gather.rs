@@ -7,7 +7,6 @@ use std::f64::consts::PI;
 
 use glam::Vec3;
 use rsm_reference::gather::{Gatherer, SamplePattern};
-use rsm_reference::raster::NO_TRIANGLE;
 use rsm_reference::rsm::Rsm;
 use rsm_reference::scene::{Light, Scene, SpotLight};
 use rsm_reference::settings::{Estimator, GatherSettings, SingularityGuard};
@@ -49,31 +48,13 @@ fn settings(estimator: Estimator, samples: u32, seed: u64) -> GatherSettings {
     }
 }
 
-/// An RSM of `scene` whose texels are all empty but those listed.
-fn rsm_with_texels(scene: &Scene, texels: &[(usize, Vec3, Vec3, Vec3)]) -> Rsm {
-    let mut rsm = Rsm::render(scene, &scene.lights[0], 64);
-    for k in 0..rsm.triangle.len() {
-        rsm.triangle[k] = NO_TRIANGLE;
-        rsm.flux[k] = Vec3::ZERO;
-        rsm.normal[k] = Vec3::ZERO;
-        rsm.position[k] = Vec3::ZERO;
-    }
-    for &(k, x, n, phi) in texels {
-        rsm.triangle[k] = 0;
-        rsm.position[k] = x;
-        rsm.normal[k] = n;
-        rsm.flux[k] = phi;
-    }
-    rsm
-}
-
 #[test]
 fn a_single_texel_gives_the_closed_form() {
     let scene = box_scene();
     let xp = Vec3::new(0.3, 0.0, -0.2);
     let np = Vec3::Y;
     let phi = Vec3::new(0.01, 0.02, 0.03);
-    let rsm = rsm_with_texels(&scene, &[(64 * 20 + 33, xp, np, phi)]);
+    let rsm = common::rsm_with_texels(&scene, 64, &[(64 * 20 + 33, xp, np, phi)]);
     let g = Gatherer::new(&rsm, &settings(Estimator::ExhaustiveMap, 1, 0));
     for (x, n) in [
         (Vec3::new(-1.0, 0.5, 0.1), Vec3::X),
@@ -104,7 +85,7 @@ fn a_single_texel_gives_the_closed_form() {
 fn the_min_distance_guard_clamps_the_denominator() {
     let scene = box_scene();
     let xp = Vec3::ZERO;
-    let rsm = rsm_with_texels(&scene, &[(100, xp, Vec3::Y, Vec3::ONE)]);
+    let rsm = common::rsm_with_texels(&scene, 64, &[(100, xp, Vec3::Y, Vec3::ONE)]);
     let x = Vec3::new(0.01, 0.01, 0.0);
     let n = Vec3::new(-1.0, 0.0, 0.0);
     let mut s = settings(Estimator::ExhaustiveMap, 1, 0);
@@ -123,7 +104,7 @@ fn constant_field(scene: &Scene) -> (Rsm, Vec3, Vec3, f64) {
     let np = -Vec3::Y;
     let phi = Vec3::splat(1e-3);
     let texels: Vec<_> = (0..64 * 64).map(|k| (k, xp, np, phi)).collect();
-    let rsm = rsm_with_texels(scene, &texels);
+    let rsm = common::rsm_with_texels(scene, 64, &texels);
     let c = closed_form(x, n, xp, np, 1e-3);
     (rsm, x, n, c)
 }

@@ -190,25 +190,6 @@ fn the_samplers_are_unbiased_on_a_cube_map() {
     }
 }
 
-/// An RSM of `scene` whose texels are all empty but those listed (index, position, normal,
-/// flux).
-fn rsm_with_texels(scene: &Scene, texels: &[(usize, Vec3, Vec3, Vec3)]) -> Rsm {
-    let mut rsm = Rsm::render(scene, &scene.lights[0], 32);
-    for k in 0..rsm.triangle.len() {
-        rsm.triangle[k] = NO_TRIANGLE;
-        rsm.flux[k] = Vec3::ZERO;
-        rsm.normal[k] = Vec3::ZERO;
-        rsm.position[k] = Vec3::ZERO;
-    }
-    for &(k, x, n, phi) in texels {
-        rsm.triangle[k] = 0;
-        rsm.position[k] = x;
-        rsm.normal[k] = n;
-        rsm.flux[k] = phi;
-    }
-    rsm
-}
-
 /// One bright texel among covered texels of zero flux: it is drawn with probability 1 by
 /// every sample, so every seed gives the same bits, equal to `D` (the texel's closed form)
 /// to the last f32 bit.
@@ -221,7 +202,7 @@ fn a_single_bright_texel_is_gathered_exactly_with_zero_variance() {
     for k in [3, 500, 777] {
         texels.push((k, Vec3::new(0.0, 0.0, 0.5), Vec3::Y, Vec3::ZERO));
     }
-    let rsm = rsm_with_texels(&scene, &texels);
+    let rsm = common::rsm_with_texels(&scene, 32, &texels);
     let planes = RsmPlanes::new(&rsm);
     assert_eq!(
         FluxImportance::new(&planes).distribution(),
@@ -266,7 +247,7 @@ fn a_single_bright_texel_is_gathered_exactly_with_zero_variance() {
         }
     }
     // A map with no flux anywhere: nothing to draw, the estimate is zero, as D is.
-    let dark = rsm_with_texels(&scene, &[(9, xp, Vec3::Y, Vec3::ZERO)]);
+    let dark = common::rsm_with_texels(&scene, 32, &[(9, xp, Vec3::Y, Vec3::ZERO)]);
     let e = Gatherer::new(&dark, &settings(Estimator::FluxImportance, 16, 0.1, 0)).irradiance(x, n);
     assert_eq!(e, Vec3::ZERO);
 }
@@ -281,7 +262,7 @@ fn the_low_discrepancy_sets_reproduce_a_constant_field() {
     let x = Vec3::new(0.0, 0.7, 0.0);
     let (xp, np, phi) = (Vec3::new(0.2, 1.0, 0.1), -Vec3::Y, Vec3::splat(1e-3));
     let texels: Vec<_> = (0..32 * 32).map(|k| (k, xp, np, phi)).collect();
-    let rsm = rsm_with_texels(&scene, &texels);
+    let rsm = common::rsm_with_texels(&scene, 32, &texels);
     let dd = (x - xp).as_dvec3();
     let c = 1e-3 / PI * (np.as_dvec3().dot(dd) * Vec3::Y.as_dvec3().dot(-dd))
         / dd.length_squared().powi(2);

@@ -218,3 +218,26 @@ pub fn cornell_dir(scene: &str) -> tempfile::TempDir {
         CORNELL_MTL,
     )
 }
+
+/// An RSM of side `size` of `scene`'s first light whose texels are all empty but those
+/// listed: `(index, position, normal, flux)`, flux in W.
+pub fn rsm_with_texels(
+    scene: &Scene,
+    size: u32,
+    texels: &[(usize, Vec3, Vec3, Vec3)],
+) -> rsm_reference::rsm::Rsm {
+    let mut rsm = rsm_reference::rsm::Rsm::render(scene, &scene.lights[0], size);
+    for k in 0..rsm.triangle.len() {
+        rsm.triangle[k] = rsm_reference::raster::NO_TRIANGLE;
+        rsm.flux[k] = Vec3::ZERO;
+        rsm.normal[k] = Vec3::ZERO;
+        rsm.position[k] = Vec3::ZERO;
+    }
+    for &(k, x, n, phi) in texels {
+        rsm.triangle[k] = 0;
+        rsm.position[k] = x;
+        rsm.normal[k] = n;
+        rsm.flux[k] = phi;
+    }
+    rsm
+}
